@@ -1,0 +1,27 @@
+cmake_minimum_required(VERSION 3.25)
+project(shufa VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Freetype REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+
+# Ground truth lives in node_modules (npm ci, see tools/install-deps.sh).
+set(SHUFA_NODE_MODULES "${CMAKE_SOURCE_DIR}/node_modules" CACHE PATH "npm packages with the ground-truth data")
+set(SHUFA_KAI_FONT "/usr/share/fonts/truetype/arphic-gkai00mp/gkai00mp.ttf" CACHE FILEPATH "AR PL KaitiM GB font")
+
+add_subdirectory(engine)
+add_subdirectory(tools)
+
+enable_testing()
+add_subdirectory(tests)

@@ -1,0 +1,25 @@
+# One library, a folder per module (decompose, corpus, eval; later learn, match, control).
+file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
+target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
+target_include_directories(shufa_engine SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(shufa_engine PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+                                      PRIVATE Freetype::Freetype Threads::Threads)
+target_compile_definitions(shufa_engine PRIVATE
+  SHUFA_DEFAULT_NODE_MODULES="${SHUFA_NODE_MODULES}"
+  SHUFA_DEFAULT_TYPES_TSV="${CMAKE_BINARY_DIR}/data/stroke-types.tsv"
+  SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}")
+add_dependencies(shufa_engine shufa_stroke_types)
+
+# cnchar-order keeps its table inside minified JavaScript: node exports it as TSV.
+add_custom_command(
+  OUTPUT ${CMAKE_BINARY_DIR}/data/stroke-types.tsv
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/data
+  COMMAND node ${CMAKE_SOURCE_DIR}/tools/export-stroke-types.js ${SHUFA_NODE_MODULES}
+          ${CMAKE_BINARY_DIR}/data/stroke-types.tsv
+  DEPENDS ${CMAKE_SOURCE_DIR}/tools/export-stroke-types.js ${CMAKE_SOURCE_DIR}/package-lock.json
+  COMMENT "Exporting cnchar stroke type names")
+add_custom_target(shufa_stroke_types DEPENDS ${CMAKE_BINARY_DIR}/data/stroke-types.tsv)

@@ -1,0 +1,146 @@
+// The paper's pipeline end to end, and the overlay that shows its stages.
+#include "decompose/decompose.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::decompose {
+namespace {
+
+std::vector<cv::Point2d> toInputFrame(const std::vector<cv::Point2d>& working,
+                                      const FrameTransform& transform) {
+  std::vector<cv::Point2d> input;
+  input.reserve(working.size());
+  for (const auto& p : working) input.push_back(transform.toInput(p));
+  return input;
+}
+
+// The stroke contour drawn again at input resolution, so that masks of a large photo are
+// as sharp as its ink rather than a blown-up 160 x 160 mask.
+cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
+                         const DecompositionResult& result) {
+  std::vector<cv::Point> contour_input;
+  for (const auto& p : contour_working) {
+    const cv::Point2d q = result.transform.toInput(cv::Point2d(p.x, p.y));
+    contour_input.emplace_back(static_cast<int>(std::lround(q.x)),
+                               static_cast<int>(std::lround(q.y)));
+  }
+  cv::Mat mask = cv::Mat::zeros(result.input_size, CV_8UC1);
+  const std::vector<std::vector<cv::Point>> polygons{contour_input};
+  cv::fillPoly(mask, polygons, cv::Scalar(255), cv::LINE_8);
+  cv::polylines(mask, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
+  // Contour points are boundary pixel centres of the working frame: half a working pixel
+  // of ink lies beyond them.
+  const int grow_px = std::max(1, static_cast<int>(std::lround(result.transform.scale / 2)));
+  if (grow_px > 0) {
+    cv::dilate(mask, mask,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                         cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
+  }
+  cv::bitwise_and(mask, result.binary_input, mask);
+  return mask;
+}
+
+}  // namespace
+
+DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
+  if (image.empty()) throw DecomposeError("empty image");
+  if (image.total() / 1e6 > params.max_input_megapixels) {
+    throw DecomposeError("image has " + std::to_string(image.total()) +
+                         " pixels, above the limit");
+  }
+  const cv::Mat grey = toGrey(image);
+  DecompositionResult result;
+  result.input_size = grey.size();
+  const double threshold = inkThreshold(grey);
+  result.binary_input = binarize(grey, threshold, params.min_component_area_px);
+  const WorkingFrame frame = toWorkingFrame(grey, result.binary_input, threshold, params);
+  result.binary_working = frame.binary;
+  result.transform = frame.transform;
+  if (cv::countNonZero(frame.binary) == 0) throw DecomposeError("blank image: no ink found");
+
+  result.contours = extractContours(frame.binary);
+  result.hole_count = static_cast<int>(std::count_if(
+      result.contours.begin(), result.contours.end(), [](const Contour& c) { return c.is_hole; }));
+  result.candidates = findCornerCandidates(result.contours, harrisResponse(frame.binary, params),
+                                           params);
+  applyTangentTest(result.candidates, result.contours, frame.binary, params);
+  result.cross_corners = numberCrossCorners(result.candidates);
+  const LinkTable table = linkCrossCorners(result.cross_corners, result.contours, params);
+  result.links = table.links;
+
+  for (auto& contour : traceStrokeContours(result.contours, result.cross_corners, table)) {
+    Stroke stroke;
+    stroke.mask_working = fillStroke(contour, frame.binary);
+    if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;
+    stroke.contour_working = std::move(contour);
+    stroke.mask_input = maskInInputFrame(stroke.contour_working, result);
+    stroke.skeleton_working = scanSkeleton(stroke.mask_working, params.skeleton_rho_threshold);
+    stroke.skeleton_input = toInputFrame(stroke.skeleton_working, result.transform);
+    stroke.points_input = resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
+    stroke.representation = toDeltaRepresentation(stroke.points_input);
+    result.strokes.push_back(std::move(stroke));
+  }
+  if (result.strokes.empty()) throw DecomposeError("no stroke found in the image");
+  return result;
+}
+
+cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result) {
+  static const cv::Scalar kPalette[] = {
+      {230, 159, 0},  {0, 114, 178}, {0, 158, 115}, {204, 121, 167}, {86, 180, 233},
+      {213, 94, 0},   {240, 228, 66}, {120, 60, 160}, {0, 90, 50},   {150, 150, 30}};
+  const int longest = std::max(result.input_size.width, result.input_size.height);
+  const double zoom = longest < 480 ? std::ceil(480.0 / longest) : 1.0;
+
+  cv::Mat grey = toGrey(image), canvas;
+  cv::cvtColor(grey, canvas, cv::COLOR_GRAY2BGR);
+  for (size_t s = 0; s < result.strokes.size(); ++s) {
+    cv::Mat colour(canvas.size(), canvas.type(), kPalette[s % std::size(kPalette)]);
+    cv::Mat blended;
+    cv::addWeighted(canvas, 0.4, colour, 0.6, 0, blended);
+    blended.copyTo(canvas, result.strokes[s].mask_input);
+  }
+  if (zoom > 1) cv::resize(canvas, canvas, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
+
+  auto at = [&](cv::Point2d working) {
+    const cv::Point2d p = result.transform.toInput(working);
+    return cv::Point(static_cast<int>(std::lround((p.x + 0.5) * zoom - 0.5)),
+                     static_cast<int>(std::lround((p.y + 0.5) * zoom - 0.5)));
+  };
+  const int radius = std::max(3, static_cast<int>(longest * zoom / 100));
+  for (const auto& contour : result.contours) {
+    std::vector<cv::Point> drawn;
+    for (const auto& p : contour.points) drawn.push_back(at(cv::Point2d(p.x, p.y)));
+    cv::polylines(canvas, drawn, true, cv::Scalar(90, 40, 20), 1, cv::LINE_AA);
+  }
+  for (const auto& candidate : result.candidates) {
+    const cv::Point p = at(cv::Point2d(candidate.position.x, candidate.position.y));
+    cv::circle(canvas, p, radius / 2, cv::Scalar(0, 200, 255), 1, cv::LINE_AA);
+  }
+  auto corner_point = [&](int k) {
+    const auto& c = result.cross_corners[k];
+    const cv::Point p = result.contours[c.contour].points[c.index];
+    return at(cv::Point2d(p.x, p.y));
+  };
+  for (const auto& link : result.links) {
+    cv::line(canvas, corner_point(link.from), corner_point(link.to), cv::Scalar(0, 0, 200), 1,
+             cv::LINE_AA);
+  }
+  for (size_t k = 0; k < result.cross_corners.size(); ++k) {
+    cv::circle(canvas, corner_point(static_cast<int>(k)), radius, cv::Scalar(0, 0, 230), 2,
+               cv::LINE_AA);
+  }
+  for (size_t s = 0; s < result.strokes.size(); ++s) {
+    const auto& skeleton = result.strokes[s].skeleton_working;
+    if (skeleton.empty()) continue;
+    cv::putText(canvas, std::to_string(s), at(skeleton.front()), cv::FONT_HERSHEY_SIMPLEX,
+                0.4 * radius / 3, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  }
+  return canvas;
+}
+
+}  // namespace shufa::decompose

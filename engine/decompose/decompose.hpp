@@ -1,0 +1,117 @@
+// Character decomposition (the paper's Section II-C): image -> binary -> contour ->
+// Harris candidates -> real cross-corners -> stroke contours -> masks -> skeletons ->
+// 15 points. Every intermediate is kept in DecompositionResult so a UI can show it.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace shufa::decompose {
+
+/// Parameters of the paper's method; defaults are the paper's values where it gives one.
+struct DecomposeParams {
+  int working_size_px = 160;          ///< II-C-1: the working frame is 160 x 160.
+  int margin_px = 8;                  ///< Blank border kept around the ink in the working frame.
+  double max_input_megapixels = 50;   ///< Larger inputs are refused.
+  int min_component_area_px = 6;      ///< Ink specks smaller than this are noise.
+  int harris_block_size = 3;          ///< cv::cornerHarris neighbourhood.
+  int harris_aperture = 3;            ///< Sobel aperture for Harris.
+  double harris_k = 0.04;             ///< Harris free parameter.
+  double harris_quality = 0.01;       ///< Response threshold relative to the strongest corner.
+  int harris_min_separation = 3;      ///< Contour points between two candidates, at least.
+  int tangent_iota_px = 5;            ///< II-C-2 a): neighbour distance along the contour.
+  double tangent_delta_px = 5;        ///< II-C-2 b): tangent segment length.
+  double adjacent_radius_px = 25;     ///< II-C-3 step 3: adjacent cross-corner threshold.
+  int slope_neighbour_px = 5;         ///< II-C-3 step 5: previous/following point distance.
+  int min_stroke_area_px = 12;        ///< Stroke contours enclosing less ink are slivers.
+  double skeleton_rho_threshold = 1;  ///< II-C-4: rho <= this scans left to right (see docs).
+  int points_per_stroke = 15;         ///< II-D: 15 equidistant points.
+};
+
+/// Input could not be decomposed (not an image, too large, blank); message says why.
+class DecomposeError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Maps working-frame coordinates (160 x 160) back to input pixels: input = p * scale + offset.
+struct FrameTransform {
+  double scale = 1;
+  cv::Point2d offset{0, 0};
+  cv::Point2d toInput(cv::Point2d working) const { return working * scale + offset; }
+  cv::Point2d toWorking(cv::Point2d input) const { return (input - offset) * (1.0 / scale); }
+};
+
+/// One closed boundary of the ink, points 8-connected and ordered clockwise on screen
+/// (ink on the right hand when walking it); starts at its rightmost point.
+struct Contour {
+  std::vector<cv::Point> points;
+  bool is_hole = false;  ///< Boundary of a hole inside a component.
+};
+
+/// A point on a contour: which contour, which index.
+struct ContourIndex {
+  int contour = 0;
+  int index = 0;
+  bool operator==(const ContourIndex&) const = default;
+};
+
+/// A Harris candidate snapped to the contour, with the tangent test's verdict (II-C-2).
+struct CornerCandidate {
+  ContourIndex at;
+  cv::Point position;
+  double response = 0;
+  cv::Point2d tangent_end_previous;   ///< k_previous
+  cv::Point2d tangent_end_following;  ///< k_following
+  bool is_cross_corner = false;       ///< Both tangent ends fall inside the ink.
+};
+
+/// A link between two real cross-corners used to cut the ink (II-C-3, Table I).
+struct CornerLink {
+  int from = 0;  ///< Index into DecompositionResult::cross_corners.
+  int to = 0;
+  std::string rule;  ///< "pair" (|chi| = 2), "slope" (|chi| = 4), "extremes" (|chi| > 4), ...
+};
+
+/// One decomposed stroke; working-frame data plus input-pixel data for the contract.
+struct Stroke {
+  std::vector<cv::Point> contour_working;    ///< Closed stroke contour, working frame.
+  cv::Mat mask_working;                      ///< CV_8U 0/255, working frame.
+  cv::Mat mask_input;                        ///< CV_8U 0/255, input frame (W x H).
+  std::vector<cv::Point2d> skeleton_working; ///< Ordered start to end.
+  std::vector<cv::Point2d> skeleton_input;
+  std::vector<cv::Point2d> points_input;     ///< points_per_stroke equidistant points.
+  std::vector<cv::Point2d> representation;   ///< Eq. 5: start, then deltas (input px).
+};
+
+/// Everything the decomposition computed, stage by stage.
+struct DecompositionResult {
+  cv::Size input_size;
+  FrameTransform transform;
+  cv::Mat binary_input;    ///< CV_8U ink = 255, input frame.
+  cv::Mat binary_working;  ///< CV_8U ink = 255, working frame.
+  std::vector<Contour> contours;
+  std::vector<CornerCandidate> candidates;  ///< Clockwise along each contour.
+  std::vector<ContourIndex> cross_corners;  ///< Real cross-corners, numbered as in step 2.
+  std::vector<CornerLink> links;
+  std::vector<Stroke> strokes;  ///< In traversal order (the paper has no stroke order).
+  int hole_count = 0;
+};
+
+/// Decodes an image file's bytes (PNG, JPEG, BMP, TIFF) to 8-bit grey; throws DecomposeError.
+cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposeParams& params = {});
+
+/// Reads and decodes an image file; throws DecomposeError naming the file.
+cv::Mat loadImage(const std::filesystem::path& path, const DecomposeParams& params = {});
+
+/// Runs the whole paper pipeline on an 8-bit grey (or BGR) image; throws DecomposeError.
+DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params = {});
+
+/// Draws contour, real cross-corners and strokes in colours over the input (BGR).
+cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result);
+
+}  // namespace shufa::decompose

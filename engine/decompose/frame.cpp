@@ -1,0 +1,87 @@
+// Binarisation and the 160 x 160 working frame (II-C-1).
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::decompose {
+namespace {
+
+// Below this grey-level spread there is nothing but paper (or nothing but ink).
+constexpr double kMinContrast = 24;
+
+}  // namespace
+
+double inkThreshold(const cv::Mat& grey) {
+  CV_Assert(grey.type() == CV_8UC1);
+  double lowest = 0, highest = 0;
+  cv::minMaxLoc(grey, &lowest, &highest);
+  if (highest - lowest < kMinContrast) {
+    throw DecomposeError("blank image: no ink found (grey levels span only " +
+                         std::to_string(static_cast<int>(highest - lowest)) + ")");
+  }
+  cv::Mat paper_mask;
+  const double otsu = cv::threshold(grey, paper_mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  // Otsu splits at the darker class's top level (0 for a pure black-on-white image), which
+  // would count only fully black pixels as ink once the image is resampled. The midpoint
+  // between the two class means splits anti-aliased edges fairly.
+  const double ink_mean = cv::mean(grey, ~paper_mask)[0];
+  const double paper_mean = cv::mean(grey, paper_mask)[0];
+  return std::max(otsu, (ink_mean + paper_mean) / 2);
+}
+
+cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px) {
+  cv::Mat binary;
+  cv::threshold(grey, binary, threshold, 255, cv::THRESH_BINARY_INV);
+  if (min_area_px <= 1) return binary;
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
+  std::vector<unsigned char> keep(count, 0);
+  for (int i = 1; i < count; ++i) keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area_px;
+  for (int y = 0; y < binary.rows; ++y) {
+    const int* label = labels.ptr<int>(y);
+    unsigned char* pixel = binary.ptr<unsigned char>(y);
+    for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? 255 : 0;
+  }
+  return binary;
+}
+
+WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, double threshold,
+                            const DecomposeParams& params) {
+  const cv::Rect ink = cv::boundingRect(binary_input);
+  if (ink.area() == 0) throw DecomposeError("blank image: no ink found");
+  const int inner_px = params.working_size_px - 2 * params.margin_px;
+  if (inner_px < 8) throw DecomposeError("working frame too small for its margin");
+
+  // working = (input - ink centre) * scale + frame centre, on pixel centres.
+  const double scale = inner_px / static_cast<double>(std::max(ink.width, ink.height));
+  const cv::Point2d ink_centre(ink.x + (ink.width - 1) / 2.0, ink.y + (ink.height - 1) / 2.0);
+  const double frame_centre = (params.working_size_px - 1) / 2.0;
+
+  // Crop a little beyond the ink first so that smoothing a large photo stays cheap.
+  const int pad = static_cast<int>(std::ceil(params.margin_px / scale)) + 2;
+  const cv::Rect crop = (ink + cv::Size(2 * pad, 2 * pad) - cv::Point(pad, pad)) &
+                        cv::Rect(0, 0, grey.cols, grey.rows);
+  cv::Mat source = grey(crop).clone();
+  if (scale < 1) {
+    // Anti-aliasing before shrinking: thin strokes must not vanish between samples.
+    const double sigma = 0.45 / scale;
+    cv::GaussianBlur(source, source, cv::Size(), sigma, sigma, cv::BORDER_REPLICATE);
+  }
+  const cv::Point2d crop_centre = ink_centre - cv::Point2d(crop.x, crop.y);
+  cv::Mat to_working = (cv::Mat_<double>(2, 3) << scale, 0, frame_centre - crop_centre.x * scale,
+                        0, scale, frame_centre - crop_centre.y * scale);
+
+  WorkingFrame frame;
+  cv::warpAffine(source, frame.grey, to_working,
+                 cv::Size(params.working_size_px, params.working_size_px), cv::INTER_LINEAR,
+                 cv::BORDER_CONSTANT, cv::Scalar(255));
+  frame.binary = binarize(frame.grey, threshold, params.min_component_area_px);
+  frame.transform.scale = 1.0 / scale;
+  frame.transform.offset = ink_centre - cv::Point2d(frame_centre, frame_centre) / scale;
+  return frame;
+}
+
+}  // namespace shufa::decompose

@@ -1,0 +1,146 @@
+// Image decoding with a pixel-count check read from the file header, so that an
+// oversized image is refused before its pixels are allocated.
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <optional>
+#include <sstream>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::decompose {
+namespace {
+
+uint32_t bigEndian(const unsigned char* p, int bytes) {
+  uint32_t value = 0;
+  for (int i = 0; i < bytes; ++i) value = (value << 8) | p[i];
+  return value;
+}
+
+uint32_t littleEndian(const unsigned char* p, int bytes) {
+  uint32_t value = 0;
+  for (int i = bytes - 1; i >= 0; --i) value = (value << 8) | p[i];
+  return value;
+}
+
+std::optional<cv::Size2d> pngSize(const std::vector<unsigned char>& b) {
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (b.size() < 24 || !std::equal(kSignature, kSignature + 8, b.begin())) return std::nullopt;
+  return cv::Size2d(bigEndian(&b[16], 4), bigEndian(&b[20], 4));
+}
+
+std::optional<cv::Size2d> jpegSize(const std::vector<unsigned char>& b) {
+  if (b.size() < 4 || b[0] != 0xFF || b[1] != 0xD8) return std::nullopt;
+  size_t i = 2;
+  while (i + 9 < b.size()) {
+    if (b[i] != 0xFF) return std::nullopt;
+    const unsigned char marker = b[i + 1];
+    if (marker == 0xFF) {
+      ++i;
+      continue;
+    }
+    const bool is_frame = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 &&
+                          marker != 0xC8 && marker != 0xCC;
+    if (is_frame) return cv::Size2d(bigEndian(&b[i + 7], 2), bigEndian(&b[i + 5], 2));
+    i += 2 + bigEndian(&b[i + 2], 2);
+  }
+  return std::nullopt;
+}
+
+std::optional<cv::Size2d> bmpSize(const std::vector<unsigned char>& b) {
+  if (b.size() < 26 || b[0] != 'B' || b[1] != 'M') return std::nullopt;
+  const auto width = static_cast<int32_t>(littleEndian(&b[18], 4));
+  const auto height = static_cast<int32_t>(littleEndian(&b[22], 4));
+  return cv::Size2d(std::abs(static_cast<double>(width)), std::abs(static_cast<double>(height)));
+}
+
+void checkPixelCount(cv::Size2d size, const DecomposeParams& params) {
+  const double megapixels = size.width * size.height / 1e6;
+  if (megapixels > params.max_input_megapixels) {
+    std::ostringstream message;
+    message << "image is " << static_cast<long long>(size.width) << " x "
+            << static_cast<long long>(size.height) << " (" << megapixels
+            << " megapixels); the limit is " << params.max_input_megapixels << " megapixels";
+    throw DecomposeError(message.str());
+  }
+}
+
+}  // namespace
+
+cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposeParams& params) {
+  if (bytes.empty()) throw DecomposeError("image is empty (0 bytes)");
+  for (const auto& header : {pngSize(bytes), jpegSize(bytes), bmpSize(bytes)}) {
+    if (header) checkPixelCount(*header, params);
+  }
+  cv::Mat image;
+  try {
+    image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    image.release();
+  }
+  if (image.empty()) {
+    throw DecomposeError("not a decodable image (PNG, JPEG, BMP, TIFF or WebP expected)");
+  }
+  checkPixelCount(image.size(), params);
+  return toGrey(image);
+}
+
+cv::Mat loadImage(const std::filesystem::path& path, const DecomposeParams& params) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw DecomposeError(path.string() + ": is a directory, not an image");
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw DecomposeError(path.string() + ": cannot be read");
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(file)),
+                                   std::istreambuf_iterator<char>());
+  try {
+    return decodeImage(bytes, params);
+  } catch (const DecomposeError& e) {
+    throw DecomposeError(path.string() + ": " + e.what());
+  }
+}
+
+cv::Mat toGrey(const cv::Mat& image) {
+  cv::Mat eight_bit;
+  if (image.depth() == CV_8U) {
+    eight_bit = image;
+  } else if (image.depth() == CV_16U) {
+    image.convertTo(eight_bit, CV_8U, 1.0 / 257);
+  } else {
+    cv::Mat normalized;
+    cv::normalize(image, normalized, 0, 255, cv::NORM_MINMAX, CV_8U);
+    eight_bit = normalized;
+  }
+  cv::Mat grey;
+  switch (eight_bit.channels()) {
+    case 1:
+      grey = eight_bit.clone();
+      break;
+    case 3:
+      cv::cvtColor(eight_bit, grey, cv::COLOR_BGR2GRAY);
+      break;
+    case 4: {
+      // Transparent pixels are paper: composite over white.
+      cv::Mat bgr, alpha;
+      cv::cvtColor(eight_bit, bgr, cv::COLOR_BGRA2BGR);
+      cv::extractChannel(eight_bit, alpha, 3);
+      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+      cv::Mat grey_f, alpha_f;
+      grey.convertTo(grey_f, CV_32F);
+      alpha.convertTo(alpha_f, CV_32F, 1.0 / 255);
+      cv::Mat composite = grey_f.mul(alpha_f) + (1.0 - alpha_f) * 255.0;
+      composite.convertTo(grey, CV_8U);
+      break;
+    }
+    default:
+      throw DecomposeError("unsupported image with " + std::to_string(eight_bit.channels()) +
+                           " channels");
+  }
+  return grey;
+}
+
+}  // namespace shufa::decompose

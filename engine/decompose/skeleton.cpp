@@ -1,0 +1,92 @@
+// Stroke filling and skeleton extraction (II-C-4), and the 15-point representation (II-D).
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::decompose {
+
+cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary) {
+  cv::Mat mask = cv::Mat::zeros(binary.size(), CV_8UC1);
+  if (stroke_contour.empty()) return mask;
+  const std::vector<std::vector<cv::Point>> polygons{stroke_contour};
+  cv::fillPoly(mask, polygons, cv::Scalar(255), cv::LINE_8);
+  // The outline itself is ink; fillPoly's edge rule may leave some of it out.
+  cv::polylines(mask, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
+  cv::bitwise_and(mask, binary, mask);
+  return mask;
+}
+
+std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold) {
+  const cv::Rect box = cv::boundingRect(mask);
+  std::vector<cv::Point2d> skeleton;
+  if (box.area() == 0) return skeleton;
+  const double rho = box.height / static_cast<double>(box.width);
+  const bool by_columns = rho <= rho_threshold;
+  const int lines = by_columns ? box.width : box.height;
+  const int length = by_columns ? box.height : box.width;
+  auto ink = [&](int line, int along) {
+    return by_columns ? mask.at<unsigned char>(box.y + along, box.x + line) != 0
+                      : mask.at<unsigned char>(box.y + line, box.x + along) != 0;
+  };
+  double previous_mid = -1;
+  for (int line = 0; line < lines; ++line) {
+    // The midpoint of each ink run on this scan line; keep the one nearest the last point.
+    double best_mid = -1, best_distance = 1e18;
+    for (int along = 0; along < length;) {
+      if (!ink(line, along)) {
+        ++along;
+        continue;
+      }
+      const int run_start = along;
+      while (along < length && ink(line, along)) ++along;
+      const double mid = (run_start + along - 1) / 2.0;
+      const double distance = previous_mid < 0 ? -(along - run_start) : std::abs(mid - previous_mid);
+      if (distance < best_distance) {
+        best_distance = distance;
+        best_mid = mid;
+      }
+    }
+    if (best_mid < 0) continue;
+    previous_mid = best_mid;
+    skeleton.push_back(by_columns ? cv::Point2d(box.x + line, box.y + best_mid)
+                                  : cv::Point2d(box.x + best_mid, box.y + line));
+  }
+  return skeleton;
+}
+
+std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline,
+                                             int count) {
+  std::vector<cv::Point2d> points;
+  if (polyline.empty() || count <= 0) return points;
+  std::vector<double> arc(polyline.size(), 0);
+  for (size_t i = 1; i < polyline.size(); ++i) {
+    const cv::Point2d d = polyline[i] - polyline[i - 1];
+    arc[i] = arc[i - 1] + std::hypot(d.x, d.y);
+  }
+  const double total = arc.back();
+  size_t segment = 1;
+  for (int k = 0; k < count; ++k) {
+    const double target = count == 1 ? 0 : total * k / (count - 1);
+    while (segment + 1 < polyline.size() && arc[segment] < target) ++segment;
+    if (polyline.size() == 1 || total == 0) {
+      points.push_back(polyline.front());
+      continue;
+    }
+    const double span = arc[segment] - arc[segment - 1];
+    const double t = span > 0 ? std::clamp((target - arc[segment - 1]) / span, 0.0, 1.0) : 0;
+    points.push_back(polyline[segment - 1] + t * (polyline[segment] - polyline[segment - 1]));
+  }
+  return points;
+}
+
+std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points) {
+  std::vector<cv::Point2d> representation;
+  for (size_t i = 0; i < points.size(); ++i) {
+    representation.push_back(i == 0 ? points[0] : points[i] - points[i - 1]);
+  }
+  return representation;
+}
+
+}  // namespace shufa::decompose

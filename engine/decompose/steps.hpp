@@ -1,0 +1,86 @@
+// The paper's decomposition, one function per step, over plain data. decompose() in
+// decompose.hpp chains them; they are public so each step can be tested on its own.
+#pragma once
+
+#include <vector>
+
+#include "decompose/decompose.hpp"
+
+namespace shufa::decompose {
+
+/// Any 8/16-bit grey, BGR or BGRA image -> 8-bit grey; transparency counts as paper.
+cv::Mat toGrey(const cv::Mat& image);
+
+/// Ink/paper threshold by Otsu; ink is the darker class. Throws DecomposeError on a blank
+/// (near-uniform) image.
+double inkThreshold(const cv::Mat& grey);
+
+/// Ink = 255 where grey <= threshold; connected specks below min_area_px are dropped.
+cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px);
+
+/// The input cropped to its ink, scaled (aspect kept) into the working frame.
+struct WorkingFrame {
+  cv::Mat grey;
+  cv::Mat binary;  ///< ink = 255
+  FrameTransform transform;
+};
+
+/// II-C-1 normalisation; binary_input locates the ink. Throws DecomposeError if none.
+WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, double threshold,
+                            const DecomposeParams& params);
+
+/// Eight-direction border following of every ink boundary (outer and hole), each ordered
+/// clockwise on screen (ink on the right) and starting at its rightmost point; contours
+/// are sorted by their rightmost point, right to left.
+std::vector<Contour> extractContours(const cv::Mat& binary);
+
+/// Harris response of the (slightly smoothed) binary image, CV_32F.
+cv::Mat harrisResponse(const cv::Mat& binary, const DecomposeParams& params);
+
+/// II-C-2 (I): contour points that are local maxima of the Harris response along the
+/// contour and above harris_quality * the strongest response; clockwise order.
+std::vector<CornerCandidate> findCornerCandidates(const std::vector<Contour>& contours,
+                                                  const cv::Mat& response,
+                                                  const DecomposeParams& params);
+
+/// II-C-2 (II): sets tangent ends and is_cross_corner: both tangents, extended delta px
+/// beyond the corner, end strictly inside the ink.
+void applyTangentTest(std::vector<CornerCandidate>& candidates,
+                      const std::vector<Contour>& contours, const cv::Mat& binary,
+                      const DecomposeParams& params);
+
+/// Step 2: the real cross-corners numbered clockwise from each contour's rightmost point.
+std::vector<ContourIndex> numberCrossCorners(const std::vector<CornerCandidate>& candidates);
+
+/// Steps 3-9: which cross-corner each cross-corner links to when the traversal arrives
+/// at it. arrival_link[i] is an index into cross_corners or -1.
+struct LinkTable {
+  std::vector<int> arrival_link;
+  std::vector<CornerLink> links;  ///< The same, as a list for display.
+};
+LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
+                           const std::vector<Contour>& contours, const DecomposeParams& params);
+
+/// Steps 10-13: walks the contours clockwise from the rightmost unused point, jumping
+/// across each link it arrives at, until every contour point belongs to a stroke contour.
+/// Loops that enclose no area clockwise (holes) are dropped.
+std::vector<std::vector<cv::Point>> traceStrokeContours(
+    const std::vector<Contour>& contours, const std::vector<ContourIndex>& cross_corners,
+    const LinkTable& table);
+
+/// II-C-4 fill: the closed stroke contour filled, clipped to the ink. CV_8U 0/255.
+cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary);
+
+/// II-C-4 skeleton by scan lines (Hou et al.): rho = height / width of the stroke's box;
+/// rho <= threshold scans columns left to right, else rows top to bottom; each scan line
+/// contributes the midpoint of the ink run nearest the previous point.
+std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold);
+
+/// count points equally spaced by arc length along the polyline (ends included).
+std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline,
+                                             int count);
+
+/// Eq. 2/5: the first point, then the difference of each point to the one before.
+std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points);
+
+}  // namespace shufa::decompose

@@ -1,0 +1,11 @@
+# Tests mirror engine/ folders; tests/cli runs the real shufa binary.
+file(GLOB_RECURSE SHUFA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+add_executable(shufa_tests ${SHUFA_TEST_SOURCES})
+target_include_directories(shufa_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(shufa_tests PRIVATE shufa_engine GTest::gtest GTest::gtest_main)
+target_compile_definitions(shufa_tests PRIVATE
+  SHUFA_BINARY="$<TARGET_FILE:shufa>"
+  SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(shufa_tests shufa)
+include(GoogleTest)
+gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs everything shufa needs on Debian 12 (run as root): the C++ toolchain
+# and libraries from Debian, the Kai fonts, and the npm ground-truth packages
+# pinned by package-lock.json.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  build-essential cmake pkg-config git clang-format
+  libopencv-dev libeigen3-dev libsvm-dev libcpp-httplib-dev nlohmann-json3-dev
+  libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
+  libsqlite3-dev libgtest-dev libgmock-dev libfreetype-dev
+  fonts-arphic-gkai00mp fonts-arphic-ukai
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  missing+=(nodejs npm)
+fi
+if ((${#missing[@]})); then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -q
+  apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi
+
+if [[ ! -d node_modules/hanzi-writer-data ]] || [[ package-lock.json -nt node_modules/.package-lock.json ]]; then
+  npm ci --no-audit --no-fund --loglevel=error
+fi

@@ -1,0 +1,164 @@
+// shufa decompose IMAGE --out DIR: writes result.json, stroke masks, stage images and
+// overlay.png (the contract other tools depend on; see docs/cli.md).
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+
+#include "commands.hpp"
+#include "decompose/decompose.hpp"
+
+namespace shufa::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace shufa::decompose;
+
+constexpr const char* kUsage =
+    "usage: shufa decompose IMAGE --out DIR [--method paper]\n"
+    "  Splits the character in IMAGE (PNG, JPEG, BMP, TIFF, WebP) into strokes and writes\n"
+    "  DIR/result.json, DIR/stroke_NNN.png (masks in the input's size), DIR/binary.png and\n"
+    "  DIR/overlay.png. Coordinates are input pixels.\n";
+
+double rounded(double value) { return std::round(value * 100) / 100; }
+
+json pointsJson(const std::vector<cv::Point2d>& points) {
+  json list = json::array();
+  for (const auto& p : points) list.push_back({rounded(p.x), rounded(p.y)});
+  return list;
+}
+
+json workingPointJson(cv::Point p, const FrameTransform& transform) {
+  const cv::Point2d q = transform.toInput(cv::Point2d(p.x, p.y));
+  return {rounded(q.x), rounded(q.y)};
+}
+
+json stagesJson(const DecompositionResult& result) {
+  const auto& t = result.transform;
+  json contours = json::array();
+  for (const auto& contour : result.contours) {
+    json points = json::array();
+    for (const auto& p : contour.points) points.push_back(workingPointJson(p, t));
+    contours.push_back({{"hole", contour.is_hole}, {"points", points}});
+  }
+  json candidates = json::array();
+  for (const auto& c : result.candidates) {
+    candidates.push_back({{"point", workingPointJson(c.position, t)},
+                          {"cross_corner", c.is_cross_corner},
+                          {"tangent_ends",
+                           {pointsJson({t.toInput(c.tangent_end_previous)}).front(),
+                            pointsJson({t.toInput(c.tangent_end_following)}).front()}}});
+  }
+  json corners = json::array();
+  for (const auto& at : result.cross_corners) {
+    corners.push_back(workingPointJson(result.contours[at.contour].points[at.index], t));
+  }
+  json links = json::array();
+  for (const auto& link : result.links) {
+    links.push_back({{"from", link.from}, {"to", link.to}, {"rule", link.rule}});
+  }
+  return {{"binary", "binary.png"},
+          {"working_frame",
+           {{"size", result.binary_working.cols},
+            {"scale", t.scale},
+            {"offset", {t.offset.x, t.offset.y}}}},
+          {"contours", contours},
+          {"holes", result.hole_count},
+          {"candidates", candidates},
+          {"cross_corners", corners},
+          {"links", links}};
+}
+
+void writePng(const fs::path& path, const cv::Mat& image) {
+  if (!cv::imwrite(path.string(), image)) {
+    throw std::runtime_error(path.string() + ": cannot be written");
+  }
+}
+
+void writeJsonAtomically(const fs::path& path, const json& value) {
+  const fs::path temporary = path.string() + ".tmp";
+  {
+    std::ofstream out(temporary);
+    out << value.dump(1) << "\n";
+    if (!out) throw std::runtime_error(temporary.string() + ": cannot be written");
+  }
+  fs::rename(temporary, path);
+}
+
+}  // namespace
+
+int runDecompose(int argc, char** argv) {
+  std::string image_path, out_dir, method = "paper";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if ((arg == "--out" || arg == "--method") && i + 1 < argc) {
+      (arg == "--out" ? out_dir : method) = argv[++i];
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << "shufa decompose: unknown or incomplete option '" << arg << "'\n";
+      return 2;
+    } else if (image_path.empty()) {
+      image_path = arg;
+    } else {
+      std::cerr << "shufa decompose: more than one IMAGE given ('" << arg << "')\n";
+      return 2;
+    }
+  }
+  if (image_path.empty() || out_dir.empty()) {
+    std::cerr << "shufa decompose: IMAGE and --out DIR are required (see --help)\n";
+    return 2;
+  }
+  if (method != "paper") {
+    std::cerr << "shufa decompose: unknown --method '" << method << "' (available: paper)\n";
+    return 2;
+  }
+  try {
+    const DecomposeParams params;
+    const cv::Mat image = loadImage(image_path, params);
+    const DecompositionResult result = shufa::decompose::decompose(image, params);
+
+    fs::create_directories(out_dir);
+    json strokes = json::array();
+    for (size_t s = 0; s < result.strokes.size(); ++s) {
+      const auto& stroke = result.strokes[s];
+      char name[32];
+      std::snprintf(name, sizeof name, "stroke_%03zu.png", s);
+      writePng(fs::path(out_dir) / name, stroke.mask_input);
+      strokes.push_back({{"index", s},
+                         {"mask", name},
+                         {"skeleton", pointsJson(stroke.skeleton_input)},
+                         {"points", pointsJson(stroke.points_input)},
+                         {"representation", pointsJson(stroke.representation)},
+                         {"label", nullptr},
+                         {"type", nullptr},
+                         {"confidence", nullptr}});
+    }
+    writePng(fs::path(out_dir) / "binary.png", result.binary_input);
+    writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, result));
+    const json document = {
+        {"input", {{"width", result.input_size.width}, {"height", result.input_size.height}}},
+        {"method", method},
+        {"overlay", "overlay.png"},
+        {"strokes", strokes},
+        {"stages", stagesJson(result)}};
+    writeJsonAtomically(fs::path(out_dir) / "result.json", document);
+    std::cout << "shufa decompose: " << result.strokes.size() << " strokes; wrote "
+              << (fs::path(out_dir) / "result.json").string() << " and "
+              << (fs::path(out_dir) / "overlay.png").string() << "\n";
+    return 0;
+  } catch (const DecomposeError& error) {
+    std::cerr << "shufa decompose: " << error.what() << "\n";
+  } catch (const std::exception& error) {
+    std::cerr << "shufa decompose: " << error.what() << "\n";
+  }
+  return 1;
+}
+
+}  // namespace shufa::cli

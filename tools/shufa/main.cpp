@@ -1,0 +1,38 @@
+// shufa: calligraphy robot studio, command line.
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "commands.hpp"
+
+namespace {
+
+void printUsage(std::ostream& out) {
+  out << "usage: shufa <command> [options]\n"
+         "commands:\n"
+         "  decompose IMAGE --out DIR   split a character image into strokes (result.json, masks,\n"
+         "                              overlay.png)\n"
+         "  corpus --out DIR [--top N]  write the ground-truth corpus (images, masks, medians)\n"
+         "  bench decompose [options]   measure decomposition against the corpus\n"
+         "run 'shufa <command> --help' for a command's options\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+    printUsage(argc < 2 ? std::cerr : std::cout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  try {
+    if (command == "decompose") return shufa::cli::runDecompose(argc - 1, argv + 1);
+    if (command == "corpus") return shufa::cli::runCorpus(argc - 1, argv + 1);
+    if (command == "bench") return shufa::cli::runBench(argc - 1, argv + 1);
+  } catch (const std::exception& error) {
+    std::cerr << "shufa " << command << ": " << error.what() << "\n";
+    return 1;
+  }
+  std::cerr << "shufa: unknown command '" << command << "' (try 'shufa --help')\n";
+  return 2;
+}
