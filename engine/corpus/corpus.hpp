@@ -42,8 +42,9 @@ struct CharacterRecord {
   int rank = 0;           ///< Jun Da rank, 1 = most frequent; 0 when unranked.
   std::vector<std::string> stroke_paths;
   std::vector<std::vector<cv::Point2d>> medians;
-  std::vector<std::string>
-      type_names;  ///< cnchar names, one per stroke ("横", "横撇|横钩"); may be empty.
+  /// cnchar names, one per stroke ("横", "横撇|横钩"); empty when unknown or when cnchar
+  /// counts a different number of strokes.
+  std::vector<std::string> type_names;
 };
 
 /// A character's ground truth rendered at size x size pixels (image y down).

@@ -37,9 +37,9 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
   // of ink lies beyond them.
   const int grow_px = std::max(1, static_cast<int>(std::lround(result.transform.scale / 2)));
   if (grow_px > 0) {
-    cv::dilate(mask, mask,
-               cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                         cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
+    cv::dilate(
+        mask, mask,
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
   }
   cv::bitwise_and(mask, result.binary_input, mask);
   return mask;
@@ -50,8 +50,7 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
 DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
   if (image.empty()) throw DecomposeError("empty image");
   if (image.total() / 1e6 > params.max_input_megapixels) {
-    throw DecomposeError("image has " + std::to_string(image.total()) +
-                         " pixels, above the limit");
+    throw DecomposeError("image has " + std::to_string(image.total()) + " pixels, above the limit");
   }
   const cv::Mat grey = toGrey(image);
   DecompositionResult result;
@@ -64,10 +63,10 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
   if (cv::countNonZero(frame.binary) == 0) throw DecomposeError("blank image: no ink found");
 
   result.contours = extractContours(frame.binary);
-  result.hole_count = static_cast<int>(std::count_if(
-      result.contours.begin(), result.contours.end(), [](const Contour& c) { return c.is_hole; }));
-  result.candidates = findCornerCandidates(result.contours, harrisResponse(frame.binary, params),
-                                           params);
+  result.hole_count = static_cast<int>(std::count_if(result.contours.begin(), result.contours.end(),
+                                                     [](const Contour& c) { return c.is_hole; }));
+  result.candidates =
+      findCornerCandidates(result.contours, harrisResponse(frame.binary, params), params);
   applyTangentTest(result.candidates, result.contours, frame.binary, params);
   result.cross_corners = numberCrossCorners(result.candidates);
   const LinkTable table = linkCrossCorners(result.cross_corners, result.contours, params);
@@ -91,8 +90,8 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
 
 cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result) {
   static const cv::Scalar kPalette[] = {
-      {230, 159, 0},  {0, 114, 178}, {0, 158, 115}, {204, 121, 167}, {86, 180, 233},
-      {213, 94, 0},   {240, 228, 66}, {120, 60, 160}, {0, 90, 50},   {150, 150, 30}};
+      {230, 159, 0}, {0, 114, 178},  {0, 158, 115},  {204, 121, 167}, {86, 180, 233},
+      {213, 94, 0},  {240, 228, 66}, {120, 60, 160}, {0, 90, 50},     {150, 150, 30}};
   const int longest = std::max(result.input_size.width, result.input_size.height);
   const double zoom = longest < 480 ? std::ceil(480.0 / longest) : 1.0;
 

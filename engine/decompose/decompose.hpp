@@ -22,7 +22,7 @@ struct DecomposeParams {
   int harris_aperture = 3;            ///< Sobel aperture for Harris.
   double harris_k = 0.04;             ///< Harris free parameter.
   double harris_quality = 0.01;       ///< Response threshold relative to the strongest corner.
-  int harris_min_separation = 3;      ///< Contour points between two candidates, at least.
+  int harris_min_separation = 5;      ///< Contour points between two candidates, at least.
   int tangent_iota_px = 5;            ///< II-C-2 a): neighbour distance along the contour.
   double tangent_delta_px = 5;        ///< II-C-2 b): tangent segment length.
   double adjacent_radius_px = 25;     ///< II-C-3 step 3: adjacent cross-corner threshold.
@@ -79,13 +79,13 @@ struct CornerLink {
 
 /// One decomposed stroke; working-frame data plus input-pixel data for the contract.
 struct Stroke {
-  std::vector<cv::Point> contour_working;    ///< Closed stroke contour, working frame.
-  cv::Mat mask_working;                      ///< CV_8U 0/255, working frame.
-  cv::Mat mask_input;                        ///< CV_8U 0/255, input frame (W x H).
-  std::vector<cv::Point2d> skeleton_working; ///< Ordered start to end.
+  std::vector<cv::Point> contour_working;     ///< Closed stroke contour, working frame.
+  cv::Mat mask_working;                       ///< CV_8U 0/255, working frame.
+  cv::Mat mask_input;                         ///< CV_8U 0/255, input frame (W x H).
+  std::vector<cv::Point2d> skeleton_working;  ///< Ordered start to end.
   std::vector<cv::Point2d> skeleton_input;
-  std::vector<cv::Point2d> points_input;     ///< points_per_stroke equidistant points.
-  std::vector<cv::Point2d> representation;   ///< Eq. 5: start, then deltas (input px).
+  std::vector<cv::Point2d> points_input;    ///< points_per_stroke equidistant points.
+  std::vector<cv::Point2d> representation;  ///< Eq. 5: start, then deltas (input px).
 };
 
 /// Everything the decomposition computed, stage by stage.

@@ -71,8 +71,8 @@ WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, do
     cv::GaussianBlur(source, source, cv::Size(), sigma, sigma, cv::BORDER_REPLICATE);
   }
   const cv::Point2d crop_centre = ink_centre - cv::Point2d(crop.x, crop.y);
-  cv::Mat to_working = (cv::Mat_<double>(2, 3) << scale, 0, frame_centre - crop_centre.x * scale,
-                        0, scale, frame_centre - crop_centre.y * scale);
+  cv::Mat to_working = (cv::Mat_<double>(2, 3) << scale, 0, frame_centre - crop_centre.x * scale, 0,
+                        scale, frame_centre - crop_centre.y * scale);
 
   WorkingFrame frame;
   cv::warpAffine(source, frame.grey, to_working,

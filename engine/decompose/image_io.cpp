@@ -42,8 +42,8 @@ std::optional<cv::Size2d> jpegSize(const std::vector<unsigned char>& b) {
       ++i;
       continue;
     }
-    const bool is_frame = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 &&
-                          marker != 0xC8 && marker != 0xCC;
+    const bool is_frame =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (is_frame) return cv::Size2d(bigEndian(&b[i + 7], 2), bigEndian(&b[i + 5], 2));
     i += 2 + bigEndian(&b[i + 2], 2);
   }
@@ -55,6 +55,29 @@ std::optional<cv::Size2d> bmpSize(const std::vector<unsigned char>& b) {
   const auto width = static_cast<int32_t>(littleEndian(&b[18], 4));
   const auto height = static_cast<int32_t>(littleEndian(&b[22], 4));
   return cv::Size2d(std::abs(static_cast<double>(width)), std::abs(static_cast<double>(height)));
+}
+
+// libpng and libjpeg print to stderr on truncated files; catching truncation first keeps
+// the process's output to our own one-line error.
+void checkComplete(const std::vector<unsigned char>& b) {
+  if (pngSize(b)) {
+    size_t at = 8;
+    while (true) {
+      if (at + 12 > b.size()) throw DecomposeError("truncated PNG (no IEND chunk)");
+      const size_t length = bigEndian(&b[at], 4);
+      const bool is_end = std::equal(&b[at + 4], &b[at + 8], "IEND");
+      if (length > b.size() - at - 12)
+        throw DecomposeError("truncated PNG (chunk runs past the end)");
+      if (is_end) return;
+      at += 12 + length;
+    }
+  }
+  if (b.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8) {
+    for (size_t i = b.size() - 1; i >= 3; --i) {
+      if (b[i - 1] == 0xFF && b[i] == 0xD9) return;
+    }
+    throw DecomposeError("truncated JPEG (no end-of-image marker)");
+  }
 }
 
 void checkPixelCount(cv::Size2d size, const DecomposeParams& params) {
@@ -75,6 +98,7 @@ cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposePara
   for (const auto& header : {pngSize(bytes), jpegSize(bytes), bmpSize(bytes)}) {
     if (header) checkPixelCount(*header, params);
   }
+  checkComplete(bytes);
   cv::Mat image;
   try {
     image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);

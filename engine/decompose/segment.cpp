@@ -3,8 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <utility>
 
@@ -19,8 +19,7 @@ cv::Point pointOf(const std::vector<Contour>& contours, const ContourIndex& at) 
   return contours[at.contour].points[at.index];
 }
 
-cv::Point contourPointAt(const std::vector<Contour>& contours, const ContourIndex& at,
-                         int offset) {
+cv::Point contourPointAt(const std::vector<Contour>& contours, const ContourIndex& at, int offset) {
   const auto& points = contours[at.contour].points;
   const int n = static_cast<int>(points.size());
   return points[((at.index + offset) % n + n) % n];
@@ -33,31 +32,45 @@ double angleBetween(cv::Point2d a, cv::Point2d b) {
   return std::abs(std::atan2(cross, dot));
 }
 
-// Steps 5-8: the corner of the group that lies most nearly straight ahead of the contour's
-// direction into cp_j (L_j^previous continued), i.e. the slope comparison of Eq. 1 made
-// directional so that a line and its reverse are told apart.
-int straightAheadPartner(int j, const std::vector<int>& group,
-                         const std::vector<ContourIndex>& corners,
-                         const std::vector<Contour>& contours, int neighbour_px) {
+// Steps 5-8: the slope comparison of Eq. 1, made directional so that a line and its
+// reverse are told apart: how far the cut cp_j -> target turns from the contour's
+// direction into cp_j (L_j^previous continued), in radians.
+double turnAngle(int j, int target, const std::vector<ContourIndex>& corners,
+                 const std::vector<Contour>& contours, int neighbour_px) {
   const cv::Point2d here = toDouble(pointOf(contours, corners[j]));
   const cv::Point2d before = toDouble(contourPointAt(contours, corners[j], -neighbour_px));
-  const cv::Point2d incoming = here - before;
-  int best = -1;
-  double best_angle = std::numbers::pi;
-  for (int k : group) {
-    if (k == j) continue;
-    const double angle = angleBetween(incoming, toDouble(pointOf(contours, corners[k])) - here);
-    if (angle < best_angle) {
-      best_angle = angle;
-      best = k;
+  return angleBetween(here - before, toDouble(pointOf(contours, corners[target])) - here);
+}
+
+// The assignment of a partner to every corner of the group, no corner its own partner and
+// none chosen twice, that turns least in total. result[i] partners group[i].
+std::vector<int> straightAheadDerangement(const std::vector<int>& group,
+                                          const std::vector<ContourIndex>& corners,
+                                          const std::vector<Contour>& contours, int neighbour_px) {
+  std::vector<int> order(group.size()), best;
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  double best_cost = std::numeric_limits<double>::infinity();
+  do {
+    double cost = 0;
+    bool fixed_point = false;
+    for (size_t i = 0; i < order.size() && !fixed_point; ++i) {
+      fixed_point = order[i] == static_cast<int>(i);
+      if (!fixed_point)
+        cost += turnAngle(group[i], group[order[i]], corners, contours, neighbour_px);
     }
-  }
+    if (!fixed_point && cost < best_cost) {
+      best_cost = cost;
+      best.clear();
+      for (int o : order) best.push_back(group[o]);
+    }
+  } while (std::next_permutation(order.begin(), order.end()));
   return best;
 }
 
 double distance2(int a, int b, const std::vector<ContourIndex>& corners,
                  const std::vector<Contour>& contours) {
-  const cv::Point2d d = toDouble(pointOf(contours, corners[a])) - toDouble(pointOf(contours, corners[b]));
+  const cv::Point2d d =
+      toDouble(pointOf(contours, corners[a])) - toDouble(pointOf(contours, corners[b]));
   return d.dot(d);
 }
 
@@ -150,12 +163,12 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
         remaining[a] = remaining[b] = false;
         if (j != a && j != b) remaining[j] = false;
       } else {
-        // Size 4 (steps 5-9): each corner is linked to the one straight ahead of it.
-        for (int k : chi) {
-          const int partner =
-              straightAheadPartner(k, chi, cross_corners, contours, params.slope_neighbour_px);
-          if (partner >= 0) addLink(table, k, partner, "slope");
-        }
+        // Size 4 (steps 5-9): each corner is linked to the one most nearly straight ahead
+        // of it, under the constraint that no two corners link to the same one (Table I:
+        // every corner is some corner's connectable point exactly once).
+        const std::vector<int> partner =
+            straightAheadDerangement(chi, cross_corners, contours, params.slope_neighbour_px);
+        for (size_t i = 0; i < chi.size(); ++i) addLink(table, chi[i], partner[i], "slope");
         for (int k : chi) remaining[k] = false;
       }
     }

@@ -42,7 +42,8 @@ std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold)
       const int run_start = along;
       while (along < length && ink(line, along)) ++along;
       const double mid = (run_start + along - 1) / 2.0;
-      const double distance = previous_mid < 0 ? -(along - run_start) : std::abs(mid - previous_mid);
+      const double distance =
+          previous_mid < 0 ? -(along - run_start) : std::abs(mid - previous_mid);
       if (distance < best_distance) {
         best_distance = distance;
         best_mid = mid;
@@ -56,8 +57,7 @@ std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold)
   return skeleton;
 }
 
-std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline,
-                                             int count) {
+std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count) {
   std::vector<cv::Point2d> points;
   if (polyline.empty() || count <= 0) return points;
   std::vector<double> arc(polyline.size(), 0);

@@ -77,8 +77,7 @@ cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& 
 std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold);
 
 /// count points equally spaced by arc length along the polyline (ends included).
-std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline,
-                                             int count);
+std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count);
 
 /// Eq. 2/5: the first point, then the difference of each point to the one before.
 std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points);

@@ -87,8 +87,9 @@ TEST(DecomposeCorners, SquareHasFourConvexCandidatesAndNoCrossCorner) {
   auto candidates = findCornerCandidates(contours, harrisResponse(binary, params), params);
   ASSERT_EQ(candidates.size(), 4u);
   for (const auto& c : candidates) {
-    const bool near_corner = (std::abs(c.position.x - 40) <= 3 || std::abs(c.position.x - 119) <= 3) &&
-                             (std::abs(c.position.y - 40) <= 3 || std::abs(c.position.y - 119) <= 3);
+    const bool near_corner =
+        (std::abs(c.position.x - 40) <= 3 || std::abs(c.position.x - 119) <= 3) &&
+        (std::abs(c.position.y - 40) <= 3 || std::abs(c.position.y - 119) <= 3);
     EXPECT_TRUE(near_corner) << c.position;
   }
   applyTangentTest(candidates, contours, binary, params);
@@ -161,19 +162,20 @@ TEST(DecomposeFrame, WorkingFrameKeepsAspectAndMapsBack) {
   const DecompositionResult result = decompose(image);
   EXPECT_EQ(result.binary_working.size(), cv::Size(160, 160));
   const cv::Rect ink = cv::boundingRect(result.binary_working);
-  EXPECT_NEAR(ink.width, 144, 2);                    // 160 minus two 8 px margins
-  EXPECT_NEAR(ink.height, 144.0 * 50 / 400, 2);      // aspect kept
+  EXPECT_NEAR(ink.width, 144, 2);                // 160 minus two 8 px margins
+  EXPECT_NEAR(ink.height, 144.0 * 50 / 400, 2);  // aspect kept
   // A working pixel maps onto the same ink in the input.
   const cv::Point2d left = result.transform.toInput(cv::Point2d(ink.x, ink.y + ink.height / 2));
   EXPECT_NEAR(left.x, 300, 3);
   EXPECT_NEAR(left.y, 225, 3);
   ASSERT_EQ(result.strokes.size(), 1u);
   EXPECT_EQ(result.strokes[0].mask_input.size(), image.size());
-  EXPECT_GT(iou(result.strokes[0].mask_input, [&] {
-              cv::Mat m = cv::Mat::zeros(image.size(), CV_8UC1);
-              cv::rectangle(m, cv::Rect(300, 200, 400, 50), cv::Scalar(255), cv::FILLED);
-              return m;
-            }()),
+  EXPECT_GT(iou(result.strokes[0].mask_input,
+                [&] {
+                  cv::Mat m = cv::Mat::zeros(image.size(), CV_8UC1);
+                  cv::rectangle(m, cv::Rect(300, 200, 400, 50), cv::Scalar(255), cv::FILLED);
+                  return m;
+                }()),
             0.97);
 }
 

@@ -1,6 +1,190 @@
-// TEMPORARY placeholder while the command is being written; replaced before commit.
+// shufa bench decompose: decompose the corpus' characters and score them against the
+// ground-truth strokes; a table on stdout, the full report as JSON on request.
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "commands.hpp"
+#include "corpus/corpus.hpp"
+#include "eval/decompose_bench.hpp"
+
 namespace shufa::cli {
-int runBench(int, char**) { std::cerr << "shufa bench: not built yet\n"; return 1; }
+namespace {
+
+constexpr const char* kUsage =
+    "usage: shufa bench decompose [--top N] [--input outline|font|both] [--threads N]\n"
+    "                             [--json FILE|-] [--method paper]\n"
+    "  --top N        the N most frequent characters (default 3500)\n"
+    "  --input SET    outline (rendered stroke outlines), font (Kai glyph) or both (default)\n"
+    "  --threads N    worker threads (default 1); timings are per decompose call\n"
+    "  --json FILE    write the full report as JSON; '-' prints it after the table\n"
+    "  --method NAME  decomposition method (default and only: paper)\n";
+
+struct BenchArgs {
+  eval::DecomposeBenchOptions options;
+  std::optional<std::string> json_path;
+  bool help = false;
+};
+
+/// Usage mistakes: reported as one line, exit 2.
+struct UsageError {
+  std::string message;
+};
+
+int parsePositive(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  long value = 0;
+  try {
+    value = std::stol(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || text.empty() || value < 1 || value > 1'000'000) {
+    throw UsageError{option + " needs a positive whole number, got '" + text + "'"};
+  }
+  return static_cast<int>(value);
+}
+
+BenchArgs parseArgs(int argc, char** argv) {
+  BenchArgs args;
+  std::vector<std::string> words(argv + 1, argv + argc);
+  if (!words.empty() && (words[0] == "--help" || words[0] == "-h")) {
+    args.help = true;
+    return args;
+  }
+  if (words.empty()) throw UsageError{"missing benchmark name (try 'shufa bench --help')"};
+  if (words[0] != "decompose") {
+    throw UsageError{"unknown benchmark '" + words[0] + "' (only 'decompose')"};
+  }
+  for (size_t i = 1; i < words.size(); ++i) {
+    const std::string& option = words[i];
+    if (option == "--help" || option == "-h") {
+      args.help = true;
+      return args;
+    }
+    if (option != "--top" && option != "--input" && option != "--threads" && option != "--json" &&
+        option != "--method") {
+      throw UsageError{"unknown option '" + option + "' (try 'shufa bench --help')"};
+    }
+    if (i + 1 >= words.size()) throw UsageError{option + " needs a value"};
+    const std::string& value = words[++i];
+    if (option == "--top") {
+      args.options.top_n = parsePositive(option, value);
+    } else if (option == "--threads") {
+      args.options.threads = parsePositive(option, value);
+    } else if (option == "--input") {
+      if (value == "outline" || value == "font") {
+        args.options.inputs = {value};
+      } else if (value == "both") {
+        args.options.inputs = {"outline", "font"};
+      } else {
+        throw UsageError{"--input must be outline, font or both, got '" + value + "'"};
+      }
+    } else if (option == "--json") {
+      if (value.empty()) throw UsageError{"--json needs a file name or '-'"};
+      args.json_path = value;
+    } else {  // --method
+      if (value != "paper") throw UsageError{"unknown method '" + value + "' (only 'paper')"};
+      args.options.method = value;
+    }
+  }
+  return args;
+}
+
+void printRow(const std::string& group, const nlohmann::json& a) {
+  std::printf("  %-10s %6ld  %6.3f %6.3f %6.3f  %7.3f  %6.3f %9.3f  %7.2f %7.2f  %8.1f\n",
+              group.c_str(), a.at("characters").get<long>(), a.at("precision").get<double>(),
+              a.at("recall").get<double>(), a.at("f1").get<double>(),
+              a.at("mean_iou").get<double>(), a.at("exact_rate").get<double>(),
+              a.at("count_exact_rate").get<double>(), a.at("median_ms").get<double>(),
+              a.at("p99_ms").get<double>(), a.at("characters_per_second").get<double>());
+}
+
+void printTable(const nlohmann::json& report) {
+  std::printf(
+      "decompose benchmark: method %s, %ld characters (%ld scored), %d thread(s), "
+      "match at IoU >= %.2f, %.1f s wall\n",
+      report.at("method").get<std::string>().c_str(), report.at("characters").get<long>(),
+      report.at("characters_scored").get<long>(), report.at("threads").get<int>(),
+      report.at("min_iou").get<double>(), report.at("wall_seconds").get<double>());
+  const nlohmann::json& domain = report.at("domain");
+  std::printf("paper domain (%s): %ld in, %ld outside\n",
+              domain.at("rule").get<std::string>().c_str(), domain.at("in_domain").get<long>(),
+              domain.at("outside").get<long>());
+  if (!report.at("skipped").empty()) {
+    std::printf("skipped (no ground truth): %zu\n", report.at("skipped").size());
+  }
+  for (const auto& name : report.at("input_sets")) {
+    const nlohmann::json& input = report.at("inputs").at(name.get<std::string>());
+    std::printf("\ninput %s: %ld decompose failures, %ld errors", name.get<std::string>().c_str(),
+                input.at("failures").get<long>(), input.at("errors").get<long>());
+    if (input.at("no_input").get<long>() > 0) {
+      std::printf(", %ld without this input", input.at("no_input").get<long>());
+    }
+    std::printf("\n  %-10s %6s  %6s %6s %6s  %7s  %6s %9s  %7s %7s  %8s\n", "group", "chars", "P",
+                "R", "F1", "meanIoU", "exact", "cnt-exact", "med-ms", "p99-ms", "chars/s");
+    printRow("overall", input.at("overall"));
+    for (const char* bucket : {"1-4", "5-8", "9-12", "13+"}) {
+      printRow(std::string(bucket) + " str", input.at("by_stroke_count").at(bucket));
+    }
+    printRow("in_domain", input.at("by_domain").at("in_domain"));
+    printRow("outside", input.at("by_domain").at("outside"));
+    if (!input.at("worst").empty()) {
+      std::string worst;
+      for (const auto& entry : input.at("worst")) {
+        worst += " " + entry.at("character").get<std::string>();
+      }
+      std::printf("  worst:%s\n", worst.c_str());
+    }
+  }
+}
+
+}  // namespace
+
+int runBench(int argc, char** argv) {
+  BenchArgs args;
+  try {
+    args = parseArgs(argc, argv);
+  } catch (const UsageError& error) {
+    std::cerr << "shufa bench: " << error.message << "\n";
+    return 2;
+  }
+  if (args.help) {
+    std::cout << kUsage;
+    return 0;
+  }
+
+  // Progress only on a terminal, so redirected stderr stays a clean error channel.
+  if (isatty(STDERR_FILENO)) {
+    args.options.progress = [](int done, int total) {
+      if (done % 50 == 0 || done == total) {
+        std::fprintf(stderr, "\r%d/%d characters%s", done, total, done == total ? "\n" : "");
+      }
+    };
+  }
+  const corpus::Corpus corpus(corpus::defaultSources());
+  const nlohmann::json report = eval::runDecomposeBench(corpus, args.options);
+
+  printTable(report);
+  // Replace rather than throw on invalid UTF-8 in error messages from third-party code.
+  const std::string json = report.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (args.json_path == "-") {
+    std::printf("%s\n", json.c_str());
+  } else if (args.json_path) {
+    std::ofstream out(*args.json_path, std::ios::binary);
+    out << json << "\n";
+    out.close();
+    if (!out) {
+      std::cerr << "shufa bench: cannot write '" << *args.json_path << "'\n";
+      return 1;
+    }
+  }
+  return 0;
+}
+
 }  // namespace shufa::cli

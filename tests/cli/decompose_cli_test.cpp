@@ -1,0 +1,157 @@
+// The `shufa decompose` contract, run on the real binary.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+  std::string error;   // stderr alone
+};
+
+CliRun shufa(const std::string& arguments) {
+  const fs::path err = fs::temp_directory_path() / ("shufa_cli_err_" + std::to_string(::getpid()));
+  const std::string command = std::string(SHUFA_BINARY) + " " + arguments + " 2>" + err.string();
+  CliRun run;
+  if (FILE* pipe = ::popen(command.c_str(), "r")) {
+    char buffer[4096];
+    while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) run.output.append(buffer, n);
+    const int status = ::pclose(pipe);
+    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  std::ifstream in(err);
+  run.error.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  fs::remove(err);
+  return run;
+}
+
+class DecomposeCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("shufa_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A plus sign, 300 x 200, off-centre: input pixels differ from the working frame.
+  fs::path writePlus(const std::string& name) {
+    cv::Mat image(200, 300, CV_8UC3, cv::Scalar(250, 250, 250));
+    cv::rectangle(image, cv::Rect(120, 90, 140, 14), cv::Scalar(10, 10, 10), cv::FILLED);
+    cv::rectangle(image, cv::Rect(183, 30, 14, 140), cv::Scalar(10, 10, 10), cv::FILLED);
+    const fs::path path = dir_ / name;
+    cv::imwrite(path.string(), image);
+    return path;
+  }
+
+  fs::path writeBytes(const std::string& name, const std::string& bytes) {
+    const fs::path path = dir_ / name;
+    std::ofstream(path, std::ios::binary) << bytes;
+    return path;
+  }
+
+  void expectCleanFailure(const CliRun& run) {
+    EXPECT_NE(run.exit_code, 0);
+    EXPECT_NE(run.exit_code, -1) << "crashed: " << run.error;
+    ASSERT_FALSE(run.error.empty());
+    // One line on stderr.
+    EXPECT_EQ(run.error.find('\n'), run.error.size() - 1) << run.error;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(DecomposeCli, WritesTheResultContract) {
+  const fs::path out = dir_ / "out";
+  for (const char* format : {"plus.png", "plus.jpg", "plus.bmp", "plus.tiff"}) {
+    SCOPED_TRACE(format);
+    const CliRun run = shufa("decompose " + writePlus(format).string() + " --out " + out.string());
+    ASSERT_EQ(run.exit_code, 0) << run.error;
+    std::ifstream in(out / "result.json");
+    const json result = json::parse(in);
+    EXPECT_EQ(result["input"]["width"], 300);
+    EXPECT_EQ(result["input"]["height"], 200);
+    ASSERT_EQ(result["strokes"].size(), 2u);
+    for (size_t i = 0; i < result["strokes"].size(); ++i) {
+      const json& stroke = result["strokes"][i];
+      EXPECT_EQ(stroke["index"], i);
+      EXPECT_EQ(stroke["points"].size(), 15u);
+      EXPECT_GE(stroke["skeleton"].size(), 2u);
+      EXPECT_TRUE(stroke["label"].is_null());
+      EXPECT_TRUE(stroke["type"].is_null());
+      EXPECT_TRUE(stroke["confidence"].is_null());
+      const cv::Mat mask =
+          cv::imread((out / stroke["mask"].get<std::string>()).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_FALSE(mask.empty());
+      EXPECT_EQ(mask.size(), cv::Size(300, 200));
+      // All coordinates are input pixels and lie on the stroke's own mask (or next to it).
+      for (const json& p : stroke["points"]) {
+        const cv::Point q(static_cast<int>(p[0].get<double>() + 0.5),
+                          static_cast<int>(p[1].get<double>() + 0.5));
+        ASSERT_TRUE(cv::Rect(0, 0, 300, 200).contains(q));
+        cv::Mat near = mask(cv::Rect(q.x - 2, q.y - 2, 5, 5) & cv::Rect(0, 0, 300, 200));
+        EXPECT_GT(cv::countNonZero(near), 0) << q;
+      }
+    }
+    // The two masks overlap at the crossing, and together cover the ink.
+    const cv::Mat a = cv::imread((out / "stroke_000.png").string(), cv::IMREAD_GRAYSCALE);
+    const cv::Mat b = cv::imread((out / "stroke_001.png").string(), cv::IMREAD_GRAYSCALE);
+    cv::Mat both;
+    cv::bitwise_and(a, b, both);
+    EXPECT_GT(cv::countNonZero(both), 100);
+    EXPECT_FALSE(cv::imread((out / "overlay.png").string()).empty());
+    EXPECT_EQ(result["stages"]["cross_corners"].size(), 4u);
+  }
+}
+
+TEST_F(DecomposeCli, BadInputsFailWithOneLine) {
+  const fs::path out = dir_ / "out";
+  expectCleanFailure(
+      shufa("decompose " + writeBytes("empty.png", "").string() + " --out " + out.string()));
+  expectCleanFailure(shufa("decompose " + writeBytes("text.png", "hello, not an image").string() +
+                           " --out " + out.string()));
+  expectCleanFailure(
+      shufa("decompose " + (dir_ / "missing.png").string() + " --out " + out.string()));
+  expectCleanFailure(shufa("decompose " + dir_.string() + " --out " + out.string()));
+  // Truncated PNG.
+  std::vector<unsigned char> png;
+  cv::imencode(".png", cv::imread(writePlus("full.png").string()), png);
+  expectCleanFailure(
+      shufa("decompose " +
+            writeBytes("cut.png", std::string(png.begin(), png.begin() + png.size() / 3)).string() +
+            " --out " + out.string()));
+  // A blank page.
+  const fs::path blank = dir_ / "blank.png";
+  cv::imwrite(blank.string(), cv::Mat(120, 120, CV_8UC1, cv::Scalar(255)));
+  const CliRun blank_run = shufa("decompose " + blank.string() + " --out " + out.string());
+  expectCleanFailure(blank_run);
+  EXPECT_NE(blank_run.error.find("blank"), std::string::npos) << blank_run.error;
+  // Over 50 megapixels (8000 x 7000 = 56 MP; a black-and-white PNG of that size is small).
+  const fs::path huge = dir_ / "huge.png";
+  cv::imwrite(huge.string(), cv::Mat(7000, 8000, CV_8UC1, cv::Scalar(255)));
+  const CliRun huge_run = shufa("decompose " + huge.string() + " --out " + out.string());
+  expectCleanFailure(huge_run);
+  EXPECT_NE(huge_run.error.find("megapixels"), std::string::npos) << huge_run.error;
+  // Usage errors.
+  expectCleanFailure(shufa("decompose"));
+  expectCleanFailure(shufa("decompose " + writePlus("p.png").string()));
+  expectCleanFailure(shufa("decompose " + writePlus("q.png").string() + " --out " + out.string() +
+                           " --method nonsense"));
+  expectCleanFailure(shufa("frobnicate"));
+  EXPECT_FALSE(fs::exists(out / "result.json"));
+}
+
+}  // namespace
