@@ -22,6 +22,7 @@ set(SHUFA_KAI_FONT "/usr/share/fonts/truetype/arphic-gkai00mp/gkai00mp.ttf" CACH
 
 add_subdirectory(engine)
 add_subdirectory(tools)
+add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)

@@ -22,7 +22,7 @@ struct DecomposeParams {
   int harris_aperture = 3;            ///< Sobel aperture for Harris.
   double harris_k = 0.04;             ///< Harris free parameter.
   double harris_quality = 0.01;       ///< Response threshold relative to the strongest corner.
-  int harris_min_separation = 5;      ///< Contour points between two candidates, at least.
+  int harris_min_separation = 6;      ///< Contour points between two candidates, at least.
   int tangent_iota_px = 5;            ///< II-C-2 a): neighbour distance along the contour.
   double tangent_delta_px = 5;        ///< II-C-2 b): tangent segment length.
   double adjacent_radius_px = 25;     ///< II-C-3 step 3: adjacent cross-corner threshold.
