@@ -131,8 +131,13 @@ int runDecompose(int argc, char** argv) {
       char name[32];
       std::snprintf(name, sizeof name, "stroke_%03zu.png", s);
       writePng(fs::path(out_dir) / name, stroke.mask_input);
+      json contour = json::array();
+      for (const auto& p : stroke.contour_working) {
+        contour.push_back(workingPointJson(p, result.transform));
+      }
       strokes.push_back({{"index", s},
                          {"mask", name},
+                         {"contour", contour},
                          {"skeleton", pointsJson(stroke.skeleton_input)},
                          {"points", pointsJson(stroke.points_input)},
                          {"representation", pointsJson(stroke.representation)},
