@@ -2,7 +2,8 @@
 file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
 add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
 target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
 target_include_directories(shufa_engine SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

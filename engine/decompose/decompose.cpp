@@ -47,6 +47,16 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
 
 }  // namespace
 
+const char* methodName(Method method) {
+  return method == Method::kBridges ? "bridges" : "paper";
+}
+
+Method parseMethod(const std::string& name) {
+  if (name == "paper") return Method::kPaper;
+  if (name == "bridges") return Method::kBridges;
+  throw DecomposeError("unknown method '" + name + "' (available: bridges, paper)");
+}
+
 DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
   if (image.empty()) throw DecomposeError("empty image");
   if (image.total() / 1e6 > params.max_input_megapixels) {
@@ -65,11 +75,18 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
   result.contours = extractContours(frame.binary);
   result.hole_count = static_cast<int>(std::count_if(result.contours.begin(), result.contours.end(),
                                                      [](const Contour& c) { return c.is_hole; }));
-  result.candidates =
-      findCornerCandidates(result.contours, harrisResponse(frame.binary, params), params);
-  applyTangentTest(result.candidates, result.contours, frame.binary, params);
-  result.cross_corners = numberCrossCorners(result.candidates);
-  const LinkTable table = linkCrossCorners(result.cross_corners, result.contours, params);
+  LinkTable table;
+  if (params.method == Method::kBridges) {
+    result.candidates = findConcaveCorners(result.contours, params);
+    result.cross_corners = numberCrossCorners(result.candidates);
+    table = matchBridges(result.cross_corners, result.contours, frame.binary, params);
+  } else {
+    result.candidates = findCornerCandidates(
+        result.contours, harrisResponse(frame.binary, params), params);
+    applyTangentTest(result.candidates, result.contours, frame.binary, params);
+    result.cross_corners = numberCrossCorners(result.candidates);
+    table = linkCrossCorners(result.cross_corners, result.contours, params);
+  }
   result.links = table.links;
 
   for (auto& contour : traceStrokeContours(result.contours, result.cross_corners, table)) {

@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <set>
 #include <utility>
 
 #include "decompose/steps.hpp"
@@ -115,6 +116,7 @@ std::pair<int, int> closestPair(const std::vector<int>& group,
 
 void addLink(LinkTable& table, int from, int to, const char* rule) {
   table.arrival_link[from] = to;
+  table.partners[from] = {to};
   table.links.push_back({from, to, rule});
 }
 
@@ -125,6 +127,7 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
   const int count = static_cast<int>(cross_corners.size());
   LinkTable table;
   table.arrival_link.assign(count, -1);
+  table.partners.assign(count, {});
   std::vector<bool> remaining(count, true);
   const double radius2 = params.adjacent_radius_px * params.adjacent_radius_px;
 
@@ -193,7 +196,7 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
   }
   auto is_linked_corner = [&](const ContourIndex& at) {
     const int k = corner_at[at.contour][at.index];
-    return k >= 0 && table.arrival_link[k] >= 0;
+    return k >= 0 && !table.partners[k].empty();
   };
   auto next = [&](ContourIndex at) {
     at.index = (at.index + 1) % static_cast<int>(contours[at.contour].points.size());
@@ -218,6 +221,26 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
     return best;
   };
 
+  // The first cut from this corner not yet walked whose far side is still free; failing
+  // that the first not yet walked; failing that the first.
+  std::set<std::pair<int, int>> walked_cuts;
+  auto choosePartner = [&](int corner) {
+    const auto& options = table.partners[corner];
+    int chosen = -1;
+    for (int pass = 0; pass < 2 && chosen < 0; ++pass) {
+      for (int t : options) {
+        if (walked_cuts.count({corner, t})) continue;
+        const ContourIndex after = next(cross_corners[t]);
+        if (pass == 0 && used[after.contour][after.index]) continue;
+        chosen = t;
+        break;
+      }
+    }
+    if (chosen < 0) chosen = options.front();
+    walked_cuts.insert({corner, chosen});
+    return chosen;
+  };
+
   std::vector<std::vector<cv::Point>> strokes;
   while (const auto start = rightmost_unused()) {
     std::vector<cv::Point> loop;
@@ -227,10 +250,10 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
     for (size_t steps = 0; steps <= 2 * total_points + cross_corners.size(); ++steps) {
       loop.push_back(pointOf(contours, at));
       const int corner = corner_at[at.contour][at.index];
-      if (corner >= 0 && table.arrival_link[corner] >= 0) {
+      if (corner >= 0 && !table.partners[corner].empty()) {
         // Steps 10/13: arriving at a cross-corner, cut straight across to its partner and
         // carry on along the partner's contour.
-        at = cross_corners[table.arrival_link[corner]];
+        at = cross_corners[choosePartner(corner)];
         loop.push_back(pointOf(contours, at));
       } else {
         used[at.contour][at.index] = true;

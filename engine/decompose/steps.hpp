@@ -56,6 +56,9 @@ std::vector<ContourIndex> numberCrossCorners(const std::vector<CornerCandidate>&
 /// at it. arrival_link[i] is an index into cross_corners or -1.
 struct LinkTable {
   std::vector<int> arrival_link;
+  /// Where the walk may cut across on arriving at each corner, most preferred first; a
+  /// cut already walked is passed over. The paper's method gives at most one.
+  std::vector<std::vector<int>> partners;
   std::vector<CornerLink> links;  ///< The same, as a list for display.
 };
 LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
@@ -67,6 +70,18 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
 std::vector<std::vector<cv::Point>> traceStrokeContours(
     const std::vector<Contour>& contours, const std::vector<ContourIndex>& cross_corners,
     const LinkTable& table);
+
+/// Bridge method, corners: contour points where the boundary turns back against the ink
+/// (a left turn with ink on the right) by more than corner_min_turn_rad, one per turn.
+std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& contours,
+                                                const DecomposeParams& params);
+
+/// Bridge method, pairing: a global assignment of concave corners to partners (or to
+/// none) that continues each corner's incoming edge across the bridge into the partner's
+/// outgoing edge; bridges must run through ink. Partners are ordered straightest first.
+LinkTable matchBridges(const std::vector<ContourIndex>& corners,
+                       const std::vector<Contour>& contours, const cv::Mat& binary,
+                       const DecomposeParams& params);
 
 /// II-C-4 fill: the closed stroke contour filled, clipped to the ink. CV_8U 0/255.
 cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary);

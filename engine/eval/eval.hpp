@@ -7,11 +7,12 @@
 #include <string>
 #include <vector>
 
+#include "math/assignment.hpp"
+
 namespace shufa::eval {
 
-/// Assignment maximizing the total score of a rows x cols matrix (rectangular allowed);
-/// result[r] is the column given to row r, or -1.
-std::vector<int> maximizeAssignment(const std::vector<std::vector<double>>& score);
+/// Hungarian assignment (see math/assignment.hpp); kept here for the scoring API.
+using math::maximizeAssignment;
 
 /// IoU of two CV_8U masks of the same size (nonzero = set); 0 when both are empty.
 double maskIoU(const cv::Mat& a, const cv::Mat& b);

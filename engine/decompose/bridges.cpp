@@ -1,0 +1,157 @@
+// The bridge method: concave corners from the contour's own turning, paired globally by
+// a Hungarian assignment that favours bridges continuing both edges straight (the idea of
+// Make Me a Hanzi's extractor, here on pixel contours), then walked as in the paper.
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "decompose/steps.hpp"
+#include "math/assignment.hpp"
+
+namespace shufa::decompose {
+namespace {
+
+cv::Point2d toDouble(cv::Point p) { return {static_cast<double>(p.x), static_cast<double>(p.y)}; }
+
+cv::Point2d along(const Contour& contour, int index, int offset) {
+  const int n = static_cast<int>(contour.points.size());
+  return toDouble(contour.points[((index + offset) % n + n) % n]);
+}
+
+// Signed turn from direction a to direction b in (-pi, pi]; negative turns left on screen.
+double signedTurn(cv::Point2d a, cv::Point2d b) {
+  return std::atan2(a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
+}
+
+struct CornerGeometry {
+  cv::Point2d point;
+  cv::Point2d incoming;  ///< Direction of the contour arriving at the corner.
+  cv::Point2d outgoing;  ///< Direction of the contour leaving it.
+};
+
+CornerGeometry geometryOf(const ContourIndex& at, const std::vector<Contour>& contours,
+                          int baseline) {
+  const Contour& contour = contours[at.contour];
+  const cv::Point2d p = along(contour, at.index, 0);
+  return {p, p - along(contour, at.index, -baseline), along(contour, at.index, baseline) - p};
+}
+
+double squaredTurn(cv::Point2d a, cv::Point2d b) {
+  const double t = signedTurn(a, b);
+  return t * t;
+}
+
+// Fraction of the segment's samples that fall on ink.
+double inkFraction(cv::Point2d a, cv::Point2d b, const cv::Mat& binary) {
+  const int samples = std::max(2, static_cast<int>(std::ceil(cv::norm(b - a))) + 1);
+  int on_ink = 0;
+  for (int s = 0; s < samples; ++s) {
+    const cv::Point2d p = a + (b - a) * (s / static_cast<double>(samples - 1));
+    const cv::Point q(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+    on_ink += q.x >= 0 && q.y >= 0 && q.x < binary.cols && q.y < binary.rows &&
+              binary.at<unsigned char>(q) != 0;
+  }
+  return on_ink / static_cast<double>(samples);
+}
+
+constexpr double kImpossible = -1e6;
+
+}  // namespace
+
+std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& contours,
+                                                const DecomposeParams& params) {
+  std::vector<CornerCandidate> corners;
+  const int k = params.corner_baseline_px;
+  for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
+    const Contour& contour = contours[c];
+    const int n = static_cast<int>(contour.points.size());
+    if (n < 4 * k) continue;
+    std::vector<double> turn(n);
+    for (int i = 0; i < n; ++i) {
+      const cv::Point2d p = along(contour, i, 0);
+      turn[i] = signedTurn(p - along(contour, i, -k), along(contour, i, k) - p);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (turn[i] > -params.corner_min_turn_rad) continue;
+      // The sharpest point of the turn; on a plateau the first.
+      bool is_peak = true;
+      for (int d = 1; d <= k && is_peak; ++d) {
+        is_peak = turn[i] <= turn[(i + d) % n] && turn[i] < turn[(i - d + n) % n];
+      }
+      if (!is_peak) continue;
+      CornerCandidate corner;
+      corner.at = {c, i};
+      corner.position = contour.points[i];
+      corner.response = -turn[i];
+      corner.tangent_end_previous = toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
+      corner.tangent_end_following = toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, k));
+      corner.is_cross_corner = true;
+      corners.push_back(corner);
+    }
+  }
+  return corners;
+}
+
+LinkTable matchBridges(const std::vector<ContourIndex>& corners,
+                       const std::vector<Contour>& contours, const cv::Mat& binary,
+                       const DecomposeParams& params) {
+  const int n = static_cast<int>(corners.size());
+  LinkTable table;
+  table.arrival_link.assign(n, -1);
+  table.partners.assign(n, {});
+  if (n < 2) return table;
+  std::vector<CornerGeometry> geometry;
+  for (const auto& at : corners) geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
+
+  // score[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
+  // lands in line with the edge leaving j, short, and through ink.
+  std::vector<std::vector<double>> directed(n, std::vector<double>(n, kImpossible));
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      if (i == j) continue;
+      const cv::Point2d bridge = geometry[j].point - geometry[i].point;
+      const double length = cv::norm(bridge);
+      if (length < 1 || length > params.bridge_max_distance_px) continue;
+      if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridge_min_ink) continue;
+      directed[i][j] = -(squaredTurn(geometry[i].incoming, bridge) +
+                         squaredTurn(bridge, geometry[j].outgoing) +
+                         length / params.bridge_distance_scale_px);
+    }
+  }
+  // A bridge is good in either direction; the reverse reading pays a little.
+  std::vector<std::vector<double>> score(n, std::vector<double>(2 * n, kImpossible));
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      score[i][j] = std::max(directed[i][j], directed[j][i] - params.bridge_reversal_penalty);
+    }
+    score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
+  }
+  const std::vector<int> match = math::maximizeAssignment(score);
+
+  std::vector<std::vector<int>> neighbours(n);
+  for (int i = 0; i < n; ++i) {
+    const int j = match[i];
+    if (j < 0 || j >= n || score[i][j] <= kImpossible / 2) continue;
+    for (auto [a, b] : {std::pair{i, j}, std::pair{j, i}}) {
+      if (std::find(neighbours[a].begin(), neighbours[a].end(), b) == neighbours[a].end()) {
+        neighbours[a].push_back(b);
+      }
+    }
+    if (!(match[j] == i && j < i)) table.links.push_back({i, j, "bridge"});
+  }
+  // Arriving at a corner, the walk takes the bridge that turns least from its heading.
+  for (int i = 0; i < n; ++i) {
+    auto& options = neighbours[i];
+    auto turn = [&](int t) {
+      return std::abs(signedTurn(geometry[i].incoming, geometry[t].point - geometry[i].point));
+    };
+    std::sort(options.begin(), options.end(), [&](int a, int b) { return turn(a) < turn(b); });
+    table.partners[i] = options;
+    if (!options.empty()) table.arrival_link[i] = options.front();
+  }
+  return table;
+}
+
+}  // namespace shufa::decompose
