@@ -28,14 +28,21 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
       {"adjacent_radius_px", [](DecomposeParams& p, double v) { p.adjacent_radius_px = v; }},
       {"slope_neighbour_px", [](DecomposeParams& p, double v) { p.slope_neighbour_px = int(v); }},
       {"min_stroke_area_px", [](DecomposeParams& p, double v) { p.min_stroke_area_px = int(v); }},
-      {"method", [](DecomposeParams& p, double v) { p.method = v > 0 ? shufa::decompose::Method::kBridges : shufa::decompose::Method::kPaper; }},
+      {"method",
+       [](DecomposeParams& p, double v) {
+         p.method = v > 0 ? shufa::decompose::Method::kBridges : shufa::decompose::Method::kPaper;
+       }},
       {"corner_baseline_px", [](DecomposeParams& p, double v) { p.corner_baseline_px = int(v); }},
       {"corner_min_turn_rad", [](DecomposeParams& p, double v) { p.corner_min_turn_rad = v; }},
-      {"direction_baseline_px", [](DecomposeParams& p, double v) { p.direction_baseline_px = int(v); }},
-      {"bridge_max_distance_px", [](DecomposeParams& p, double v) { p.bridge_max_distance_px = v; }},
-      {"bridge_distance_scale_px", [](DecomposeParams& p, double v) { p.bridge_distance_scale_px = v; }},
+      {"direction_baseline_px",
+       [](DecomposeParams& p, double v) { p.direction_baseline_px = int(v); }},
+      {"bridge_max_distance_px",
+       [](DecomposeParams& p, double v) { p.bridge_max_distance_px = v; }},
+      {"bridge_distance_scale_px",
+       [](DecomposeParams& p, double v) { p.bridge_distance_scale_px = v; }},
       {"bridge_min_ink", [](DecomposeParams& p, double v) { p.bridge_min_ink = v; }},
-      {"bridge_reversal_penalty", [](DecomposeParams& p, double v) { p.bridge_reversal_penalty = v; }},
+      {"bridge_reversal_penalty",
+       [](DecomposeParams& p, double v) { p.bridge_reversal_penalty = v; }},
       {"bridge_min_score", [](DecomposeParams& p, double v) { p.bridge_min_score = v; }},
   };
   const auto it = kSetters.find(name);

@@ -85,8 +85,10 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
       corner.at = {c, i};
       corner.position = contour.points[i];
       corner.response = -turn[i];
-      corner.tangent_end_previous = toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
-      corner.tangent_end_following = toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, k));
+      corner.tangent_end_previous =
+          toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
+      corner.tangent_end_following =
+          toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, k));
       corner.is_cross_corner = true;
       corners.push_back(corner);
     }
@@ -103,7 +105,8 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
   table.partners.assign(n, {});
   if (n < 2) return table;
   std::vector<CornerGeometry> geometry;
-  for (const auto& at : corners) geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
+  for (const auto& at : corners)
+    geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
 
   // score[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
   // lands in line with the edge leaving j, short, and through ink.
@@ -114,10 +117,11 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
       const cv::Point2d bridge = geometry[j].point - geometry[i].point;
       const double length = cv::norm(bridge);
       if (length < 1 || length > params.bridge_max_distance_px) continue;
-      if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridge_min_ink) continue;
-      directed[i][j] = -(squaredTurn(geometry[i].incoming, bridge) +
-                         squaredTurn(bridge, geometry[j].outgoing) +
-                         length / params.bridge_distance_scale_px);
+      if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridge_min_ink)
+        continue;
+      directed[i][j] =
+          -(squaredTurn(geometry[i].incoming, bridge) + squaredTurn(bridge, geometry[j].outgoing) +
+            length / params.bridge_distance_scale_px);
     }
   }
   // A bridge is good in either direction; the reverse reading pays a little.

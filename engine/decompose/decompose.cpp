@@ -47,9 +47,7 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
 
 }  // namespace
 
-const char* methodName(Method method) {
-  return method == Method::kBridges ? "bridges" : "paper";
-}
+const char* methodName(Method method) { return method == Method::kBridges ? "bridges" : "paper"; }
 
 Method parseMethod(const std::string& name) {
   if (name == "paper") return Method::kPaper;
@@ -81,8 +79,8 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
     result.cross_corners = numberCrossCorners(result.candidates);
     table = matchBridges(result.cross_corners, result.contours, frame.binary, params);
   } else {
-    result.candidates = findCornerCandidates(
-        result.contours, harrisResponse(frame.binary, params), params);
+    result.candidates =
+        findCornerCandidates(result.contours, harrisResponse(frame.binary, params), params);
     applyTangentTest(result.candidates, result.contours, frame.binary, params);
     result.cross_corners = numberCrossCorners(result.candidates);
     table = linkCrossCorners(result.cross_corners, result.contours, params);

@@ -21,7 +21,7 @@ Method parseMethod(const std::string& name);
 
 /// Parameters of the paper's method; defaults are the paper's values where it gives one.
 struct DecomposeParams {
-  Method method = Method::kPaper;
+  Method method = Method::kBridges;
   int working_size_px = 160;          ///< II-C-1: the working frame is 160 x 160.
   int margin_px = 8;                  ///< Blank border kept around the ink in the working frame.
   double max_input_megapixels = 50;   ///< Larger inputs are refused.
@@ -41,13 +41,13 @@ struct DecomposeParams {
 
   // The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
   int corner_baseline_px = 4;            ///< Contour points either side for the turn.
-  double corner_min_turn_rad = 0.5;      ///< A concave corner turns at least this much.
+  double corner_min_turn_rad = 0.6;      ///< A concave corner turns at least this much.
   int direction_baseline_px = 6;         ///< Contour points for edge directions.
   double bridge_max_distance_px = 40;    ///< Longer bridges are never built.
-  double bridge_distance_scale_px = 9;   ///< One unit of penalty per this many px.
+  double bridge_distance_scale_px = 14;  ///< One unit of penalty per this many px.
   double bridge_min_ink = 0.9;           ///< Share of a bridge that must lie on ink.
   double bridge_reversal_penalty = 0.5;  ///< Cost of reading a bridge backwards.
-  double bridge_min_score = -2.0;        ///< Below this a corner stays unbridged.
+  double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
 };
 
 /// Input could not be decomposed (not an image, too large, blank); message says why.

@@ -87,7 +87,21 @@ InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth,
     fail(Problem::kError, error.what());
     return outcome;
   }
-  if (in_domain != nullptr) *in_domain = inPaperDomain(result);
+  if (in_domain != nullptr) {
+    // Membership is the paper's own limit, so it is judged by the paper's method whatever
+    // method is benchmarked (untimed).
+    if (options.params.method == decompose::Method::kPaper) {
+      *in_domain = inPaperDomain(result);
+    } else {
+      decompose::DecomposeParams paper = options.params;
+      paper.method = decompose::Method::kPaper;
+      try {
+        *in_domain = inPaperDomain(stages.decompose(image, paper));
+      } catch (const std::exception&) {
+        *in_domain = false;
+      }
+    }
+  }
 
   try {
     std::vector<cv::Mat> predicted;
@@ -132,8 +146,9 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
 }
 
 void validate(const DecomposeBenchOptions& options, const DecomposeBenchStages& stages) {
-  if (options.method != "paper") {
-    throw std::invalid_argument("unknown method '" + options.method + "' (only 'paper')");
+  if (options.method != decompose::methodName(options.params.method)) {
+    throw std::invalid_argument("method '" + options.method + "' does not match params.method '" +
+                                decompose::methodName(options.params.method) + "'");
   }
   if (options.inputs.empty()) throw std::invalid_argument("no input sets to benchmark");
   for (size_t i = 0; i < options.inputs.size(); ++i) {

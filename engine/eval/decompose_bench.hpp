@@ -20,11 +20,11 @@ struct DecomposeBenchOptions {
   /// Input sets: "outline" (rendered stroke outlines) and/or "font" (gkai00mp glyph).
   std::vector<std::string> inputs = {"outline", "font"};
   decompose::DecomposeParams params;
-  int threads = 1;               ///< Characters are split over this many std::threads.
-  std::string method = "paper";  ///< Decomposition method; only "paper" exists.
-  double min_iou = 0.5;          ///< A predicted/truth pair matches at IoU >= this.
-  int render_size_px = 160;      ///< Ground truth is rendered size x size.
-  int worst_count = 20;          ///< Length of each input set's "worst" list.
+  int threads = 1;                 ///< Characters are split over this many std::threads.
+  std::string method = "bridges";  ///< Must name params.method ("bridges" or "paper").
+  double min_iou = 0.5;            ///< A predicted/truth pair matches at IoU >= this.
+  int render_size_px = 160;        ///< Ground truth is rendered size x size.
+  int worst_count = 20;            ///< Length of each input set's "worst" list.
   /// Optional progress report (characters done, total); calls are serialized but may come
   /// from worker threads.
   std::function<void(int done, int total)> progress;

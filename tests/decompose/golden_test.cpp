@@ -22,14 +22,24 @@ std::vector<cv::Mat> strokeMasks(const decompose::DecompositionResult& result) {
   return masks;
 }
 
-class GoldenCharacter : public ::testing::TestWithParam<const char*> {};
+struct GoldenCase {
+  decompose::Method method;
+  const char* character;
+};
 
-// Characters within the paper's reach (few crossings; T joins with a corner on each side).
+void PrintTo(const GoldenCase& c, std::ostream* out) {
+  *out << decompose::methodName(c.method) << " " << c.character;
+}
+
+class GoldenCharacter : public ::testing::TestWithParam<GoldenCase> {};
+
 TEST_P(GoldenCharacter, EveryStrokeFoundAsInTheGroundTruth) {
-  const corpus::GroundTruth truth = sharedCorpus().render(GetParam(), 160);
+  const corpus::GroundTruth truth = sharedCorpus().render(GetParam().character, 160);
+  decompose::DecomposeParams params;
+  params.method = GetParam().method;
   for (const cv::Mat* input : {&truth.outline_image, &truth.font_image}) {
     SCOPED_TRACE(input == &truth.outline_image ? "outline" : "font");
-    const auto result = decompose::decompose(*input);
+    const auto result = decompose::decompose(*input, params);
     const eval::CharacterScore score =
         eval::scoreCharacter(strokeMasks(result), truth.stroke_masks);
     EXPECT_EQ(score.predicted_strokes, score.truth_strokes);
@@ -38,9 +48,25 @@ TEST_P(GoldenCharacter, EveryStrokeFoundAsInTheGroundTruth) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(PaperDomain, GoldenCharacter,
-                         ::testing::Values("十", "人", "王", "二", "三", "上", "小", "八", "工",
-                                           "干", "土", "丁", "又", "千", "川", "山"));
+std::vector<GoldenCase> cases(decompose::Method method, std::vector<const char*> characters) {
+  std::vector<GoldenCase> all;
+  for (const char* c : characters) all.push_back({method, c});
+  return all;
+}
+
+// The paper's method: characters within its reach (few crossings, T joins).
+INSTANTIATE_TEST_SUITE_P(Paper, GoldenCharacter,
+                         ::testing::ValuesIn(cases(decompose::Method::kPaper,
+                                                   {"十", "人", "王", "二", "三", "上", "小", "八",
+                                                    "工", "干", "土", "丁", "又", "千", "川",
+                                                    "山"})));
+
+// The bridge method also splits three-stroke junctions, meeting points and many crossings.
+INSTANTIATE_TEST_SUITE_P(Bridges, GoldenCharacter,
+                         ::testing::ValuesIn(cases(decompose::Method::kBridges,
+                                                   {"十", "人", "王", "二", "三", "上", "下", "小",
+                                                    "八", "入", "工", "干", "土", "丁", "七", "力",
+                                                    "又", "千", "大", "川", "国", "火"})));
 
 // Beyond the paper's reach strokes may be merged, but no ink is lost and none invented.
 TEST(GoldenCharacterCoverage, MasksCoverTheInkOfHardCharacters) {
@@ -48,17 +74,21 @@ TEST(GoldenCharacterCoverage, MasksCoverTheInkOfHardCharacters) {
     SCOPED_TRACE(character);
     const corpus::GroundTruth truth = sharedCorpus().render(character, 160);
     if (truth.stroke_masks.empty()) continue;
-    const auto result = decompose::decompose(truth.outline_image);
-    cv::Mat covered = cv::Mat::zeros(truth.outline_image.size(), CV_8UC1);
-    for (const auto& s : result.strokes) cv::bitwise_or(covered, s.mask_input, covered);
-    cv::Mat ink = truth.outline_image < 128, missed, invented;
-    cv::bitwise_and(ink, ~covered, missed);
-    cv::bitwise_and(~ink, covered, invented);
-    EXPECT_LT(cv::countNonZero(missed), 0.03 * cv::countNonZero(ink));
-    EXPECT_EQ(cv::countNonZero(invented), 0);
-    for (const auto& s : result.strokes) {
-      EXPECT_EQ(s.points_input.size(), 15u);
-      EXPECT_EQ(s.representation.size(), 15u);
+    for (const auto method : {decompose::Method::kPaper, decompose::Method::kBridges}) {
+      decompose::DecomposeParams params;
+      params.method = method;
+      const auto result = decompose::decompose(truth.outline_image, params);
+      cv::Mat covered = cv::Mat::zeros(truth.outline_image.size(), CV_8UC1);
+      for (const auto& s : result.strokes) cv::bitwise_or(covered, s.mask_input, covered);
+      cv::Mat ink = truth.outline_image < 128, missed, invented;
+      cv::bitwise_and(ink, ~covered, missed);
+      cv::bitwise_and(~ink, covered, invented);
+      EXPECT_LT(cv::countNonZero(missed), 0.03 * cv::countNonZero(ink));
+      EXPECT_EQ(cv::countNonZero(invented), 0);
+      for (const auto& s : result.strokes) {
+        EXPECT_EQ(s.points_input.size(), 15u);
+        EXPECT_EQ(s.representation.size(), 15u);
+      }
     }
   }
 }

@@ -10,6 +10,13 @@
 namespace shufa::decompose {
 namespace {
 
+// These tests pin down the paper's method step by step.
+DecomposeParams paperMethod() {
+  DecomposeParams params;
+  params.method = Method::kPaper;
+  return params;
+}
+
 // A closed contour through the given vertices, one pixel per step.
 Contour polygonContour(const std::vector<cv::Point>& vertices) {
   Contour contour;
@@ -85,7 +92,7 @@ TEST(DecomposeOpenCases, OnePixelLinesAndDotsDoNotBreakTheWalk) {
   cv::line(image, {10, 10}, {150, 140}, cv::Scalar(0), 1);
   cv::line(image, {10, 150}, {150, 20}, cv::Scalar(0), 1);
   cv::circle(image, {80, 30}, 3, cv::Scalar(0), cv::FILLED);
-  const DecompositionResult result = decompose(image);
+  const DecompositionResult result = decompose(image, paperMethod());
   EXPECT_GE(result.strokes.size(), 1u);
   for (const auto& s : result.strokes) EXPECT_EQ(s.points_input.size(), 15u);
 }
@@ -96,7 +103,8 @@ TEST(DecomposeOpenCases, RandomShapesNeverCrash) {
   for (int trial = 0; trial < 300; ++trial) {
     cv::Mat image(200, 200, CV_8UC1, cv::Scalar(255));
     for (int k = count(random); k > 0; --k) {
-      const cv::Point a(coordinate(random), coordinate(random)), b(coordinate(random), coordinate(random));
+      const cv::Point a(coordinate(random), coordinate(random)),
+          b(coordinate(random), coordinate(random));
       if (k % 3 == 0) {
         cv::circle(image, a, thickness(random) * 3, cv::Scalar(0), thickness(random) / 2 + 1);
       } else {
@@ -104,7 +112,7 @@ TEST(DecomposeOpenCases, RandomShapesNeverCrash) {
       }
     }
     try {
-      const DecompositionResult result = decompose(image);
+      const DecompositionResult result = decompose(image, paperMethod());
       for (const auto& s : result.strokes) {
         ASSERT_EQ(s.mask_input.size(), image.size());
         ASSERT_EQ(s.points_input.size(), 15u);

@@ -10,6 +10,13 @@
 namespace shufa::decompose {
 namespace {
 
+// These tests pin down the paper's method step by step.
+DecomposeParams paperMethod() {
+  DecomposeParams params;
+  params.method = Method::kPaper;
+  return params;
+}
+
 // Ink 0 on paper 255.
 cv::Mat paper(int size = 160) { return cv::Mat(size, size, CV_8UC1, cv::Scalar(255)); }
 
@@ -97,7 +104,7 @@ TEST(DecomposeCorners, SquareHasFourConvexCandidatesAndNoCrossCorner) {
 }
 
 TEST(DecomposeCorners, TangentsOfAConcaveCornerEndInsideTheInk) {
-  const DecompositionResult result = decompose(withRects({kBar, kPost}));
+  const DecompositionResult result = decompose(withRects({kBar, kPost}), paperMethod());
   ASSERT_EQ(result.cross_corners.size(), 4u);
   for (const auto& c : result.candidates) {
     if (!c.is_cross_corner) continue;
@@ -109,7 +116,7 @@ TEST(DecomposeCorners, TangentsOfAConcaveCornerEndInsideTheInk) {
 }
 
 TEST(DecomposeStrokes, PlusSplitsIntoItsTwoBarsAsFig5) {
-  const DecompositionResult result = decompose(withRects({kBar, kPost}));
+  const DecompositionResult result = decompose(withRects({kBar, kPost}), paperMethod());
   EXPECT_EQ(result.cross_corners.size(), 4u);
   ASSERT_EQ(result.strokes.size(), 2u);
   // Each bar is complete, crossing included (Fig. 6's gap is filled).
@@ -122,7 +129,7 @@ TEST(DecomposeStrokes, PlusSplitsIntoItsTwoBarsAsFig5) {
 
 TEST(DecomposeStrokes, TeeSplitsAtItsTwoCorners) {
   const cv::Rect top(20, 30, 120, 12), stem(74, 42, 12, 100);
-  const DecompositionResult result = decompose(withRects({top, stem}));
+  const DecompositionResult result = decompose(withRects({top, stem}), paperMethod());
   EXPECT_EQ(result.cross_corners.size(), 2u);
   ASSERT_EQ(result.strokes.size(), 2u);
   EXPECT_GT(bestIoU(result, rectMask(top)), 0.85);
@@ -131,7 +138,8 @@ TEST(DecomposeStrokes, TeeSplitsAtItsTwoCorners) {
 
 TEST(DecomposeStrokes, ElbowStaysOneStroke) {
   // A folded stroke: one concave corner, nothing to pair it with.
-  const DecompositionResult result = decompose(withRects({{20, 30, 120, 12}, {128, 30, 12, 110}}));
+  const DecompositionResult result =
+      decompose(withRects({{20, 30, 120, 12}, {128, 30, 12, 110}}), paperMethod());
   EXPECT_EQ(result.cross_corners.size(), 1u);
   EXPECT_TRUE(result.links.empty());
   EXPECT_EQ(result.strokes.size(), 1u);
@@ -140,7 +148,7 @@ TEST(DecomposeStrokes, ElbowStaysOneStroke) {
 TEST(DecomposeStrokes, RingIsOneStrokeWithOneHole) {
   cv::Mat image = paper();
   cv::circle(image, {80, 80}, 50, cv::Scalar(0), 12);
-  const DecompositionResult result = decompose(image);
+  const DecompositionResult result = decompose(image, paperMethod());
   EXPECT_EQ(result.hole_count, 1);
   ASSERT_EQ(result.strokes.size(), 1u);
   cv::Mat ink;
@@ -149,7 +157,8 @@ TEST(DecomposeStrokes, RingIsOneStrokeWithOneHole) {
 }
 
 TEST(DecomposeStrokes, SeparateComponentsAreSeparateStrokes) {
-  const DecompositionResult result = decompose(withRects({{20, 30, 120, 12}, {20, 110, 120, 12}}));
+  const DecompositionResult result =
+      decompose(withRects({{20, 30, 120, 12}, {20, 110, 120, 12}}), paperMethod());
   ASSERT_EQ(result.strokes.size(), 2u);
   // Traversal starts at the rightmost point: ties go to the top one.
   EXPECT_LT(result.strokes[0].skeleton_input.front().y, result.strokes[1].skeleton_input.front().y);
@@ -159,7 +168,7 @@ TEST(DecomposeFrame, WorkingFrameKeepsAspectAndMapsBack) {
   // A wide bar in a large, off-centre image.
   cv::Mat image(600, 900, CV_8UC1, cv::Scalar(255));
   cv::rectangle(image, cv::Rect(300, 200, 400, 50), cv::Scalar(0), cv::FILLED);
-  const DecompositionResult result = decompose(image);
+  const DecompositionResult result = decompose(image, paperMethod());
   EXPECT_EQ(result.binary_working.size(), cv::Size(160, 160));
   const cv::Rect ink = cv::boundingRect(result.binary_working);
   EXPECT_NEAR(ink.width, 144, 2);                // 160 minus two 8 px margins
@@ -212,8 +221,9 @@ TEST(DecomposePoints, FifteenEquidistantPointsAndDeltas) {
 }
 
 TEST(DecomposeInput, BlankAndBadImagesAreRefused) {
+  EXPECT_THROW(decompose(paper(), paperMethod()), DecomposeError);
   EXPECT_THROW(decompose(paper()), DecomposeError);
-  EXPECT_THROW(decompose(cv::Mat(50, 50, CV_8UC1, cv::Scalar(0))), DecomposeError);
+  EXPECT_THROW(decompose(cv::Mat(50, 50, CV_8UC1, cv::Scalar(0)), paperMethod()), DecomposeError);
   EXPECT_THROW(decodeImage({}), DecomposeError);
   EXPECT_THROW(decodeImage({'n', 'o', 't', ' ', 'a', 'n', ' ', 'i', 'm', 'a', 'g', 'e'}),
                DecomposeError);
@@ -242,7 +252,7 @@ TEST(DecomposeInput, ColourAndAlphaAreFlattenedToGrey) {
   EXPECT_EQ(grey.type(), CV_8UC1);
   EXPECT_EQ(grey.at<unsigned char>(5, 5), 255);
   EXPECT_LT(grey.at<unsigned char>(50, 50), 40);
-  EXPECT_EQ(decompose(bgra).strokes.size(), 1u);
+  EXPECT_EQ(decompose(bgra, paperMethod()).strokes.size(), 1u);
 }
 
 }  // namespace

@@ -150,7 +150,7 @@ TEST(EvalBenchTest, ReportsOutlineInput) {
   options.worst_count = 2;
   const nlohmann::json report = runDecomposeBench(allNames(), fakes.stages(), options);
 
-  EXPECT_EQ(report.at("method"), "paper");
+  EXPECT_EQ(report.at("method"), "bridges");  // the default
   EXPECT_EQ(report.at("characters"), 6);
   EXPECT_EQ(report.at("characters_scored"), 5);
   EXPECT_EQ(namesOf(report.at("skipped")), std::vector<std::string>{"X"});
@@ -198,12 +198,21 @@ TEST(EvalBenchTest, ReportsFontInputWithOutlineDomain) {
   Fakes fakes;
   DecomposeBenchOptions options;
   options.inputs = {"font"};
+  options.method = "paper";
+  options.params.method = decompose::Method::kPaper;
   const nlohmann::json report = runDecomposeBench(allNames(), fakes.stages(), options);
 
   // Domain membership still comes from decomposing the outlines.
   EXPECT_EQ(fakes.outline_calls, 5);
   EXPECT_EQ(fakes.font_calls, 4);
   EXPECT_EQ(report.at("domain").at("in_domain"), 2);
+  // Benchmarking another method, the paper's method still decides the domain (untimed).
+  Fakes bridged;
+  DecomposeBenchOptions bridge_options;
+  bridge_options.inputs = {"outline"};
+  const nlohmann::json bridge_report = runDecomposeBench(allNames(), bridged.stages(), bridge_options);
+  EXPECT_EQ(bridged.outline_calls, 5 + 4);  // 5 characters, 4 of them decomposable
+  EXPECT_EQ(bridge_report.at("domain").at("in_domain"), 2);
   EXPECT_FALSE(report.at("inputs").contains("outline"));
 
   const nlohmann::json& font = report.at("inputs").at("font");

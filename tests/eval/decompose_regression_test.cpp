@@ -13,15 +13,16 @@ struct Floor {
   double f1, mean_iou, exact_rate;
 };
 
-TEST(DecomposeRegression, Top500AccuracyHoldsItsFloor) {
+void expectFloors(decompose::Method method, const std::vector<Floor>& floors) {
   const corpus::Corpus corpus(corpus::defaultSources());
   DecomposeBenchOptions options;
   options.top_n = 500;
   options.threads = 2;
+  options.method = decompose::methodName(method);
+  options.params.method = method;
   const nlohmann::json report = runDecomposeBench(corpus, options);
   ASSERT_EQ(report["characters_scored"], 500);
-  // Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01.
-  for (const Floor& floor : {Floor{"outline", 0.69, 0.53, 0.16}, Floor{"font", 0.67, 0.49, 0.14}}) {
+  for (const Floor& floor : floors) {
     SCOPED_TRACE(floor.input);
     const auto& overall = report["inputs"][floor.input]["overall"];
     EXPECT_GE(overall["f1"].get<double>(), floor.f1);
@@ -29,6 +30,17 @@ TEST(DecomposeRegression, Top500AccuracyHoldsItsFloor) {
     EXPECT_GE(overall["exact_rate"].get<double>(), floor.exact_rate);
     EXPECT_EQ(report["inputs"][floor.input]["failures"], 0);
   }
+}
+
+// Measured 2026-12-14 (docs/benchmarks.md, top 500), less a margin of about 0.01.
+TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
+  expectFloors(decompose::Method::kPaper,
+               {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
+}
+
+TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
+  expectFloors(decompose::Method::kBridges,
+               {{"outline", 0.92, 0.83, 0.52}, {"font", 0.92, 0.80, 0.54}});
 }
 
 }  // namespace

@@ -18,12 +18,12 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: shufa bench decompose [--top N] [--input outline|font|both] [--threads N]\n"
-    "                             [--json FILE|-] [--method paper]\n"
+    "                             [--json FILE|-] [--method bridges|paper|both]\n"
     "  --top N        the N most frequent characters (default 3500)\n"
     "  --input SET    outline (rendered stroke outlines), font (Kai glyph) or both (default)\n"
     "  --threads N    worker threads (default 1); timings are per decompose call\n"
     "  --json FILE    write the full report as JSON; '-' prints it after the table\n"
-    "  --method NAME  decomposition method (default and only: paper)\n";
+    "  --method NAME  bridges (default), paper, or both side by side\n";
 
 struct BenchArgs {
   eval::DecomposeBenchOptions options;
@@ -89,7 +89,9 @@ BenchArgs parseArgs(int argc, char** argv) {
       if (value.empty()) throw UsageError{"--json needs a file name or '-'"};
       args.json_path = value;
     } else {  // --method
-      if (value != "paper") throw UsageError{"unknown method '" + value + "' (only 'paper')"};
+      if (value != "paper" && value != "bridges" && value != "both") {
+        throw UsageError{"unknown method '" + value + "' (bridges, paper or both)"};
+      }
       args.options.method = value;
     }
   }
@@ -168,9 +170,24 @@ int runBench(int argc, char** argv) {
     };
   }
   const corpus::Corpus corpus(corpus::defaultSources());
-  const nlohmann::json report = eval::runDecomposeBench(corpus, args.options);
+  // "both" measures the two methods side by side in one run, on the same characters.
+  std::vector<std::string> methods{args.options.method};
+  if (args.options.method == "both") methods = {"bridges", "paper"};
+  nlohmann::json report;
+  for (const std::string& method : methods) {
+    eval::DecomposeBenchOptions options = args.options;
+    options.method = method;
+    options.params.method = decompose::parseMethod(method);
+    nlohmann::json one = eval::runDecomposeBench(corpus, options);
+    if (methods.size() > 1) std::printf(method == methods.front() ? "" : "\n");
+    printTable(one);
+    if (methods.size() == 1) {
+      report = std::move(one);
+    } else {
+      report["methods"][method] = std::move(one);
+    }
+  }
 
-  printTable(report);
   // Replace rather than throw on invalid UTF-8 in error messages from third-party code.
   const std::string json = report.dump(2, ' ', false, nlohmann::json::error_handler_t::replace);
   if (args.json_path == "-") {

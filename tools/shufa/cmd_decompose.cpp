@@ -20,10 +20,11 @@ using nlohmann::json;
 using namespace shufa::decompose;
 
 constexpr const char* kUsage =
-    "usage: shufa decompose IMAGE --out DIR [--method paper]\n"
+    "usage: shufa decompose IMAGE --out DIR [--method bridges|paper]\n"
     "  Splits the character in IMAGE (PNG, JPEG, BMP, TIFF, WebP) into strokes and writes\n"
     "  DIR/result.json, DIR/stroke_NNN.png (masks in the input's size), DIR/binary.png and\n"
-    "  DIR/overlay.png. Coordinates are input pixels.\n";
+    "  DIR/overlay.png. Coordinates are input pixels. --method paper runs the paper's\n"
+    "  Section II-C as printed; bridges (the default) is shufa's own method.\n";
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
@@ -93,7 +94,7 @@ void writeJsonAtomically(const fs::path& path, const json& value) {
 }  // namespace
 
 int runDecompose(int argc, char** argv) {
-  std::string image_path, out_dir, method = "paper";
+  std::string image_path, out_dir, method = "bridges";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
@@ -115,12 +116,14 @@ int runDecompose(int argc, char** argv) {
     std::cerr << "shufa decompose: IMAGE and --out DIR are required (see --help)\n";
     return 2;
   }
-  if (method != "paper") {
-    std::cerr << "shufa decompose: unknown --method '" << method << "' (available: paper)\n";
+  DecomposeParams params;
+  try {
+    params.method = parseMethod(method);
+  } catch (const DecomposeError& error) {
+    std::cerr << "shufa decompose: " << error.what() << "\n";
     return 2;
   }
   try {
-    const DecomposeParams params;
     const cv::Mat image = loadImage(image_path, params);
     const DecompositionResult result = shufa::decompose::decompose(image, params);
 
