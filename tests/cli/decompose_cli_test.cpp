@@ -117,6 +117,20 @@ TEST_F(DecomposeCli, WritesTheResultContract) {
   }
 }
 
+TEST_F(DecomposeCli, BothMethodsRunAndSayWhichRan) {
+  for (const char* method : {"bridges", "paper"}) {
+    SCOPED_TRACE(method);
+    const fs::path out = dir_ / method;
+    const CliRun run = shufa("decompose " + writePlus("plus.png").string() + " --out " +
+                             out.string() + " --method " + method);
+    ASSERT_EQ(run.exit_code, 0) << run.error;
+    std::ifstream in(out / "result.json");
+    const json result = json::parse(in);
+    EXPECT_EQ(result["method"], method);
+    EXPECT_EQ(result["strokes"].size(), 2u);
+  }
+}
+
 TEST_F(DecomposeCli, BadInputsFailWithOneLine) {
   const fs::path out = dir_ / "out";
   expectCleanFailure(
