@@ -95,6 +95,7 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
     stroke.mask_input = maskInInputFrame(stroke.contour_working, result);
     stroke.skeleton_working = scanSkeleton(stroke.mask_working, params.skeleton_rho_threshold);
     stroke.skeleton_input = toInputFrame(stroke.skeleton_working, result.transform);
+    stroke.width_input = widthProfile(stroke.mask_input, stroke.skeleton_input);
     stroke.points_input = resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
     stroke.representation = toDeltaRepresentation(stroke.points_input);
     result.strokes.push_back(std::move(stroke));

@@ -102,6 +102,7 @@ struct Stroke {
   cv::Mat mask_input;                         ///< CV_8U 0/255, input frame (W x H).
   std::vector<cv::Point2d> skeleton_working;  ///< Ordered start to end.
   std::vector<cv::Point2d> skeleton_input;
+  std::vector<double> width_input;          ///< Stroke width at each skeleton point (px).
   std::vector<cv::Point2d> points_input;    ///< points_per_stroke equidistant points.
   std::vector<cv::Point2d> representation;  ///< Eq. 5: start, then deltas (input px).
 };

@@ -57,6 +57,26 @@ std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold)
   return skeleton;
 }
 
+std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Point2d>& points) {
+  std::vector<double> widths;
+  if (points.empty()) return widths;
+  // Only the stroke's neighbourhood matters: a large photo's full-frame transform is waste.
+  cv::Rect box = cv::boundingRect(mask);
+  box = (box - cv::Point(2, 2) + cv::Size(4, 4)) & cv::Rect(0, 0, mask.cols, mask.rows);
+  cv::Mat inside;
+  cv::copyMakeBorder(mask(box), inside, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::Mat distance;
+  cv::distanceTransform(inside, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  for (const auto& p : points) {
+    const cv::Point2f local(static_cast<float>(p.x - box.x + 1),
+                            static_cast<float>(p.y - box.y + 1));
+    cv::Mat sample;
+    cv::getRectSubPix(distance, cv::Size(1, 1), local, sample);
+    widths.push_back(2.0 * sample.at<float>(0, 0));
+  }
+  return widths;
+}
+
 std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count) {
   std::vector<cv::Point2d> points;
   if (polyline.empty() || count <= 0) return points;

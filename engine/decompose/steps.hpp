@@ -91,6 +91,10 @@ cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& 
 /// contributes the midpoint of the ink run nearest the previous point.
 std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold);
 
+/// Width of the stroke at each point: twice the distance from the point to the nearest
+/// pixel outside the mask (the pen-pressure trace the paper could not extract).
+std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Point2d>& points);
+
 /// count points equally spaced by arc length along the polyline (ends included).
 std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count);
 

@@ -90,6 +90,10 @@ TEST_F(DecomposeCli, WritesTheResultContract) {
       EXPECT_EQ(stroke["index"], i);
       EXPECT_EQ(stroke["points"].size(), 15u);
       EXPECT_GE(stroke["skeleton"].size(), 2u);
+      ASSERT_EQ(stroke["width"].size(), stroke["skeleton"].size());
+      // Both bars are 14 px thick; a quarter along, the skeleton is on plain bar (the
+      // middle is the crossing).
+      EXPECT_NEAR(stroke["width"][stroke["width"].size() / 4].get<double>(), 14, 2);
       EXPECT_TRUE(stroke["label"].is_null());
       EXPECT_TRUE(stroke["type"].is_null());
       EXPECT_TRUE(stroke["confidence"].is_null());

@@ -257,3 +257,36 @@ TEST(DecomposeInput, ColourAndAlphaAreFlattenedToGrey) {
 
 }  // namespace
 }  // namespace shufa::decompose
+
+namespace shufa::decompose {
+namespace {
+
+TEST(DecomposeWidth, ProfileIsTheStrokeWidthAlongItsSkeleton) {
+  // A bar 12 px thick, then 20 px thick: the profile follows the thickness.
+  cv::Mat mask = cv::Mat::zeros(160, 160, CV_8UC1);
+  cv::rectangle(mask, cv::Rect(10, 70, 60, 12), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(mask, cv::Rect(70, 66, 60, 20), cv::Scalar(255), cv::FILLED);
+  const std::vector<cv::Point2d> points{{30, 75.5}, {100, 75.5}};
+  const auto widths = widthProfile(mask, points);
+  ASSERT_EQ(widths.size(), 2u);
+  EXPECT_NEAR(widths[0], 12, 1.0);
+  EXPECT_NEAR(widths[1], 20, 1.0);
+}
+
+TEST(DecomposeWidth, EveryStrokeHasOneWidthPerSkeletonPointInInputPixels) {
+  // The same bar at two scales: widths scale with the input, not the working frame.
+  for (int scale : {1, 4}) {
+    cv::Mat image(160 * scale, 160 * scale, CV_8UC1, cv::Scalar(255));
+    cv::rectangle(image, cv::Rect(20 * scale, 74 * scale, 120 * scale, 12 * scale), cv::Scalar(0),
+                  cv::FILLED);
+    const DecompositionResult result = decompose(image);
+    ASSERT_EQ(result.strokes.size(), 1u);
+    const Stroke& s = result.strokes[0];
+    ASSERT_EQ(s.width_input.size(), s.skeleton_input.size());
+    const double middle = s.width_input[s.width_input.size() / 2];
+    EXPECT_NEAR(middle, 12.0 * scale, 1.5 * scale);
+  }
+}
+
+}  // namespace
+}  // namespace shufa::decompose

@@ -28,6 +28,12 @@ constexpr const char* kUsage =
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
+json roundedList(const std::vector<double>& values) {
+  json list = json::array();
+  for (double v : values) list.push_back(rounded(v));
+  return list;
+}
+
 json pointsJson(const std::vector<cv::Point2d>& points) {
   json list = json::array();
   for (const auto& p : points) list.push_back({rounded(p.x), rounded(p.y)});
@@ -142,6 +148,7 @@ int runDecompose(int argc, char** argv) {
                          {"mask", name},
                          {"contour", contour},
                          {"skeleton", pointsJson(stroke.skeleton_input)},
+                         {"width", roundedList(stroke.width_input)},
                          {"points", pointsJson(stroke.points_input)},
                          {"representation", pointsJson(stroke.representation)},
                          {"label", nullptr},
