@@ -13,11 +13,9 @@
 namespace shufa::decompose {
 namespace {
 
-cv::Point2d toDouble(cv::Point p) { return {static_cast<double>(p.x), static_cast<double>(p.y)}; }
-
 cv::Point2d along(const Contour& contour, int index, int offset) {
   const int n = static_cast<int>(contour.points.size());
-  return toDouble(contour.points[((index + offset) % n + n) % n]);
+  return cv::Point2d(contour.points[((index + offset) % n + n) % n]);
 }
 
 // Signed turn from direction a to direction b in (-pi, pi]; negative turns left on screen.
@@ -86,9 +84,9 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
       corner.position = contour.points[i];
       corner.response = -turn[i];
       corner.tangent_end_previous =
-          toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
+          cv::Point2d(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
       corner.tangent_end_following =
-          toDouble(corner.position) + (along(contour, i, 0) - along(contour, i, k));
+          cv::Point2d(corner.position) + (along(contour, i, 0) - along(contour, i, k));
       corner.is_cross_corner = true;
       corners.push_back(corner);
     }

@@ -9,17 +9,6 @@
 namespace shufa::decompose {
 namespace {
 
-// Twice the signed area in image coordinates (y down): positive when clockwise on screen.
-double signedArea2(const std::vector<cv::Point>& points) {
-  double sum = 0;
-  for (size_t i = 0, n = points.size(); i < n; ++i) {
-    const cv::Point& a = points[i];
-    const cv::Point& b = points[(i + 1) % n];
-    sum += static_cast<double>(a.x) * b.y - static_cast<double>(b.x) * a.y;
-  }
-  return sum;
-}
-
 size_t rightmostIndex(const std::vector<cv::Point>& points) {
   size_t best = 0;
   for (size_t i = 1; i < points.size(); ++i) {
@@ -31,6 +20,16 @@ size_t rightmostIndex(const std::vector<cv::Point>& points) {
 }
 
 }  // namespace
+
+double signedArea2(const std::vector<cv::Point>& points) {
+  double sum = 0;
+  for (size_t i = 0, n = points.size(); i < n; ++i) {
+    const cv::Point& a = points[i];
+    const cv::Point& b = points[(i + 1) % n];
+    sum += static_cast<double>(a.x) * b.y - static_cast<double>(b.x) * a.y;
+  }
+  return sum;
+}
 
 std::vector<Contour> extractContours(const cv::Mat& binary) {
   CV_Assert(binary.type() == CV_8UC1);

@@ -14,8 +14,6 @@
 namespace shufa::decompose {
 namespace {
 
-cv::Point2d toDouble(cv::Point p) { return {static_cast<double>(p.x), static_cast<double>(p.y)}; }
-
 cv::Point pointOf(const std::vector<Contour>& contours, const ContourIndex& at) {
   return contours[at.contour].points[at.index];
 }
@@ -38,9 +36,9 @@ double angleBetween(cv::Point2d a, cv::Point2d b) {
 // direction into cp_j (L_j^previous continued), in radians.
 double turnAngle(int j, int target, const std::vector<ContourIndex>& corners,
                  const std::vector<Contour>& contours, int neighbour_px) {
-  const cv::Point2d here = toDouble(pointOf(contours, corners[j]));
-  const cv::Point2d before = toDouble(contourPointAt(contours, corners[j], -neighbour_px));
-  return angleBetween(here - before, toDouble(pointOf(contours, corners[target])) - here);
+  const cv::Point2d here = cv::Point2d(pointOf(contours, corners[j]));
+  const cv::Point2d before = cv::Point2d(contourPointAt(contours, corners[j], -neighbour_px));
+  return angleBetween(here - before, cv::Point2d(pointOf(contours, corners[target])) - here);
 }
 
 // The assignment of a partner to every corner of the group, no corner its own partner and
@@ -71,7 +69,7 @@ std::vector<int> straightAheadDerangement(const std::vector<int>& group,
 double distance2(int a, int b, const std::vector<ContourIndex>& corners,
                  const std::vector<Contour>& contours) {
   const cv::Point2d d =
-      toDouble(pointOf(contours, corners[a])) - toDouble(pointOf(contours, corners[b]));
+      cv::Point2d(pointOf(contours, corners[a])) - cv::Point2d(pointOf(contours, corners[b]));
   return d.dot(d);
 }
 
@@ -135,10 +133,10 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
     while (remaining[j]) {
       // Step 3: chi = cp_j and every remaining cross-corner within the radius, by index.
       std::vector<int> chi;
-      const cv::Point2d here = toDouble(pointOf(contours, cross_corners[j]));
+      const cv::Point2d here = cv::Point2d(pointOf(contours, cross_corners[j]));
       for (int k = 0; k < count; ++k) {
         if (!remaining[k]) continue;
-        const cv::Point2d d = toDouble(pointOf(contours, cross_corners[k])) - here;
+        const cv::Point2d d = cv::Point2d(pointOf(contours, cross_corners[k])) - here;
         if (k == j || d.dot(d) <= radius2) chi.push_back(k);
       }
       if (chi.size() == 3) chi = completeTriple(chi, remaining, cross_corners, contours, radius2);
@@ -263,13 +261,7 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
       if (used[at.contour][at.index] && !is_linked_corner(at)) break;
     }
     // A walk that goes round counter-clockwise encloses a hole, not ink.
-    double area2 = 0;
-    for (size_t i = 0, n = loop.size(); i < n; ++i) {
-      const cv::Point& a = loop[i];
-      const cv::Point& b = loop[(i + 1) % n];
-      area2 += static_cast<double>(a.x) * b.y - static_cast<double>(b.x) * a.y;
-    }
-    if (area2 > 0) strokes.push_back(std::move(loop));
+    if (signedArea2(loop) > 0) strokes.push_back(std::move(loop));
   }
   return strokes;
 }

@@ -29,6 +29,10 @@ struct WorkingFrame {
 WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, double threshold,
                             const DecomposeParams& params);
 
+/// Twice the signed area of a closed polygon in image coordinates (y down): positive when
+/// it runs clockwise on screen.
+double signedArea2(const std::vector<cv::Point>& points);
+
 /// Eight-direction border following of every ink boundary (outer and hole), each ordered
 /// clockwise on screen (ink on the right) and starting at its rightmost point; contours
 /// are sorted by their rightmost point, right to left.
