@@ -7,21 +7,12 @@
 #include <cmath>
 #include <numbers>
 
+#include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 #include "math/assignment.hpp"
 
 namespace shufa::decompose {
 namespace {
-
-cv::Point2d along(const Contour& contour, int index, int offset) {
-  const int n = static_cast<int>(contour.points.size());
-  return cv::Point2d(contour.points[((index + offset) % n + n) % n]);
-}
-
-// Signed turn from direction a to direction b in (-pi, pi]; negative turns left on screen.
-double signedTurn(cv::Point2d a, cv::Point2d b) {
-  return std::atan2(a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
-}
 
 struct CornerGeometry {
   cv::Point2d point;
@@ -31,9 +22,10 @@ struct CornerGeometry {
 
 CornerGeometry geometryOf(const ContourIndex& at, const std::vector<Contour>& contours,
                           int baseline) {
-  const Contour& contour = contours[at.contour];
-  const cv::Point2d p = along(contour, at.index, 0);
-  return {p, p - along(contour, at.index, -baseline), along(contour, at.index, baseline) - p};
+  const cv::Point2d p(contourPoint(contours, at));
+  const cv::Point2d before(contourPoint(contours, at, -baseline));
+  const cv::Point2d after(contourPoint(contours, at, baseline));
+  return {p, p - before, after - p};
 }
 
 double squaredTurn(cv::Point2d a, cv::Point2d b) {
@@ -68,8 +60,8 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
     if (n < 4 * k) continue;
     std::vector<double> turn(n);
     for (int i = 0; i < n; ++i) {
-      const cv::Point2d p = along(contour, i, 0);
-      turn[i] = signedTurn(p - along(contour, i, -k), along(contour, i, k) - p);
+      const CornerGeometry g = geometryOf({c, i}, contours, k);
+      turn[i] = signedTurn(g.incoming, g.outgoing);
     }
     for (int i = 0; i < n; ++i) {
       if (turn[i] > -params.corner_min_turn_rad) continue;
@@ -83,10 +75,9 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
       corner.at = {c, i};
       corner.position = contour.points[i];
       corner.response = -turn[i];
-      corner.tangent_end_previous =
-          cv::Point2d(corner.position) + (along(contour, i, 0) - along(contour, i, -k));
-      corner.tangent_end_following =
-          cv::Point2d(corner.position) + (along(contour, i, 0) - along(contour, i, k));
+      const CornerGeometry g = geometryOf({c, i}, contours, k);
+      corner.tangent_end_previous = g.point + g.incoming;
+      corner.tangent_end_following = g.point - g.outgoing;
       corner.is_cross_corner = true;
       corners.push_back(corner);
     }
@@ -99,7 +90,6 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
                        const DecomposeParams& params) {
   const int n = static_cast<int>(corners.size());
   LinkTable table;
-  table.arrival_link.assign(n, -1);
   table.partners.assign(n, {});
   if (n < 2) return table;
   std::vector<CornerGeometry> geometry;
@@ -151,7 +141,6 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     };
     std::sort(options.begin(), options.end(), [&](int a, int b) { return turn(a) < turn(b); });
     table.partners[i] = options;
-    if (!options.empty()) table.arrival_link[i] = options.front();
   }
   return table;
 }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
@@ -87,12 +88,10 @@ void applyTangentTest(std::vector<CornerCandidate>& candidates,
   cv::Mat interior;
   cv::erode(binary, interior, cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)));
   for (auto& candidate : candidates) {
-    const auto& points = contours[candidate.at.contour].points;
-    const int n = static_cast<int>(points.size());
     const int iota = params.tangent_iota_px;
     const cv::Point2d p = candidate.position;
-    const cv::Point2d previous = points[((candidate.at.index - iota) % n + n) % n];
-    const cv::Point2d following = points[(candidate.at.index + iota) % n];
+    const cv::Point2d previous(contourPoint(contours, candidate.at, -iota));
+    const cv::Point2d following(contourPoint(contours, candidate.at, iota));
     // Each tangent is continued past the corner: into the crossing stroke at a real
     // cross-corner, out into the paper at a stroke's end.
     candidate.tangent_end_previous = p + params.tangent_delta_px * unit(p - previous);

@@ -29,20 +29,10 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
     contour_input.emplace_back(static_cast<int>(std::lround(q.x)),
                                static_cast<int>(std::lround(q.y)));
   }
-  cv::Mat mask = cv::Mat::zeros(result.input_size, CV_8UC1);
-  const std::vector<std::vector<cv::Point>> polygons{contour_input};
-  cv::fillPoly(mask, polygons, cv::Scalar(255), cv::LINE_8);
-  cv::polylines(mask, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
   // Contour points are boundary pixel centres of the working frame: half a working pixel
-  // of ink lies beyond them.
+  // of ink (and rounding) lies beyond them.
   const int grow_px = std::max(1, static_cast<int>(std::lround(result.transform.scale / 2)));
-  if (grow_px > 0) {
-    cv::dilate(
-        mask, mask,
-        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
-  }
-  cv::bitwise_and(mask, result.binary_input, mask);
-  return mask;
+  return fillStroke(contour_input, result.binary_input, grow_px);
 }
 
 }  // namespace

@@ -61,7 +61,6 @@ struct FrameTransform {
   double scale = 1;
   cv::Point2d offset{0, 0};
   cv::Point2d toInput(cv::Point2d working) const { return working * scale + offset; }
-  cv::Point2d toWorking(cv::Point2d input) const { return (input - offset) * (1.0 / scale); }
 };
 
 /// One closed boundary of the ink, points 8-connected and ordered clockwise on screen

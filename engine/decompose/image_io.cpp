@@ -142,7 +142,7 @@ cv::Mat toGrey(const cv::Mat& image) {
   cv::Mat grey;
   switch (eight_bit.channels()) {
     case 1:
-      grey = eight_bit.clone();
+      grey = eight_bit;  // nothing downstream writes into it
       break;
     case 3:
       cv::cvtColor(eight_bit, grey, cv::COLOR_BGR2GRAY);

@@ -9,36 +9,21 @@
 #include <set>
 #include <utility>
 
+#include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
 namespace {
-
-cv::Point pointOf(const std::vector<Contour>& contours, const ContourIndex& at) {
-  return contours[at.contour].points[at.index];
-}
-
-cv::Point contourPointAt(const std::vector<Contour>& contours, const ContourIndex& at, int offset) {
-  const auto& points = contours[at.contour].points;
-  const int n = static_cast<int>(points.size());
-  return points[((at.index + offset) % n + n) % n];
-}
-
-// Angle between two directions, in [0, pi].
-double angleBetween(cv::Point2d a, cv::Point2d b) {
-  const double cross = a.x * b.y - a.y * b.x;
-  const double dot = a.x * b.x + a.y * b.y;
-  return std::abs(std::atan2(cross, dot));
-}
 
 // Steps 5-8: the slope comparison of Eq. 1, made directional so that a line and its
 // reverse are told apart: how far the cut cp_j -> target turns from the contour's
 // direction into cp_j (L_j^previous continued), in radians.
 double turnAngle(int j, int target, const std::vector<ContourIndex>& corners,
                  const std::vector<Contour>& contours, int neighbour_px) {
-  const cv::Point2d here = cv::Point2d(pointOf(contours, corners[j]));
-  const cv::Point2d before = cv::Point2d(contourPointAt(contours, corners[j], -neighbour_px));
-  return angleBetween(here - before, cv::Point2d(pointOf(contours, corners[target])) - here);
+  const cv::Point2d here = cv::Point2d(contourPoint(contours, corners[j]));
+  const cv::Point2d before = cv::Point2d(contourPoint(contours, corners[j], -neighbour_px));
+  return std::abs(
+      signedTurn(here - before, cv::Point2d(contourPoint(contours, corners[target])) - here));
 }
 
 // The assignment of a partner to every corner of the group, no corner its own partner and
@@ -68,8 +53,8 @@ std::vector<int> straightAheadDerangement(const std::vector<int>& group,
 
 double distance2(int a, int b, const std::vector<ContourIndex>& corners,
                  const std::vector<Contour>& contours) {
-  const cv::Point2d d =
-      cv::Point2d(pointOf(contours, corners[a])) - cv::Point2d(pointOf(contours, corners[b]));
+  const cv::Point2d d = cv::Point2d(contourPoint(contours, corners[a])) -
+                        cv::Point2d(contourPoint(contours, corners[b]));
   return d.dot(d);
 }
 
@@ -113,7 +98,6 @@ std::pair<int, int> closestPair(const std::vector<int>& group,
 }
 
 void addLink(LinkTable& table, int from, int to, const char* rule) {
-  table.arrival_link[from] = to;
   table.partners[from] = {to};
   table.links.push_back({from, to, rule});
 }
@@ -124,7 +108,6 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
                            const std::vector<Contour>& contours, const DecomposeParams& params) {
   const int count = static_cast<int>(cross_corners.size());
   LinkTable table;
-  table.arrival_link.assign(count, -1);
   table.partners.assign(count, {});
   std::vector<bool> remaining(count, true);
   const double radius2 = params.adjacent_radius_px * params.adjacent_radius_px;
@@ -133,10 +116,10 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
     while (remaining[j]) {
       // Step 3: chi = cp_j and every remaining cross-corner within the radius, by index.
       std::vector<int> chi;
-      const cv::Point2d here = cv::Point2d(pointOf(contours, cross_corners[j]));
+      const cv::Point2d here = cv::Point2d(contourPoint(contours, cross_corners[j]));
       for (int k = 0; k < count; ++k) {
         if (!remaining[k]) continue;
-        const cv::Point2d d = cv::Point2d(pointOf(contours, cross_corners[k])) - here;
+        const cv::Point2d d = cv::Point2d(contourPoint(contours, cross_corners[k])) - here;
         if (k == j || d.dot(d) <= radius2) chi.push_back(k);
       }
       if (chi.size() == 3) chi = completeTriple(chi, remaining, cross_corners, contours, radius2);
@@ -212,7 +195,7 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
           best = at;
           continue;
         }
-        const cv::Point q = pointOf(contours, *best);
+        const cv::Point q = contourPoint(contours, *best);
         if (p.x > q.x || (p.x == q.x && p.y < q.y)) best = at;
       }
     }
@@ -246,13 +229,13 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
     // Linked cross-corners are shared by the strokes that meet there; every other contour
     // point belongs to exactly one stroke, which bounds the walk.
     for (size_t steps = 0; steps <= 2 * total_points + cross_corners.size(); ++steps) {
-      loop.push_back(pointOf(contours, at));
+      loop.push_back(contourPoint(contours, at));
       const int corner = corner_at[at.contour][at.index];
       if (corner >= 0 && !table.partners[corner].empty()) {
         // Steps 10/13: arriving at a cross-corner, cut straight across to its partner and
         // carry on along the partner's contour.
         at = cross_corners[choosePartner(corner)];
-        loop.push_back(pointOf(contours, at));
+        loop.push_back(contourPoint(contours, at));
       } else {
         used[at.contour][at.index] = true;
       }

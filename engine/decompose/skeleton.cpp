@@ -7,13 +7,19 @@
 
 namespace shufa::decompose {
 
-cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary) {
+cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary,
+                   int grow_px) {
   cv::Mat mask = cv::Mat::zeros(binary.size(), CV_8UC1);
   if (stroke_contour.empty()) return mask;
   const std::vector<std::vector<cv::Point>> polygons{stroke_contour};
   cv::fillPoly(mask, polygons, cv::Scalar(255), cv::LINE_8);
   // The outline itself is ink; fillPoly's edge rule may leave some of it out.
   cv::polylines(mask, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
+  if (grow_px > 0) {
+    cv::dilate(
+        mask, mask,
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
+  }
   cv::bitwise_and(mask, binary, mask);
   return mask;
 }

@@ -56,14 +56,19 @@ void applyTangentTest(std::vector<CornerCandidate>& candidates,
 /// Step 2: the real cross-corners numbered clockwise from each contour's rightmost point.
 std::vector<ContourIndex> numberCrossCorners(const std::vector<CornerCandidate>& candidates);
 
-/// Steps 3-9: which cross-corner each cross-corner links to when the traversal arrives
-/// at it. arrival_link[i] is an index into cross_corners or -1.
+/// Steps 3-9: where the walk may cut across on arriving at each cross-corner.
 struct LinkTable {
-  std::vector<int> arrival_link;
-  /// Where the walk may cut across on arriving at each corner, most preferred first; a
-  /// cut already walked is passed over. The paper's method gives at most one.
+  /// partners[i]: indices into cross_corners, most preferred first; a cut already walked is
+  /// passed over. The paper's method gives at most one.
   std::vector<std::vector<int>> partners;
-  std::vector<CornerLink> links;  ///< The same, as a list for display.
+  std::vector<CornerLink> links;  ///< The same cuts, as a list for display.
+
+  /// The first choice of every corner, -1 where it has none.
+  std::vector<int> arrivalLinks() const {
+    std::vector<int> first;
+    for (const auto& options : partners) first.push_back(options.empty() ? -1 : options.front());
+    return first;
+  }
 };
 LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
                            const std::vector<Contour>& contours, const DecomposeParams& params);
@@ -87,8 +92,10 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
                        const std::vector<Contour>& contours, const cv::Mat& binary,
                        const DecomposeParams& params);
 
-/// II-C-4 fill: the closed stroke contour filled, clipped to the ink. CV_8U 0/255.
-cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary);
+/// II-C-4 fill: the closed stroke contour filled, grown by grow_px (a contour drawn from
+/// a coarser frame lies half a coarse pixel inside the ink), clipped to the ink. CV_8U 0/255.
+cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary,
+                   int grow_px = 0);
 
 /// II-C-4 skeleton by scan lines (Hou et al.): rho = height / width of the stroke's box;
 /// rho <= threshold scans columns left to right, else rows top to bottom; each scan line

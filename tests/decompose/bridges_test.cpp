@@ -2,34 +2,16 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "decompose/shapes.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
 namespace {
 
-cv::Mat withRects(const std::vector<cv::Rect>& rects) {
-  cv::Mat image(160, 160, CV_8UC1, cv::Scalar(255));
-  for (const auto& r : rects) cv::rectangle(image, r, cv::Scalar(0), cv::FILLED);
-  return image;
-}
-
-double bestIoU(const DecompositionResult& result, cv::Rect r) {
-  cv::Mat expected = cv::Mat::zeros(160, 160, CV_8UC1);
-  cv::rectangle(expected, r, cv::Scalar(255), cv::FILLED);
-  double best = 0;
-  for (const auto& s : result.strokes) {
-    cv::Mat both, either;
-    cv::bitwise_and(s.mask_input, expected, both);
-    cv::bitwise_or(s.mask_input, expected, either);
-    best = std::max(best, cv::countNonZero(both) / double(cv::countNonZero(either)));
-  }
-  return best;
-}
+using namespace test_shapes;
 
 DecompositionResult bridged(const cv::Mat& image) {
-  DecomposeParams params;
-  params.method = Method::kBridges;
-  return decompose(image, params);
+  return decompose(image, paramsFor(Method::kBridges));
 }
 
 TEST(DecomposeBridges, ConvexShapesHaveNoConcaveCorner) {
@@ -46,8 +28,8 @@ TEST(DecomposeBridges, PlusGetsFourCornersBridgedIntoTwoBars) {
   // Each inner corner bridges to its two neighbours: the four sides of the crossing.
   EXPECT_EQ(result.links.size(), 4u);
   ASSERT_EQ(result.strokes.size(), 2u);
-  EXPECT_GT(bestIoU(result, bar), 0.9);
-  EXPECT_GT(bestIoU(result, post), 0.9);
+  EXPECT_GT(bestIoU(result, rectMask(bar)), 0.9);
+  EXPECT_GT(bestIoU(result, rectMask(post)), 0.9);
 }
 
 TEST(DecomposeBridges, TeeGetsOneBridge) {
@@ -56,8 +38,8 @@ TEST(DecomposeBridges, TeeGetsOneBridge) {
   EXPECT_EQ(result.cross_corners.size(), 2u);
   EXPECT_EQ(result.links.size(), 1u);
   ASSERT_EQ(result.strokes.size(), 2u);
-  EXPECT_GT(bestIoU(result, top), 0.85);
-  EXPECT_GT(bestIoU(result, stem), 0.85);
+  EXPECT_GT(bestIoU(result, rectMask(top)), 0.85);
+  EXPECT_GT(bestIoU(result, rectMask(stem)), 0.85);
 }
 
 TEST(DecomposeBridges, ElbowCornerStaysUnbridged) {

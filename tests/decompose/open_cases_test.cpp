@@ -5,17 +5,13 @@
 
 #include <random>
 
+#include "decompose/shapes.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
 namespace {
 
-// These tests pin down the paper's method step by step.
-DecomposeParams paperMethod() {
-  DecomposeParams params;
-  params.method = Method::kPaper;
-  return params;
-}
+using namespace test_shapes;
 
 // A closed contour through the given vertices, one pixel per step.
 Contour polygonContour(const std::vector<cv::Point>& vertices) {
@@ -39,7 +35,7 @@ TEST(DecomposeOpenCases, LoneCrossCornerIsDropped) {
   const std::vector<Contour> contours{polygonContour({{10, 10}, {100, 10}, {100, 100}})};
   const std::vector<ContourIndex> corners{{0, indexOf(contours[0], {100, 10})}};
   const LinkTable table = linkCrossCorners(corners, contours, DecomposeParams{});
-  EXPECT_EQ(table.arrival_link, std::vector<int>{-1});
+  EXPECT_EQ(table.arrivalLinks(), std::vector<int>{-1});
   EXPECT_TRUE(table.links.empty());
 }
 
@@ -51,7 +47,7 @@ TEST(DecomposeOpenCases, TripleLinksItsClosestPairAndLeavesTheThird) {
                                           {0, indexOf(contour, {48, 20})},
                                           {0, indexOf(contour, {20, 20})}};
   const LinkTable table = linkCrossCorners(corners, contours, DecomposeParams{});
-  EXPECT_EQ(table.arrival_link, (std::vector<int>{1, 0, -1}));
+  EXPECT_EQ(table.arrivalLinks(), (std::vector<int>{1, 0, -1}));
   ASSERT_EQ(table.links.size(), 2u);
   EXPECT_EQ(table.links[0].rule, "closest");
 }
@@ -68,10 +64,10 @@ TEST(DecomposeOpenCases, TripleWithAFourthJustOutOfReachIsACrossing) {
                                           {1, indexOf(contours[1], {80, 71})}};
   const LinkTable table = linkCrossCorners(corners, contours, DecomposeParams{});
   ASSERT_EQ(table.links.size(), 4u);
-  std::vector<int> targets = table.arrival_link;
+  std::vector<int> targets = table.arrivalLinks();
   std::sort(targets.begin(), targets.end());
   EXPECT_EQ(targets, (std::vector<int>{0, 1, 2, 3}));  // a permutation: each target once
-  for (size_t k = 0; k < 4; ++k) EXPECT_NE(table.arrival_link[k], static_cast<int>(k));
+  for (size_t k = 0; k < 4; ++k) EXPECT_NE(table.arrivalLinks()[k], static_cast<int>(k));
   for (const auto& link : table.links) EXPECT_EQ(link.rule, "slope");
 }
 
@@ -83,8 +79,8 @@ TEST(DecomposeOpenCases, MoreThanFourLinksTheExtremesFirst) {
   const LinkTable table = linkCrossCorners(corners, contours, DecomposeParams{});
   ASSERT_FALSE(table.links.empty());
   EXPECT_EQ(table.links[0].rule, "extremes");
-  EXPECT_EQ(table.arrival_link[0], 4);
-  EXPECT_EQ(table.arrival_link[4], 0);
+  EXPECT_EQ(table.arrivalLinks()[0], 4);
+  EXPECT_EQ(table.arrivalLinks()[4], 0);
 }
 
 TEST(DecomposeOpenCases, OnePixelLinesAndDotsDoNotBreakTheWalk) {

@@ -5,46 +5,13 @@
 
 #include <cmath>
 
+#include "decompose/shapes.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
 namespace {
 
-// These tests pin down the paper's method step by step.
-DecomposeParams paperMethod() {
-  DecomposeParams params;
-  params.method = Method::kPaper;
-  return params;
-}
-
-// Ink 0 on paper 255.
-cv::Mat paper(int size = 160) { return cv::Mat(size, size, CV_8UC1, cv::Scalar(255)); }
-
-cv::Mat withRects(const std::vector<cv::Rect>& rects, int size = 160) {
-  cv::Mat image = paper(size);
-  for (const auto& r : rects) cv::rectangle(image, r, cv::Scalar(0), cv::FILLED);
-  return image;
-}
-
-cv::Mat rectMask(cv::Rect r, int size = 160) {
-  cv::Mat mask = cv::Mat::zeros(size, size, CV_8UC1);
-  cv::rectangle(mask, r, cv::Scalar(255), cv::FILLED);
-  return mask;
-}
-
-double iou(const cv::Mat& a, const cv::Mat& b) {
-  cv::Mat both, either;
-  cv::bitwise_and(a, b, both);
-  cv::bitwise_or(a, b, either);
-  return cv::countNonZero(either) ? cv::countNonZero(both) / double(cv::countNonZero(either)) : 0;
-}
-
-// Best IoU of the expected mask against any stroke.
-double bestIoU(const DecompositionResult& result, const cv::Mat& expected) {
-  double best = 0;
-  for (const auto& s : result.strokes) best = std::max(best, iou(s.mask_input, expected));
-  return best;
-}
+using namespace test_shapes;
 
 const cv::Rect kBar(20, 74, 120, 12);   // horizontal
 const cv::Rect kPost(74, 20, 12, 120);  // vertical
@@ -153,7 +120,7 @@ TEST(DecomposeStrokes, RingIsOneStrokeWithOneHole) {
   ASSERT_EQ(result.strokes.size(), 1u);
   cv::Mat ink;
   cv::threshold(image, ink, 128, 255, cv::THRESH_BINARY_INV);
-  EXPECT_GT(iou(result.strokes[0].mask_input, ink), 0.95);
+  EXPECT_GT(eval::maskIoU(result.strokes[0].mask_input, ink), 0.95);
 }
 
 TEST(DecomposeStrokes, SeparateComponentsAreSeparateStrokes) {
@@ -179,12 +146,13 @@ TEST(DecomposeFrame, WorkingFrameKeepsAspectAndMapsBack) {
   EXPECT_NEAR(left.y, 225, 3);
   ASSERT_EQ(result.strokes.size(), 1u);
   EXPECT_EQ(result.strokes[0].mask_input.size(), image.size());
-  EXPECT_GT(iou(result.strokes[0].mask_input,
-                [&] {
-                  cv::Mat m = cv::Mat::zeros(image.size(), CV_8UC1);
-                  cv::rectangle(m, cv::Rect(300, 200, 400, 50), cv::Scalar(255), cv::FILLED);
-                  return m;
-                }()),
+  EXPECT_GT(eval::maskIoU(result.strokes[0].mask_input,
+                          [&] {
+                            cv::Mat m = cv::Mat::zeros(image.size(), CV_8UC1);
+                            cv::rectangle(m, cv::Rect(300, 200, 400, 50), cv::Scalar(255),
+                                          cv::FILLED);
+                            return m;
+                          }()),
             0.97);
 }
 

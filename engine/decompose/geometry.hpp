@@ -1,0 +1,25 @@
+// Small geometry shared by the decomposition steps (internal to engine/decompose).
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include "decompose/decompose.hpp"
+
+namespace shufa::decompose {
+
+/// The point offset steps along a closed contour from `at` (negative: backwards).
+inline cv::Point contourPoint(const std::vector<Contour>& contours, const ContourIndex& at,
+                              int offset = 0) {
+  const auto& points = contours[at.contour].points;
+  const int n = static_cast<int>(points.size());
+  return points[((at.index + offset) % n + n) % n];
+}
+
+/// Signed turn from direction a to direction b in (-pi, pi]; negative turns left on screen
+/// (image y down), i.e. against the ink when the ink lies on the right.
+inline double signedTurn(cv::Point2d a, cv::Point2d b) {
+  return std::atan2(a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
+}
+
+}  // namespace shufa::decompose
