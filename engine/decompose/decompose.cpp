@@ -45,16 +45,21 @@ Method parseMethod(const std::string& name) {
   throw DecomposeError("unknown method '" + name + "' (available: bridges, paper)");
 }
 
-DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
+namespace {
+
+void checkInput(const cv::Mat& image, const DecomposeParams& params) {
   if (image.empty()) throw DecomposeError("empty image");
   if (image.total() / 1e6 > params.max_input_megapixels) {
     throw DecomposeError("image has " + std::to_string(image.total()) + " pixels, above the limit");
   }
-  const cv::Mat grey = toGrey(image);
+}
+
+/// Everything after binarization, for one character.
+DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, double threshold,
+                                 const DecomposeParams& params) {
   DecompositionResult result;
   result.input_size = grey.size();
-  const double threshold = inkThreshold(grey);
-  result.binary_input = binarize(grey, threshold, params.min_component_area_px);
+  result.binary_input = std::move(binary_input);
   const WorkingFrame frame = toWorkingFrame(grey, result.binary_input, threshold, params);
   result.binary_working = frame.binary;
   result.transform = frame.transform;
@@ -86,11 +91,62 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
     stroke.skeleton_working = scanSkeleton(stroke.mask_working, params.skeleton_rho_threshold);
     stroke.skeleton_input = toInputFrame(stroke.skeleton_working, result.transform);
     stroke.width_input = widthProfile(stroke.mask_input, stroke.skeleton_input);
+    if (runsBackwards(stroke.skeleton_input, stroke.width_input, params)) {
+      std::reverse(stroke.skeleton_working.begin(), stroke.skeleton_working.end());
+      std::reverse(stroke.skeleton_input.begin(), stroke.skeleton_input.end());
+      std::reverse(stroke.width_input.begin(), stroke.width_input.end());
+    }
     stroke.points_input = resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
     stroke.representation = toDeltaRepresentation(stroke.points_input);
     result.strokes.push_back(std::move(stroke));
   }
   if (result.strokes.empty()) throw DecomposeError("no stroke found in the image");
+  return result;
+}
+
+}  // namespace
+
+DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
+  checkInput(image, params);
+  if (params.method == Method::kBridges && params.clean_photo) {
+    const Page page = preparePage(image, params);
+    if (cv::countNonZero(page.ink) == 0) throw DecomposeError("blank image: no ink found");
+    return decomposeInk(page.ink_grey, page.ink, page.threshold, params);
+  }
+  const cv::Mat grey = toGrey(image);
+  const double threshold = inkThreshold(grey);
+  return decomposeInk(grey, binarize(grey, threshold, params.min_component_area_px), threshold,
+                      params);
+}
+
+PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& params) {
+  checkInput(image, params);
+  PageDecomposition result;
+  if (params.method == Method::kBridges && params.clean_photo) {
+    result.page = preparePage(image, params);
+  } else {
+    const cv::Mat grey = toGrey(image);
+    result.page.threshold = inkThreshold(grey);
+    result.page.ink = binarize(grey, result.page.threshold, params.min_component_area_px);
+    result.page.ink_grey = grey;
+    result.page.characters = findCharacters(result.page.ink, params);
+  }
+  const Page& page = result.page;
+  if (page.characters.empty()) throw DecomposeError("blank image: no ink found");
+  std::string first_error;
+  for (const cv::Rect& box : page.characters) {
+    // Each character alone on blank paper, so that its masks stay in the input frame.
+    cv::Mat grey(page.ink_grey.size(), CV_8U, cv::Scalar(255));
+    cv::Mat ink = cv::Mat::zeros(page.ink.size(), CV_8U);
+    page.ink_grey(box).copyTo(grey(box));
+    page.ink(box).copyTo(ink(box));
+    try {
+      result.characters.push_back(decomposeInk(grey, ink, page.threshold, params));
+    } catch (const DecomposeError& error) {
+      if (first_error.empty()) first_error = error.what();
+    }
+  }
+  if (result.characters.empty()) throw DecomposeError(first_error);
   return result;
 }
 

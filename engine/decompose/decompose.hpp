@@ -48,6 +48,23 @@ struct DecomposeParams {
   double bridge_min_ink = 0.9;           ///< Share of a bridge that must lie on ink.
   double bridge_reversal_penalty = 0.5;  ///< Cost of reading a bridge backwards.
   double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
+
+  // Photographs (docs/algorithms.md); bridge method only. Tuned on ranks 1-3,500 only.
+  bool clean_photo = true;                ///< Even lighting, drop grids and specks first.
+  double background_kernel_ratio = 0.25;  ///< First paper estimate: closing this share of a side,
+  double background_kernel_strokes = 3;   ///< then this many stroke widths.
+  double speck_width_ratio = 0.35;        ///< Ink blobs smaller than (ratio x stroke)^2 go.
+  double grid_max_width_ratio = 0.5;      ///< Grid lines are thinner than this many strokes.
+  double grid_min_length_strokes = 6;     ///< ... and longer than this many stroke widths.
+  double grid_min_stroke_width_px = 4;    ///< Thinner strokes cannot be told from lines.
+  double grid_remnant_width_ratio = 0.7;  ///< After a grid: blobs below (ratio x stroke)^2 go.
+  double character_max_span_ratio = 1.3;  ///< A character spans at most this many sizes.
+  double character_min_ink_ratio = 0.05;  ///< Smaller ink groups than this share are marks.
+
+  // Writing direction of each skeleton (docs/algorithms.md); tuned on ranks 1-3,500 only.
+  double direction_rise_ratio = 0.2;        ///< Rising: far end higher by this share of the run.
+  double direction_thickness_ratio = 1.43;  ///< A rising stroke starts at its scan end unless
+                                            ///< the other end is this much thicker.
 };
 
 /// Input could not be decomposed (not an image, too large, blank); message says why.
@@ -99,7 +116,7 @@ struct Stroke {
   std::vector<cv::Point> contour_working;     ///< Closed stroke contour, working frame.
   cv::Mat mask_working;                       ///< CV_8U 0/255, working frame.
   cv::Mat mask_input;                         ///< CV_8U 0/255, input frame (W x H).
-  std::vector<cv::Point2d> skeleton_working;  ///< Ordered start to end.
+  std::vector<cv::Point2d> skeleton_working;  ///< Ordered from where the brush starts.
   std::vector<cv::Point2d> skeleton_input;
   std::vector<double> width_input;          ///< Stroke width at each skeleton point (px).
   std::vector<cv::Point2d> points_input;    ///< points_per_stroke equidistant points.
@@ -116,17 +133,44 @@ struct DecompositionResult {
   std::vector<CornerCandidate> candidates;  ///< Clockwise along each contour.
   std::vector<ContourIndex> cross_corners;  ///< Real cross-corners, numbered as in step 2.
   std::vector<CornerLink> links;
-  std::vector<Stroke> strokes;  ///< In traversal order (the paper has no stroke order).
+  std::vector<Stroke> strokes;  ///< Traversal order; order::orderStrokes sorts them.
   int hole_count = 0;
 };
 
-/// Decodes an image file's bytes (PNG, JPEG, BMP, TIFF) to 8-bit grey; throws DecomposeError.
+/// A photographed page made ready for decomposition, in the input's pixel frame.
+struct Page {
+  cv::Mat ink_grey;        ///< CV_8U: lighting evened out, paper (and removed lines, specks) 255.
+  cv::Mat ink;             ///< CV_8U ink = 255.
+  double threshold = 128;  ///< Ink is ink_grey <= threshold.
+  double stroke_width_px = 0;        ///< Typical stroke width.
+  int grid_lines = 0;                ///< Grid line segments found and removed.
+  std::vector<cv::Rect> characters;  ///< Ink boxes in reading order (rows, left to right).
+};
+
+/// Cleans a photo (lighting, coloured and thin grid lines, specks) and finds its characters.
+Page preparePage(const cv::Mat& image, const DecomposeParams& params = {});
+
+/// Character boxes in a binary page: rows, then columns, joined while they fit one character.
+std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& params = {});
+
+/// Every character of an image, each decomposed on its own, in reading order; all frames
+/// are the input's. Characters that cannot be decomposed are left out; throws
+/// DecomposeError when none can.
+struct PageDecomposition {
+  Page page;
+  std::vector<DecompositionResult> characters;
+};
+PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& params = {});
+
+/// Decodes an image file's bytes (PNG, JPEG, BMP, TIFF, WebP) to 8-bit grey or BGR (colour
+/// is kept: it tells a red practice grid from black ink); throws DecomposeError.
 cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposeParams& params = {});
 
 /// Reads and decodes an image file; throws DecomposeError naming the file.
 cv::Mat loadImage(const std::filesystem::path& path, const DecomposeParams& params = {});
 
-/// Runs the whole paper pipeline on an 8-bit grey (or BGR) image; throws DecomposeError.
+/// Decomposes an image holding one character (8/16-bit grey, BGR or BGRA); the bridge
+/// method cleans it as a photo first (preparePage). Throws DecomposeError.
 DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params = {});
 
 /// Draws contour, real cross-corners and strokes in colours over the input (BGR).

@@ -109,7 +109,7 @@ cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposePara
     throw DecomposeError("not a decodable image (PNG, JPEG, BMP, TIFF or WebP expected)");
   }
   checkPixelCount(image.size(), params);
-  return toGrey(image);
+  return toEightBit(image);
 }
 
 cv::Mat loadImage(const std::filesystem::path& path, const DecomposeParams& params) {
@@ -128,7 +128,7 @@ cv::Mat loadImage(const std::filesystem::path& path, const DecomposeParams& para
   }
 }
 
-cv::Mat toGrey(const cv::Mat& image) {
+cv::Mat toEightBit(const cv::Mat& image) {
   cv::Mat eight_bit;
   if (image.depth() == CV_8U) {
     eight_bit = image;
@@ -139,31 +139,34 @@ cv::Mat toGrey(const cv::Mat& image) {
     cv::normalize(image, normalized, 0, 255, cv::NORM_MINMAX, CV_8U);
     eight_bit = normalized;
   }
-  cv::Mat grey;
   switch (eight_bit.channels()) {
     case 1:
-      grey = eight_bit;  // nothing downstream writes into it
-      break;
     case 3:
-      cv::cvtColor(eight_bit, grey, cv::COLOR_BGR2GRAY);
-      break;
+      return eight_bit;  // nothing downstream writes into it
     case 4: {
       // Transparent pixels are paper: composite over white.
-      cv::Mat bgr, alpha;
+      cv::Mat bgr, alpha, bgr_f, alpha_f;
       cv::cvtColor(eight_bit, bgr, cv::COLOR_BGRA2BGR);
       cv::extractChannel(eight_bit, alpha, 3);
-      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-      cv::Mat grey_f, alpha_f;
-      grey.convertTo(grey_f, CV_32F);
+      bgr.convertTo(bgr_f, CV_32FC3);
       alpha.convertTo(alpha_f, CV_32F, 1.0 / 255);
-      cv::Mat composite = grey_f.mul(alpha_f) + (1.0 - alpha_f) * 255.0;
-      composite.convertTo(grey, CV_8U);
-      break;
+      cv::Mat alpha3;
+      cv::merge(std::vector<cv::Mat>{alpha_f, alpha_f, alpha_f}, alpha3);
+      cv::Mat composite = bgr_f.mul(alpha3) + (cv::Scalar::all(1.0) - alpha3) * 255.0;
+      composite.convertTo(bgr, CV_8UC3);
+      return bgr;
     }
     default:
       throw DecomposeError("unsupported image with " + std::to_string(eight_bit.channels()) +
                            " channels");
   }
+}
+
+cv::Mat toGrey(const cv::Mat& image) {
+  const cv::Mat eight_bit = toEightBit(image);
+  if (eight_bit.channels() == 1) return eight_bit;
+  cv::Mat grey;
+  cv::cvtColor(eight_bit, grey, cv::COLOR_BGR2GRAY);
   return grey;
 }
 

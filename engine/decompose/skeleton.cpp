@@ -1,6 +1,7 @@
 // Stroke filling and skeleton extraction (II-C-4), and the 15-point representation (II-D).
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 
 #include "decompose/steps.hpp"
@@ -81,6 +82,24 @@ std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Poin
     widths.push_back(2.0 * sample.at<float>(0, 0));
   }
   return widths;
+}
+
+bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<double>& widths,
+                   const DecomposeParams& params) {
+  if (skeleton.size() < 2 || widths.size() != skeleton.size()) return false;
+  const cv::Point2d run = skeleton.back() - skeleton.front();
+  // A column scan runs left to right, a row scan top to bottom; the chord tells which.
+  const bool rising = std::abs(run.x) >= std::abs(run.y)
+                          ? run.y < -params.direction_rise_ratio * std::abs(run.x)
+                          : run.x < -params.direction_rise_ratio * std::abs(run.y);
+  if (!rising) return false;
+  const size_t end_points = std::max<size_t>(1, widths.size() / 4);
+  double first_width = 0, last_width = 0;
+  for (size_t i = 0; i < end_points; ++i) {
+    first_width += widths[i];
+    last_width += widths[widths.size() - 1 - i];
+  }
+  return last_width > params.direction_thickness_ratio * first_width;
 }
 
 std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count) {

@@ -8,6 +8,9 @@
 
 namespace shufa::decompose {
 
+/// Any 8/16-bit grey, BGR or BGRA image -> 8-bit grey or BGR; transparency counts as paper.
+cv::Mat toEightBit(const cv::Mat& image);
+
 /// Any 8/16-bit grey, BGR or BGRA image -> 8-bit grey; transparency counts as paper.
 cv::Mat toGrey(const cv::Mat& image);
 
@@ -105,6 +108,13 @@ std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold)
 /// Width of the stroke at each point: twice the distance from the point to the nearest
 /// pixel outside the mask (the pen-pressure trace the paper could not extract).
 std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Point2d>& points);
+
+/// Whether a scan-line skeleton runs against the writing direction. Scans already run left
+/// to right or top to bottom; only strokes rising to the right are ambiguous (a 提 starts
+/// at its lower left, a 撇 at its upper right): they start at the thicker end when one end
+/// is direction_thickness_ratio times thicker than the other, else where the scan began.
+bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<double>& widths,
+                   const DecomposeParams& params);
 
 /// count points equally spaced by arc length along the polyline (ends included).
 std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count);

@@ -13,6 +13,7 @@
 #include <thread>
 #include <tuple>
 
+#include "eval/degrade.hpp"
 #include "eval/eval.hpp"
 
 namespace shufa::eval {
@@ -58,7 +59,7 @@ struct CharacterOutcome {
 
 /// Decomposes one image (timing only the decompose call) and scores it. Errors become
 /// zero predicted strokes so one bad character cannot stop a 3500-character run.
-InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth,
+InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth, int fold,
                       const DecomposeBenchStages& stages, const DecomposeBenchOptions& options,
                       bool* in_domain) {
   InputOutcome outcome;
@@ -77,6 +78,7 @@ InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth,
   const Clock::time_point start = Clock::now();
   try {
     result = stages.decompose(image, options.params);
+    order::orderStrokes(result, options.order_model, fold);
     outcome.ms = elapsedMs(start);
   } catch (const decompose::DecomposeError& error) {
     outcome.ms = elapsedMs(start);
@@ -133,13 +135,28 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
 
   // The outline decomposition decides domain membership for every input set, so it runs
   // even when only the font is benchmarked. A failed decomposition is not in the domain.
+  const int fold =
+      options.order_model ? order::foldOf(character, options.order_model->folds()) : -1;
   const InputOutcome outline =
-      runInput(truth.outline_image, truth.stroke_masks, stages, options, &outcome.in_domain);
+      runInput(truth.outline_image, truth.stroke_masks, fold, stages, options, &outcome.in_domain);
+  corpus::GroundTruth page_truth;
   for (size_t i = 0; i < options.inputs.size(); ++i) {
-    if (options.inputs[i] == kOutline) {
+    const std::string& input = options.inputs[i];
+    if (input == kOutline) {
       outcome.inputs[i] = outline;
-    } else if (!truth.font_image.empty()) {
-      outcome.inputs[i] = runInput(truth.font_image, truth.stroke_masks, stages, options, nullptr);
+    } else if (input == kFont) {
+      if (!truth.font_image.empty()) {
+        outcome.inputs[i] =
+            runInput(truth.font_image, truth.stroke_masks, fold, stages, options, nullptr);
+      }
+    } else {
+      if (page_truth.stroke_masks.empty()) page_truth = stages.render_page(character);
+      // One page per character and set, the same on every run.
+      const std::uint64_t seed =
+          static_cast<std::uint64_t>(order::foldOf(character, 1 << 30)) * 31 + i;
+      const DegradedPage page =
+          degradePage(page_truth, degradationsOf(input), seed, options.page_size_px);
+      outcome.inputs[i] = runInput(page.image, page.stroke_masks, fold, stages, options, nullptr);
     }
   }
   return outcome;
@@ -153,8 +170,14 @@ void validate(const DecomposeBenchOptions& options, const DecomposeBenchStages& 
   if (options.inputs.empty()) throw std::invalid_argument("no input sets to benchmark");
   for (size_t i = 0; i < options.inputs.size(); ++i) {
     const std::string& name = options.inputs[i];
-    if (name != kOutline && name != kFont) {
-      throw std::invalid_argument("unknown input set '" + name + "' (outline or font)");
+    const auto& degraded = degradedInputSets();
+    const bool is_degraded = std::find(degraded.begin(), degraded.end(), name) != degraded.end();
+    if (name != kOutline && name != kFont && !is_degraded) {
+      throw std::invalid_argument("unknown input set '" + name +
+                                  "' (outline, font, page, a degradation, or combined)");
+    }
+    if (is_degraded && !stages.render_page) {
+      throw std::invalid_argument("input set '" + name + "' needs a page renderer");
     }
     if (std::find(options.inputs.begin(), options.inputs.begin() + i, name) !=
         options.inputs.begin() + i) {
@@ -166,6 +189,9 @@ void validate(const DecomposeBenchOptions& options, const DecomposeBenchStages& 
     throw std::invalid_argument("min_iou must be in [0, 1]");
   }
   if (options.render_size_px < 1) throw std::invalid_argument("render size must be positive");
+  if (options.page_glyph_px < 1 || options.page_glyph_px >= options.page_size_px) {
+    throw std::invalid_argument("page_glyph_px must be positive and below page_size_px");
+  }
   if (options.worst_count < 0) throw std::invalid_argument("worst_count must not be negative");
   if (!stages.render || !stages.decompose) {
     throw std::invalid_argument("benchmark stages missing");
@@ -358,6 +384,7 @@ nlohmann::json runDecomposeBench(const std::vector<std::string>& characters,
       {"min_iou", options.min_iou},
       {"render_size_px", options.render_size_px},
       {"params", paramsJson(options.params)},
+      {"order", options.order_model ? "model, fold that never saw the character" : "reading rule"},
       {"wall_seconds", wall_seconds},
       {"domain",
        {{"rule", "outline decomposition: cross_corners <= 5 and hole_count == 0"},
@@ -372,10 +399,13 @@ nlohmann::json runDecomposeBench(const std::vector<std::string>& characters,
 nlohmann::json runDecomposeBench(const corpus::Corpus& corpus,
                                  const DecomposeBenchOptions& options) {
   if (options.top_n < 1) throw std::invalid_argument("top_n must be at least 1");
-  const int size = options.render_size_px;
+  const int size = options.render_size_px, glyph = options.page_glyph_px;
   DecomposeBenchStages stages;
   stages.render = [&corpus, size](const std::string& character) {
     return corpus.render(character, size);
+  };
+  stages.render_page = [&corpus, glyph](const std::string& character) {
+    return corpus.render(character, glyph);
   };
   stages.decompose = [](const cv::Mat& image, const decompose::DecomposeParams& params) {
     return decompose::decompose(image, params);

@@ -11,20 +11,27 @@
 
 #include "corpus/corpus.hpp"
 #include "decompose/decompose.hpp"
+#include "order/order.hpp"
 
 namespace shufa::eval {
 
 /// What to benchmark and how.
 struct DecomposeBenchOptions {
   int top_n = 3500;  ///< Most frequent characters (corpus.topCharacters).
-  /// Input sets: "outline" (rendered stroke outlines) and/or "font" (gkai00mp glyph).
+  /// Input sets: "outline" (rendered stroke outlines), "font" (gkai00mp glyph), and the
+  /// degraded pages of eval::degradedInputSets() ("page", "blur", ..., "combined").
   std::vector<std::string> inputs = {"outline", "font"};
+  int page_size_px = 480;   ///< Degraded pages are this size ...
+  int page_glyph_px = 300;  ///< ... with the character rendered this large on them.
   decompose::DecomposeParams params;
   int threads = 1;                 ///< Characters are split over this many std::threads.
   std::string method = "bridges";  ///< Must name params.method ("bridges" or "paper").
   double min_iou = 0.5;            ///< A predicted/truth pair matches at IoU >= this.
   int render_size_px = 160;        ///< Ground truth is rendered size x size.
   int worst_count = 20;            ///< Length of each input set's "worst" list.
+  /// Orders the strokes of every decomposition (timed with it), using the fold model that
+  /// never saw the character; null orders by order::readingOrder.
+  const order::StrokeOrderModel* order_model = nullptr;
   /// Optional progress report (characters done, total); calls are serialized but may come
   /// from worker threads.
   std::function<void(int done, int total)> progress;
@@ -34,6 +41,8 @@ struct DecomposeBenchOptions {
 /// decompose::decompose, tests substitute fakes. Both must be thread-safe when threads > 1.
 struct DecomposeBenchStages {
   std::function<corpus::GroundTruth(const std::string& character)> render;
+  /// Renders at options.page_glyph_px for degraded pages; needed only for those sets.
+  std::function<corpus::GroundTruth(const std::string& character)> render_page;
   std::function<decompose::DecompositionResult(const cv::Mat& image,
                                                const decompose::DecomposeParams& params)>
       decompose;

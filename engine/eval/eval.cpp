@@ -106,6 +106,30 @@ CharacterScore scoreCharacter(const std::vector<cv::Mat>& predicted,
   return result;
 }
 
+bool CharacterScore::order_exact() const {
+  if (!exact()) return false;
+  for (size_t t = 1; t < truth_to_predicted.size(); ++t) {
+    if (truth_to_predicted[t] < truth_to_predicted[t - 1]) return false;
+  }
+  return true;
+}
+
+bool CharacterScore::kendallTau(double* tau) const {
+  std::vector<int> positions;
+  for (int p : truth_to_predicted) {
+    if (p >= 0) positions.push_back(p);
+  }
+  if (positions.size() < 2) return false;
+  long concordant = 0, discordant = 0;
+  for (size_t i = 0; i < positions.size(); ++i) {
+    for (size_t j = i + 1; j < positions.size(); ++j) {
+      ++(positions[i] < positions[j] ? concordant : discordant);
+    }
+  }
+  *tau = static_cast<double>(concordant - discordant) / (concordant + discordant);
+  return true;
+}
+
 double nearestRankPercentile(std::vector<double> values, int percent) {
   if (values.empty()) return 0;
   if (percent < 1 || percent > 100) {
@@ -128,6 +152,11 @@ void Aggregate::add(const CharacterScore& score, double ms) {
   iou_sum += score.iou_sum;
   if (score.exact()) ++exact;
   if (score.count_exact()) ++count_exact;
+  if (score.order_exact()) ++order_exact;
+  if (double tau = 0; score.kendallTau(&tau)) {
+    tau_sum += tau;
+    ++tau_characters;
+  }
   milliseconds.push_back(ms);
 }
 
@@ -139,6 +168,9 @@ void Aggregate::merge(const Aggregate& other) {
   iou_sum += other.iou_sum;
   exact += other.exact;
   count_exact += other.count_exact;
+  order_exact += other.order_exact;
+  tau_sum += other.tau_sum;
+  tau_characters += other.tau_characters;
   milliseconds.insert(milliseconds.end(), other.milliseconds.begin(), other.milliseconds.end());
 }
 
@@ -157,6 +189,8 @@ double Aggregate::f1() const {
 double Aggregate::meanIoU() const { return ratio(iou_sum, truth_strokes); }
 double Aggregate::exactRate() const { return ratio(exact, characters); }
 double Aggregate::countExactRate() const { return ratio(count_exact, characters); }
+double Aggregate::orderExactRate() const { return ratio(order_exact, characters); }
+double Aggregate::meanKendallTau() const { return ratio(tau_sum, tau_characters); }
 double Aggregate::medianMs() const { return nearestRankPercentile(milliseconds, 50); }
 double Aggregate::p99Ms() const { return nearestRankPercentile(milliseconds, 99); }
 double Aggregate::meanMs() const {
@@ -185,6 +219,10 @@ nlohmann::json Aggregate::toJson() const {
       {"mean_iou", meanIoU()},
       {"exact_rate", exactRate()},
       {"count_exact_rate", countExactRate()},
+      {"order_exact", order_exact},
+      {"order_exact_rate", orderExactRate()},
+      {"kendall_tau_characters", tau_characters},
+      {"mean_kendall_tau", meanKendallTau()},
       {"timed_calls", static_cast<long>(milliseconds.size())},
       {"mean_ms", meanMs()},
       {"median_ms", medianMs()},

@@ -27,6 +27,12 @@ struct CharacterScore {
   std::vector<double> truth_iou;        ///< IoU of each ground-truth stroke's match (0 if none).
   bool exact() const { return matched == truth_strokes && predicted_strokes == truth_strokes; }
   bool count_exact() const { return predicted_strokes == truth_strokes; }
+  /// Predicted strokes are listed in predicted writing order: exact, and the matches of the
+  /// ground-truth strokes (listed in writing order) come in the same order.
+  bool order_exact() const;
+  /// Kendall tau between ground-truth and predicted order over matched strokes, in [-1, 1];
+  /// false when fewer than two strokes matched.
+  bool kendallTau(double* tau) const;
 };
 
 /// Hungarian assignment on IoU; a match needs IoU >= min_iou.
@@ -42,6 +48,9 @@ struct Aggregate {
   double iou_sum = 0;
   long exact = 0;
   long count_exact = 0;
+  long order_exact = 0;
+  double tau_sum = 0;
+  long tau_characters = 0;           ///< Characters with at least two matched strokes.
   std::vector<double> milliseconds;  ///< Per character, for median and p99.
 
   void add(const CharacterScore& score, double ms);
@@ -51,6 +60,8 @@ struct Aggregate {
   double meanIoU() const;
   double exactRate() const;
   double countExactRate() const;
+  double orderExactRate() const;
+  double meanKendallTau() const;  ///< Over tau_characters.
   double medianMs() const;
   double p99Ms() const;
   double charactersPerSecond() const;  ///< 1000 / mean ms.

@@ -12,22 +12,33 @@
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 #include "eval/decompose_bench.hpp"
+#include "eval/degrade.hpp"
+#include "order/order.hpp"
 
 namespace shufa::cli {
 namespace {
 
 constexpr const char* kUsage =
-    "usage: shufa bench decompose [--top N] [--input outline|font|both] [--threads N]\n"
+    "usage: shufa bench decompose [--top N] [--input SETS] [--threads N]\n"
     "                             [--json FILE|-] [--method bridges|paper|both]\n"
+    "                             [--order model|reading] [--order-model FILE]\n"
     "  --top N        the N most frequent characters (default 3500)\n"
-    "  --input SET    outline (rendered stroke outlines), font (Kai glyph) or both (default)\n"
+    "  --input SETS   comma list of: outline (rendered stroke outlines), font (Kai glyph),\n"
+    "                 both (the two, default), page (on a 480 px page with margins), grid,\n"
+    "                 texture, lighting, rotate, blur, noise, jpeg (each alone on the page),\n"
+    "                 combined (all of them), degraded (page, each alone and combined)\n"
     "  --threads N    worker threads (default 1); timings are per decompose call\n"
     "  --json FILE    write the full report as JSON; '-' prints it after the table\n"
-    "  --method NAME  bridges (default), paper, or both side by side\n";
+    "  --method NAME  bridges (default), paper, or both side by side\n"
+    "  --order BY     stroke order by the model (default; each character is ordered by the\n"
+    "                 fold model that never saw it) or by the reading rule\n"
+    "  --order-model FILE  the order model (default: the shipped one)\n";
 
 struct BenchArgs {
   eval::DecomposeBenchOptions options;
   std::optional<std::string> json_path;
+  std::string order_by = "model";
+  std::filesystem::path order_model = order::defaultModelPath();
   bool help = false;
 };
 
@@ -50,6 +61,27 @@ int parsePositive(const std::string& option, const std::string& text) {
   return static_cast<int>(value);
 }
 
+/// "both" = outline and font; "degraded" = every degraded page set; or a comma list.
+std::vector<std::string> inputSets(const std::string& value) {
+  std::vector<std::string> sets;
+  size_t start = 0;
+  while (start <= value.size()) {
+    const size_t comma = std::min(value.find(',', start), value.size());
+    const std::string name = value.substr(start, comma - start);
+    if (name == "both") {
+      sets.insert(sets.end(), {"outline", "font"});
+    } else if (name == "degraded") {
+      const auto& degraded = eval::degradedInputSets();
+      sets.insert(sets.end(), degraded.begin(), degraded.end());
+    } else if (!name.empty()) {
+      sets.push_back(name);
+    }
+    start = comma + 1;
+  }
+  if (sets.empty()) throw UsageError{"--input needs at least one input set"};
+  return sets;
+}
+
 BenchArgs parseArgs(int argc, char** argv) {
   BenchArgs args;
   std::vector<std::string> words(argv + 1, argv + argc);
@@ -68,7 +100,7 @@ BenchArgs parseArgs(int argc, char** argv) {
       return args;
     }
     if (option != "--top" && option != "--input" && option != "--threads" && option != "--json" &&
-        option != "--method") {
+        option != "--method" && option != "--order" && option != "--order-model") {
       throw UsageError{"unknown option '" + option + "' (try 'shufa bench --help')"};
     }
     if (i + 1 >= words.size()) throw UsageError{option + " needs a value"};
@@ -78,13 +110,14 @@ BenchArgs parseArgs(int argc, char** argv) {
     } else if (option == "--threads") {
       args.options.threads = parsePositive(option, value);
     } else if (option == "--input") {
-      if (value == "outline" || value == "font") {
-        args.options.inputs = {value};
-      } else if (value == "both") {
-        args.options.inputs = {"outline", "font"};
-      } else {
-        throw UsageError{"--input must be outline, font or both, got '" + value + "'"};
+      args.options.inputs = inputSets(value);
+    } else if (option == "--order") {
+      if (value != "model" && value != "reading") {
+        throw UsageError{"--order must be model or reading, got '" + value + "'"};
       }
+      args.order_by = value;
+    } else if (option == "--order-model") {
+      args.order_model = value;
     } else if (option == "--json") {
       if (value.empty()) throw UsageError{"--json needs a file name or '-'"};
       args.json_path = value;
@@ -99,12 +132,14 @@ BenchArgs parseArgs(int argc, char** argv) {
 }
 
 void printRow(const std::string& group, const nlohmann::json& a) {
-  std::printf("  %-10s %6ld  %6.3f %6.3f %6.3f  %7.3f  %6.3f %9.3f  %7.2f %7.2f  %8.1f\n",
-              group.c_str(), a.at("characters").get<long>(), a.at("precision").get<double>(),
-              a.at("recall").get<double>(), a.at("f1").get<double>(),
-              a.at("mean_iou").get<double>(), a.at("exact_rate").get<double>(),
-              a.at("count_exact_rate").get<double>(), a.at("median_ms").get<double>(),
-              a.at("p99_ms").get<double>(), a.at("characters_per_second").get<double>());
+  std::printf(
+      "  %-10s %6ld  %6.3f %6.3f %6.3f  %7.3f  %6.3f %9.3f  %6.3f %6.3f  %7.2f %7.2f  %8.1f\n",
+      group.c_str(), a.at("characters").get<long>(), a.at("precision").get<double>(),
+      a.at("recall").get<double>(), a.at("f1").get<double>(), a.at("mean_iou").get<double>(),
+      a.at("exact_rate").get<double>(), a.at("count_exact_rate").get<double>(),
+      a.at("order_exact_rate").get<double>(), a.at("mean_kendall_tau").get<double>(),
+      a.at("median_ms").get<double>(), a.at("p99_ms").get<double>(),
+      a.at("characters_per_second").get<double>());
 }
 
 void printTable(const nlohmann::json& report) {
@@ -128,8 +163,9 @@ void printTable(const nlohmann::json& report) {
     if (input.at("no_input").get<long>() > 0) {
       std::printf(", %ld without this input", input.at("no_input").get<long>());
     }
-    std::printf("\n  %-10s %6s  %6s %6s %6s  %7s  %6s %9s  %7s %7s  %8s\n", "group", "chars", "P",
-                "R", "F1", "meanIoU", "exact", "cnt-exact", "med-ms", "p99-ms", "chars/s");
+    std::printf("\n  %-10s %6s  %6s %6s %6s  %7s  %6s %9s  %6s %6s  %7s %7s  %8s\n", "group",
+                "chars", "P", "R", "F1", "meanIoU", "exact", "cnt-exact", "order", "tau", "med-ms",
+                "p99-ms", "chars/s");
     printRow("overall", input.at("overall"));
     for (const char* bucket : {"1-4", "5-8", "9-12", "13+"}) {
       printRow(std::string(bucket) + " str", input.at("by_stroke_count").at(bucket));
@@ -170,6 +206,11 @@ int runBench(int argc, char** argv) {
     };
   }
   const corpus::Corpus corpus(corpus::defaultSources());
+  std::optional<order::StrokeOrderModel> order_model;
+  if (args.order_by == "model") {
+    order_model = order::StrokeOrderModel::load(args.order_model);
+    args.options.order_model = &*order_model;
+  }
   // "both" measures the two methods side by side in one run, on the same characters.
   std::vector<std::string> methods{args.options.method};
   if (args.options.method == "both") methods = {"bridges", "paper"};

@@ -7,10 +7,12 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
+#include "order/order.hpp"
 
 namespace shufa::cli {
 namespace {
@@ -20,11 +22,14 @@ using nlohmann::json;
 using namespace shufa::decompose;
 
 constexpr const char* kUsage =
-    "usage: shufa decompose IMAGE --out DIR [--method bridges|paper]\n"
+    "usage: shufa decompose IMAGE --out DIR [--method bridges|paper] [--order model|reading]\n"
+    "                       [--order-model FILE]\n"
     "  Splits the character in IMAGE (PNG, JPEG, BMP, TIFF, WebP) into strokes and writes\n"
     "  DIR/result.json, DIR/stroke_NNN.png (masks in the input's size), DIR/binary.png and\n"
     "  DIR/overlay.png. Coordinates are input pixels. --method paper runs the paper's\n"
-    "  Section II-C as printed; bridges (the default) is shufa's own method.\n";
+    "  Section II-C as printed; bridges (the default) is shufa's own method. Strokes are\n"
+    "  listed in writing order: by the learned order model (the default; --order-model\n"
+    "  picks another file) or, with --order reading, top to bottom and left to right.\n";
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
@@ -100,14 +105,17 @@ void writeJsonAtomically(const fs::path& path, const json& value) {
 }  // namespace
 
 int runDecompose(int argc, char** argv) {
-  std::string image_path, out_dir, method = "bridges";
+  std::string image_path, out_dir, method = "bridges", order_by = "model";
+  fs::path order_model_path = order::defaultModelPath();
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
       std::cout << kUsage;
       return 0;
-    } else if ((arg == "--out" || arg == "--method") && i + 1 < argc) {
-      (arg == "--out" ? out_dir : method) = argv[++i];
+    } else if ((arg == "--out" || arg == "--method" || arg == "--order") && i + 1 < argc) {
+      (arg == "--out" ? out_dir : arg == "--method" ? method : order_by) = argv[++i];
+    } else if (arg == "--order-model" && i + 1 < argc) {
+      order_model_path = argv[++i];
     } else if (!arg.empty() && arg[0] == '-') {
       std::cerr << "shufa decompose: unknown or incomplete option '" << arg << "'\n";
       return 2;
@@ -122,6 +130,10 @@ int runDecompose(int argc, char** argv) {
     std::cerr << "shufa decompose: IMAGE and --out DIR are required (see --help)\n";
     return 2;
   }
+  if (order_by != "model" && order_by != "reading") {
+    std::cerr << "shufa decompose: --order must be model or reading, got '" << order_by << "'\n";
+    return 2;
+  }
   DecomposeParams params;
   try {
     params.method = parseMethod(method);
@@ -130,8 +142,11 @@ int runDecompose(int argc, char** argv) {
     return 2;
   }
   try {
+    std::optional<order::StrokeOrderModel> order_model;
+    if (order_by == "model") order_model = order::StrokeOrderModel::load(order_model_path);
     const cv::Mat image = loadImage(image_path, params);
-    const DecompositionResult result = shufa::decompose::decompose(image, params);
+    DecompositionResult result = shufa::decompose::decompose(image, params);
+    order::orderStrokes(result, order_model ? &*order_model : nullptr);
 
     fs::create_directories(out_dir);
     json strokes = json::array();
@@ -160,6 +175,7 @@ int runDecompose(int argc, char** argv) {
     const json document = {
         {"input", {{"width", result.input_size.width}, {"height", result.input_size.height}}},
         {"method", method},
+        {"order", order_by},
         {"overlay", "overlay.png"},
         {"strokes", strokes},
         {"stages", stagesJson(result)}};

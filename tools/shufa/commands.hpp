@@ -6,6 +6,7 @@ namespace shufa::cli {
 
 int runDecompose(int argc, char** argv);  ///< shufa decompose IMAGE --out DIR [--method paper]
 int runCorpus(int argc, char** argv);     ///< shufa corpus --out DIR [--top N]
-int runBench(int argc, char** argv);      ///< shufa bench decompose [--top N] [--input outline|font]
+int runBench(int argc, char** argv);  ///< shufa bench decompose [--top N] [--input outline|font]
+int runTrain(int argc, char** argv);  ///< shufa train order --out FILE [--top N]
 
 }  // namespace shufa::cli

@@ -14,6 +14,7 @@ void printUsage(std::ostream& out) {
          "                              overlay.png)\n"
          "  corpus --out DIR [--top N]  write the ground-truth corpus (images, masks, medians)\n"
          "  bench decompose [options]   measure decomposition against the corpus\n"
+         "  train order --out FILE      learn the stroke-order model from the corpus\n"
          "run 'shufa <command> --help' for a command's options\n";
 }
 
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
     if (command == "decompose") return shufa::cli::runDecompose(argc - 1, argv + 1);
     if (command == "corpus") return shufa::cli::runCorpus(argc - 1, argv + 1);
     if (command == "bench") return shufa::cli::runBench(argc - 1, argv + 1);
+    if (command == "train") return shufa::cli::runTrain(argc - 1, argv + 1);
   } catch (const std::exception& error) {
     std::cerr << "shufa " << command << ": " << error.what() << "\n";
     return 1;

@@ -1,0 +1,248 @@
+// Photographed pages: even out the lighting, drop coloured and thin grid lines and specks,
+// and find the characters (docs/algorithms.md, "Photographs").
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::decompose {
+namespace {
+
+int odd(double value) { return std::max(3, static_cast<int>(std::lround(value)) | 1); }
+
+/// Darkness that ignores hue: the brightest channel, so red or blue grid lines read as paper.
+cv::Mat brightestChannel(const cv::Mat& eight_bit) {
+  if (eight_bit.channels() == 1) return eight_bit.clone();
+  std::vector<cv::Mat> channels;
+  cv::split(eight_bit, channels);
+  cv::Mat grey = channels[0];
+  for (size_t c = 1; c < channels.size(); ++c) cv::max(grey, channels[c], grey);
+  return grey;
+}
+
+/// Paper brightness everywhere: a closing wider than any stroke, smoothed, computed on a
+/// reduced copy because lighting varies slowly.
+cv::Mat paperBrightness(const cv::Mat& grey, double kernel_px) {
+  const double shrink = std::min(1.0, 128.0 / std::max(grey.cols, grey.rows));
+  cv::Mat small;
+  cv::resize(grey, small, cv::Size(), shrink, shrink, cv::INTER_AREA);
+  const int kernel = odd(kernel_px * shrink);
+  cv::morphologyEx(small, small, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_RECT, cv::Size(kernel, kernel)),
+                   cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  cv::blur(small, small, cv::Size(kernel, kernel), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  cv::Mat background;
+  cv::resize(small, background, grey.size(), 0, 0, cv::INTER_LINEAR);
+  return background;
+}
+
+/// grey / paper * 255: paper becomes white under any smooth lighting.
+cv::Mat evenLighting(const cv::Mat& grey, const cv::Mat& paper) {
+  cv::Mat grey_f, paper_f, even;
+  grey.convertTo(grey_f, CV_32F);
+  paper.convertTo(paper_f, CV_32F);
+  cv::max(paper_f, 1.0, paper_f);
+  cv::divide(grey_f, paper_f, even, 255.0);
+  even.convertTo(even, CV_8U);  // saturates at 255
+  return even;
+}
+
+/// Typical stroke width: distances to paper inside ink are spread evenly up to half the
+/// width, so their 90th percentile is 0.45 widths. Grid lines are too thin to move it.
+double typicalStrokeWidth(const cv::Mat& binary) {
+  cv::Mat distance;
+  cv::distanceTransform(binary, distance, cv::DIST_L2, cv::DIST_MASK_3);
+  // Quarter-pixel histogram: exact enough, and no copy of every distance.
+  constexpr int kBinsPerPixel = 4;
+  std::vector<long> histogram;
+  long inside = 0;
+  for (int y = 0; y < distance.rows; ++y) {
+    const float* row = distance.ptr<float>(y);
+    for (int x = 0; x < distance.cols; ++x) {
+      if (row[x] <= 0) continue;
+      const size_t bin = static_cast<size_t>(row[x] * kBinsPerPixel);
+      if (bin >= histogram.size()) histogram.resize(bin + 1, 0);
+      ++histogram[bin];
+      ++inside;
+    }
+  }
+  if (inside == 0) return 0;
+  long seen = 0;
+  size_t bin = 0;
+  while (bin < histogram.size() && (seen += histogram[bin]) < inside * 9 / 10) ++bin;
+  return (bin + 0.5) / kBinsPerPixel / 0.45;
+}
+
+bool nearGridAngle(const cv::Vec4i& line, double tolerance_rad) {
+  const double angle = std::atan2(line[3] - line[1], line[2] - line[0]);
+  const double quarter = CV_PI / 4;
+  const double off = std::abs(std::remainder(angle, quarter));
+  return off <= tolerance_rad;
+}
+
+/// Grid lines: long straight runs of ink thinner than half a stroke, dashed or solid, at
+/// the angles a 田字格 or 米字格 uses. Returns the pixels to remove.
+cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const DecomposeParams& params,
+                       int* lines_found) {
+  const int opening = odd(stroke_width_px * params.grid_max_width_ratio);
+  cv::Mat thick, thin;
+  // Beyond the border is paper: a line along the edge is thin too.
+  cv::morphologyEx(binary, thick, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(opening, opening)),
+                   cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::subtract(binary, thick, thin);
+  const double min_length = params.grid_min_length_strokes * stroke_width_px;
+  std::vector<cv::Vec4i> lines;
+  cv::HoughLinesP(thin, lines, 1, CV_PI / 360, std::max(10, static_cast<int>(min_length / 2)),
+                  min_length, 1.5 * stroke_width_px);
+  cv::Mat band = cv::Mat::zeros(binary.size(), CV_8U);
+  *lines_found = 0;
+  const double reach = binary.cols + binary.rows;
+  for (const auto& line : lines) {
+    if (!nearGridAngle(line, 0.12)) continue;
+    ++*lines_found;
+    // A grid line runs on across the cell, also where a stroke hides or splits it.
+    const cv::Point2d a(line[0], line[1]), b(line[2], line[3]);
+    const cv::Point2d along = (b - a) / std::max(1e-9, cv::norm(b - a));
+    cv::line(band, a - along * reach, b + along * reach, cv::Scalar(255), std::max(3, opening),
+             cv::LINE_8);
+  }
+  cv::Mat removed;
+  cv::bitwise_and(thin, band, removed);
+  return removed;
+}
+
+void dropSpecks(cv::Mat& binary, int min_area_px) {
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
+  std::vector<unsigned char> keep(count, 0);
+  for (int i = 1; i < count; ++i) keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area_px;
+  for (int y = 0; y < binary.rows; ++y) {
+    const int* label = labels.ptr<int>(y);
+    unsigned char* pixel = binary.ptr<unsigned char>(y);
+    for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? pixel[x] : 0;
+  }
+}
+
+/// Runs of non-empty entries in a projection, as [begin, end) pairs.
+std::vector<std::pair<int, int>> occupiedRuns(const cv::Mat& projection) {
+  std::vector<std::pair<int, int>> runs;
+  const int n = static_cast<int>(projection.total());
+  for (int i = 0; i < n;) {
+    if (projection.at<int>(i) == 0) {
+      ++i;
+      continue;
+    }
+    const int begin = i;
+    while (i < n && projection.at<int>(i) > 0) ++i;
+    runs.emplace_back(begin, i);
+  }
+  return runs;
+}
+
+/// Neighbouring runs joined while the joined span stays within max_span (a character's
+/// gaps are narrower than the character).
+std::vector<std::pair<int, int>> joinRuns(const std::vector<std::pair<int, int>>& runs,
+                                          double max_span) {
+  std::vector<std::pair<int, int>> joined;
+  for (const auto& run : runs) {
+    if (!joined.empty() && run.second - joined.back().first <= max_span) {
+      joined.back().second = run.second;
+    } else {
+      joined.push_back(run);
+    }
+  }
+  return joined;
+}
+
+/// The longest side of the largest connected piece of ink: about one character.
+double characterSize(const cv::Mat& binary) {
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
+  int largest = 0;
+  for (int i = 1; i < count; ++i) {
+    largest = std::max(
+        {largest, stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT)});
+  }
+  return largest;
+}
+
+}  // namespace
+
+std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& params) {
+  std::vector<cv::Rect> characters;
+  const double size = characterSize(ink);
+  if (size == 0) return characters;
+  const double max_span = params.character_max_span_ratio * size;
+  cv::Mat rows;
+  cv::reduce(ink / 255, rows, 1, cv::REDUCE_SUM, CV_32S);
+  for (const auto& [top, bottom] : joinRuns(occupiedRuns(rows), max_span)) {
+    const cv::Mat band = ink.rowRange(top, bottom);
+    cv::Mat columns;
+    cv::reduce(band / 255, columns, 0, cv::REDUCE_SUM, CV_32S);
+    for (const auto& [left, right] : joinRuns(occupiedRuns(columns), max_span)) {
+      const cv::Rect cell(left, top, right - left, bottom - top);
+      const cv::Rect box = cv::boundingRect(ink(cell)) + cell.tl();
+      if (box.area() > 0) characters.push_back(box);
+    }
+  }
+  // Slivers next to a character (a stray mark, a grid remnant) are not characters.
+  int largest_ink = 0;
+  std::vector<int> ink_of;
+  for (const auto& box : characters) {
+    ink_of.push_back(cv::countNonZero(ink(box)));
+    largest_ink = std::max(largest_ink, ink_of.back());
+  }
+  std::vector<cv::Rect> kept;
+  for (size_t i = 0; i < characters.size(); ++i) {
+    if (ink_of[i] >= params.character_min_ink_ratio * largest_ink) kept.push_back(characters[i]);
+  }
+  return kept;
+}
+
+Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
+  Page page;
+  const cv::Mat grey = brightestChannel(toEightBit(image));
+  // First a paper estimate far wider than any stroke, to measure strokes; then one just
+  // wide enough, which follows shadows more closely.
+  cv::Mat even = evenLighting(
+      grey, paperBrightness(grey, params.background_kernel_ratio * std::min(grey.cols, grey.rows)));
+  page.threshold = inkThreshold(even);
+  cv::Mat binary;
+  cv::threshold(even, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
+  page.stroke_width_px = typicalStrokeWidth(binary);
+  const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
+  if (fitted_kernel_px > 0 &&
+      fitted_kernel_px < params.background_kernel_ratio * std::min(grey.cols, grey.rows)) {
+    even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
+    page.threshold = inkThreshold(even);
+    cv::threshold(even, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
+  }
+  const double speck_side = params.speck_width_ratio * page.stroke_width_px;
+  dropSpecks(binary, std::max(params.min_component_area_px,
+                              static_cast<int>(std::lround(speck_side * speck_side))));
+  if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
+    const cv::Mat grid = gridLinePixels(binary, page.stroke_width_px, params, &page.grid_lines);
+    binary.setTo(0, grid);
+    // Crossings and corners of removed lines leave blobs: larger specks go too.
+    const double remnant_side = params.grid_remnant_width_ratio * page.stroke_width_px;
+    if (page.grid_lines > 0) dropSpecks(binary, std::lround(remnant_side * remnant_side));
+  }
+  page.characters = findCharacters(binary, params);
+  // Ink outside every character (a grid remnant, a mark at the edge) is not decomposed.
+  cv::Mat in_characters = cv::Mat::zeros(binary.size(), CV_8U);
+  for (const cv::Rect& box : page.characters) in_characters(box).setTo(255);
+  binary &= in_characters;
+  page.ink = binary;
+  // Paper outside the ink (with its anti-aliased rim) is made pure white for decompose().
+  cv::Mat near_ink;
+  cv::dilate(binary, near_ink, cv::Mat());
+  page.ink_grey = cv::Mat(even.size(), CV_8U, cv::Scalar(255));
+  even.copyTo(page.ink_grey, near_ink);
+  return page;
+}
+
+}  // namespace shufa::decompose

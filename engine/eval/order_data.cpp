@@ -1,0 +1,108 @@
+// Order-model data from the corpus and its held-out evaluation; see order_data.hpp.
+#include "eval/order_data.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <map>
+#include <thread>
+
+#include "decompose/steps.hpp"
+#include "eval/decompose_bench.hpp"
+
+namespace shufa::eval {
+
+std::vector<order::StrokeShape> truthShapes(const corpus::GroundTruth& truth,
+                                            const decompose::DecomposeParams& params) {
+  std::vector<order::StrokeShape> shapes;
+  for (const cv::Mat& mask : truth.stroke_masks) {
+    order::StrokeShape shape{mask, decompose::scanSkeleton(mask, params.skeleton_rho_threshold)};
+    const std::vector<double> widths = decompose::widthProfile(mask, shape.skeleton);
+    if (decompose::runsBackwards(shape.skeleton, widths, params)) {
+      std::reverse(shape.skeleton.begin(), shape.skeleton.end());
+    }
+    shapes.push_back(std::move(shape));
+  }
+  return shapes;
+}
+
+std::vector<order::OrderExample> orderExamples(const corpus::Corpus& corpus, int top_n, int size_px,
+                                               int threads) {
+  const std::vector<std::string> characters = corpus.topCharacters(top_n);
+  std::vector<order::OrderExample> examples(characters.size());
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i = next++; i < characters.size(); i = next++) {
+      examples[i].character = characters[i];
+      try {
+        examples[i].strokes = truthShapes(corpus.render(characters[i], size_px));
+      } catch (const corpus::CorpusError&) {
+        examples[i].strokes.clear();  // no outline data: nothing to learn from
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& thread : pool) thread.join();
+  std::erase_if(examples, [](const order::OrderExample& e) { return e.strokes.empty(); });
+  return examples;
+}
+
+namespace {
+
+struct OrderTally {
+  long characters = 0, exact = 0, tau_characters = 0, pairs = 0, correct_pairs = 0;
+  double tau_sum = 0;
+
+  void add(const std::vector<int>& predicted) {
+    ++characters;
+    // predicted lists truth indices in predicted order; position[t] is where t landed.
+    std::vector<int> position(predicted.size());
+    for (size_t p = 0; p < predicted.size(); ++p) position[predicted[p]] = static_cast<int>(p);
+    long concordant = 0, discordant = 0;
+    for (size_t a = 0; a < position.size(); ++a) {
+      for (size_t b = a + 1; b < position.size(); ++b) {
+        ++(position[a] < position[b] ? concordant : discordant);
+      }
+    }
+    if (discordant == 0) ++exact;
+    if (concordant + discordant > 0) {
+      tau_sum += static_cast<double>(concordant - discordant) / (concordant + discordant);
+      ++tau_characters;
+    }
+    pairs += concordant + discordant;
+    correct_pairs += concordant;
+  }
+
+  nlohmann::json toJson() const {
+    auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    return {{"characters", characters},
+            {"order_exact_rate", ratio(exact, characters)},
+            {"mean_kendall_tau", ratio(tau_sum, tau_characters)},
+            {"pair_accuracy", ratio(correct_pairs, pairs)}};
+  }
+};
+
+}  // namespace
+
+nlohmann::json heldOutOrderReport(const std::vector<order::OrderExample>& examples,
+                                  const order::StrokeOrderModel& model) {
+  OrderTally overall, reading;
+  std::map<std::string, OrderTally> buckets;
+  for (const auto& example : examples) {
+    const int fold = order::foldOf(example.character, model.folds());
+    const std::vector<int> predicted = model.order(example.strokes, fold);
+    overall.add(predicted);
+    buckets[strokeCountBucket(static_cast<int>(example.strokes.size()))].add(predicted);
+    reading.add(order::readingOrder(example.strokes));
+  }
+  nlohmann::json by_count = nlohmann::json::object();
+  for (const auto& [bucket, tally] : buckets) by_count[bucket] = tally.toJson();
+  nlohmann::json report = overall.toJson();
+  report["folds"] = model.folds();
+  report["by_stroke_count"] = by_count;
+  report["reading_rule"] = reading.toJson();
+  return report;
+}
+
+}  // namespace shufa::eval

@@ -1,0 +1,241 @@
+// Pair features for the stroke-order model, and the reading-order rule.
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "order/order.hpp"
+
+namespace shufa::order {
+namespace {
+
+/// What one stroke contributes, in the character's normalized frame.
+struct StrokeSummary {
+  cv::Rect2d box;
+  cv::Point2d centroid, start, end;
+  double length = 0, area = 0;
+  std::vector<cv::Point2d> polyline;  ///< Skeleton, thinned out for crossing tests.
+  int component = 0;
+};
+
+struct CharacterFrame {
+  cv::Point2d origin;
+  double scale = 1;  ///< Longest side of the ink box, in pixels.
+  cv::Point2d toUnit(cv::Point2d p) const { return (p - origin) / scale; }
+};
+
+CharacterFrame characterFrame(const std::vector<StrokeShape>& strokes) {
+  cv::Rect box;
+  for (const auto& stroke : strokes) {
+    const cv::Rect b = cv::boundingRect(stroke.mask);
+    if (b.area() > 0) box = box.area() > 0 ? (box | b) : b;
+  }
+  CharacterFrame frame;
+  frame.origin = cv::Point2d(box.x, box.y);
+  frame.scale = std::max(1, std::max(box.width, box.height));
+  return frame;
+}
+
+/// Connected ink of all strokes together; each stroke belongs to the piece holding most of it.
+std::vector<int> components(const std::vector<StrokeShape>& strokes, std::vector<cv::Rect>* boxes) {
+  cv::Mat ink = cv::Mat::zeros(strokes.front().mask.size(), CV_8U);
+  for (const auto& stroke : strokes) ink.setTo(255, stroke.mask);
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(ink, labels, stats, centroids, 8, CV_32S);
+  boxes->assign(count, cv::Rect());
+  for (int c = 0; c < count; ++c) {
+    (*boxes)[c] =
+        cv::Rect(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
+                 stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
+  }
+  std::vector<int> owner;
+  for (const auto& stroke : strokes) {
+    std::vector<int> votes(count, 0);
+    for (int y = 0; y < labels.rows; ++y) {
+      const int* row = labels.ptr<int>(y);
+      const unsigned char* mask = stroke.mask.ptr<unsigned char>(y);
+      for (int x = 0; x < labels.cols; ++x) {
+        if (mask[x] && row[x] > 0) ++votes[row[x]];
+      }
+    }
+    owner.push_back(static_cast<int>(std::max_element(votes.begin(), votes.end()) - votes.begin()));
+  }
+  return owner;
+}
+
+StrokeSummary summarize(const StrokeShape& stroke, const CharacterFrame& frame) {
+  StrokeSummary summary;
+  const cv::Rect box = cv::boundingRect(stroke.mask);
+  const cv::Point2d tl = frame.toUnit(cv::Point2d(box.x, box.y));
+  summary.box = cv::Rect2d(tl.x, tl.y, box.width / frame.scale, box.height / frame.scale);
+  const cv::Moments moments = cv::moments(stroke.mask, true);
+  summary.area = moments.m00 / (frame.scale * frame.scale);
+  summary.centroid =
+      moments.m00 > 0
+          ? frame.toUnit(cv::Point2d(moments.m10 / moments.m00, moments.m01 / moments.m00))
+          : tl;
+  if (stroke.skeleton.empty()) {
+    summary.start = summary.end = summary.centroid;
+    summary.polyline = {summary.centroid};
+    return summary;
+  }
+  summary.start = frame.toUnit(stroke.skeleton.front());
+  summary.end = frame.toUnit(stroke.skeleton.back());
+  const size_t stride = std::max<size_t>(1, stroke.skeleton.size() / 16);
+  for (size_t i = 0; i < stroke.skeleton.size(); i += stride) {
+    summary.polyline.push_back(frame.toUnit(stroke.skeleton[i]));
+  }
+  summary.polyline.push_back(summary.end);
+  for (size_t i = 1; i < summary.polyline.size(); ++i) {
+    summary.length += cv::norm(summary.polyline[i] - summary.polyline[i - 1]);
+  }
+  return summary;
+}
+
+double cross2(cv::Point2d a, cv::Point2d b) { return a.x * b.y - a.y * b.x; }
+
+/// Where the skeletons cross properly: arc positions (0..1) along a and b, or -1, -1.
+std::pair<double, double> crossing(const StrokeSummary& a, const StrokeSummary& b) {
+  double along_a = 0;
+  for (size_t i = 1; i < a.polyline.size(); ++i) {
+    const cv::Point2d p = a.polyline[i - 1], r = a.polyline[i] - p;
+    double along_b = 0;
+    for (size_t j = 1; j < b.polyline.size(); ++j) {
+      const cv::Point2d q = b.polyline[j - 1], s = b.polyline[j] - q;
+      const double denominator = cross2(r, s);
+      if (std::abs(denominator) > 1e-12) {
+        const double t = cross2(q - p, s) / denominator, u = cross2(q - p, r) / denominator;
+        if (t >= 0 && t <= 1 && u >= 0 && u <= 1) {
+          return {a.length > 0 ? (along_a + t * cv::norm(r)) / a.length : 0,
+                  b.length > 0 ? (along_b + u * cv::norm(s)) / b.length : 0};
+        }
+      }
+      along_b += cv::norm(s);
+    }
+    along_a += cv::norm(r);
+  }
+  return {-1, -1};
+}
+
+double overlap(double a0, double a1, double b0, double b1) {
+  const double shortest = std::max(1e-6, std::min(a1 - a0, b1 - b0));
+  return std::max(0.0, std::min(a1, b1) - std::max(a0, b0)) / shortest;
+}
+
+bool contains(const cv::Rect2d& box, cv::Point2d p) {
+  return p.x >= box.x && p.x <= box.x + box.width && p.y >= box.y && p.y <= box.y + box.height;
+}
+
+void appendStroke(const StrokeSummary& s, const cv::Rect2d& component, std::vector<float>* row) {
+  const cv::Point2d chord = s.end - s.start;
+  const double chord_length = std::max(1e-6, cv::norm(chord));
+  for (double v :
+       {s.box.x, s.box.y, s.box.x + s.box.width, s.box.y + s.box.height, s.centroid.x, s.centroid.y,
+        s.start.x, s.start.y, s.end.x, s.end.y, chord.x / chord_length, chord.y / chord_length,
+        s.length, s.area, component.x, component.y, component.x + component.width / 2}) {
+    row->push_back(static_cast<float>(v));
+  }
+}
+
+}  // namespace
+
+std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes) {
+  const size_t n = strokes.size();
+  std::vector<std::vector<std::vector<float>>> features(n, std::vector<std::vector<float>>(n));
+  if (n < 2) return features;
+  for (const auto& stroke : strokes) {
+    if (stroke.mask.type() != CV_8UC1 || stroke.mask.size() != strokes.front().mask.size()) {
+      throw OrderError("stroke order: every stroke mask must be CV_8UC1 of one size");
+    }
+  }
+  const CharacterFrame frame = characterFrame(strokes);
+  std::vector<cv::Rect> component_boxes;
+  const std::vector<int> component = components(strokes, &component_boxes);
+  std::vector<StrokeSummary> summary;
+  std::vector<cv::Rect2d> component_unit;
+  std::vector<cv::Mat> grown;
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  for (size_t i = 0; i < n; ++i) {
+    summary.push_back(summarize(strokes[i], frame));
+    const cv::Rect b = component_boxes[component[i]];
+    const cv::Point2d tl = frame.toUnit(cv::Point2d(b.x, b.y));
+    component_unit.emplace_back(tl.x, tl.y, b.width / frame.scale, b.height / frame.scale);
+    cv::Mat dilated;
+    cv::dilate(strokes[i].mask, dilated, kernel);
+    grown.push_back(dilated);
+  }
+  // Context: where each stroke falls in reading order, and how entangled it is.
+  std::vector<double> reading_position(n), crossings(n, 0), touches(n, 0);
+  const std::vector<int> reading = readingOrder(strokes);
+  for (size_t p = 0; p < n; ++p) reading_position[reading[p]] = static_cast<double>(p) / (n - 1);
+  std::vector<std::vector<char>> touching(n, std::vector<char>(n, 0));
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = a + 1; b < n; ++b) {
+      cv::Mat common;
+      cv::bitwise_and(grown[a], strokes[b].mask, common);
+      touching[a][b] = touching[b][a] = cv::countNonZero(common) > 0;
+      const bool cross = crossing(summary[a], summary[b]).first >= 0;
+      crossings[a] += cross;
+      crossings[b] += cross;
+      touches[a] += touching[a][b];
+      touches[b] += touching[a][b];
+    }
+  }
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = 0; b < n; ++b) {
+      if (a == b) continue;
+      const StrokeSummary &sa = summary[a], &sb = summary[b];
+      std::vector<float> row;
+      row.reserve(kPairFeatureCount);
+      appendStroke(sa, component_unit[a], &row);
+      appendStroke(sb, component_unit[b], &row);
+      const auto [cross_a, cross_b] = crossing(sa, sb);
+      for (double v :
+           {sb.centroid.x - sa.centroid.x,
+            sb.centroid.y - sa.centroid.y,
+            sb.start.x - sa.start.x,
+            sb.start.y - sa.start.y,
+            sb.box.x - sa.box.x,
+            sb.box.y - sa.box.y,
+            overlap(sa.box.x, sa.box.x + sa.box.width, sb.box.x, sb.box.x + sb.box.width),
+            overlap(sa.box.y, sa.box.y + sa.box.height, sb.box.y, sb.box.y + sb.box.height),
+            touching[a][b] ? 1.0 : 0.0,
+            cross_a,
+            cross_b,
+            reading_position[a],
+            reading_position[b],
+            crossings[a],
+            crossings[b],
+            touches[a],
+            touches[b],
+            contains(sa.box, sb.centroid) ? 1.0 : 0.0,
+            contains(sb.box, sa.centroid) ? 1.0 : 0.0,
+            component[a] == component[b] ? 1.0 : 0.0,
+            static_cast<double>(n),
+            static_cast<double>(component_boxes.size() - 1)}) {
+        row.push_back(static_cast<float>(v));
+      }
+      features[a][b] = std::move(row);
+    }
+  }
+  return features;
+}
+
+std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes) {
+  const CharacterFrame frame = characterFrame(strokes);
+  std::vector<cv::Rect> boxes;
+  for (const auto& stroke : strokes) boxes.push_back(cv::boundingRect(stroke.mask));
+  std::vector<int> order(strokes.size());
+  std::iota(order.begin(), order.end(), 0);
+  const double row_px = frame.scale / 8;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const int row_a = static_cast<int>(std::floor((boxes[a].y - frame.origin.y) / row_px));
+    const int row_b = static_cast<int>(std::floor((boxes[b].y - frame.origin.y) / row_px));
+    if (row_a != row_b) return row_a < row_b;
+    return boxes[a].x < boxes[b].x;
+  });
+  return order;
+}
+
+}  // namespace shufa::order

@@ -1,0 +1,87 @@
+// shufa train order: learn the stroke-order model from the corpus order of the most
+// frequent characters, report its held-out figures and write the model file.
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "corpus/corpus.hpp"
+#include "eval/order_data.hpp"
+
+namespace shufa::cli {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: shufa train order --out FILE [--top N] [--folds K] [--trees N] [--depth N]\n"
+    "  --out FILE   model file (.yml or .yml.gz)\n"
+    "  --top N      train on the N most frequent characters (default 3500, at most 3500:\n"
+    "               rarer characters are kept for independent evaluation)\n"
+    "  --folds K    models split by character, for held-out figures (default 5)\n"
+    "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n";
+
+int positive(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  int value = 0;
+  try {
+    value = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (text.empty() || used != text.size() || value < 1) {
+    throw std::invalid_argument(option + " needs a positive whole number, got '" + text + "'");
+  }
+  return value;
+}
+
+}  // namespace
+
+int runTrain(int argc, char** argv) {
+  std::vector<std::string> words(argv + 1, argv + argc);
+  if (!words.empty() && (words[0] == "--help" || words[0] == "-h")) {
+    std::cout << kUsage;
+    return 0;
+  }
+  std::string out;
+  int top_n = 3500;
+  order::OrderTrainParams params;
+  try {
+    if (words.empty() || words[0] != "order") {
+      throw std::invalid_argument("what to train? only 'order' (try 'shufa train --help')");
+    }
+    for (size_t i = 1; i < words.size(); i += 2) {
+      const std::string& option = words[i];
+      if (i + 1 >= words.size()) throw std::invalid_argument(option + " needs a value");
+      const std::string& value = words[i + 1];
+      if (option == "--out") {
+        out = value;
+      } else if (option == "--top") {
+        top_n = positive(option, value);
+      } else if (option == "--folds") {
+        params.folds = positive(option, value);
+      } else if (option == "--trees") {
+        params.trees = positive(option, value);
+      } else if (option == "--depth") {
+        params.tree_depth = positive(option, value);
+      } else {
+        throw std::invalid_argument("unknown option '" + option + "'");
+      }
+    }
+    if (out.empty()) throw std::invalid_argument("--out FILE is required");
+    if (top_n > 3500) {
+      throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
+    }
+  } catch (const std::invalid_argument& error) {
+    std::cerr << "shufa train: " << error.what() << "\n";
+    return 2;
+  }
+  const corpus::Corpus corpus(corpus::defaultSources());
+  const auto examples = eval::orderExamples(corpus, top_n, 160, 2);
+  std::fprintf(stderr, "training on %zu characters, %d folds\n", examples.size(), params.folds);
+  const auto model = order::StrokeOrderModel::train(examples, params);
+  model.save(out);
+  std::printf("%s\n", eval::heldOutOrderReport(examples, model).dump(2).c_str());
+  return 0;
+}
+
+}  // namespace shufa::cli
