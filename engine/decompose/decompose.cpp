@@ -150,29 +150,15 @@ PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& par
   return result;
 }
 
-cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result) {
-  static const cv::Scalar kPalette[] = {
-      {230, 159, 0}, {0, 114, 178},  {0, 158, 115},  {204, 121, 167}, {86, 180, 233},
-      {213, 94, 0},  {240, 228, 66}, {120, 60, 160}, {0, 90, 50},     {150, 150, 30}};
-  const int longest = std::max(result.input_size.width, result.input_size.height);
-  const double zoom = longest < 480 ? std::ceil(480.0 / longest) : 1.0;
+namespace {
 
-  cv::Mat grey = toGrey(image), canvas;
-  cv::cvtColor(grey, canvas, cv::COLOR_GRAY2BGR);
-  for (size_t s = 0; s < result.strokes.size(); ++s) {
-    cv::Mat colour(canvas.size(), canvas.type(), kPalette[s % std::size(kPalette)]);
-    cv::Mat blended;
-    cv::addWeighted(canvas, 0.4, colour, 0.6, 0, blended);
-    blended.copyTo(canvas, result.strokes[s].mask_input);
-  }
-  if (zoom > 1) cv::resize(canvas, canvas, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
-
+/// Contours, candidates, bridges, cross-corners and stroke numbers (at each stroke's start).
+void drawStages(cv::Mat& canvas, const DecompositionResult& result, double zoom, int radius) {
   auto at = [&](cv::Point2d working) {
     const cv::Point2d p = result.transform.toInput(working);
     return cv::Point(static_cast<int>(std::lround((p.x + 0.5) * zoom - 0.5)),
                      static_cast<int>(std::lround((p.y + 0.5) * zoom - 0.5)));
   };
-  const int radius = std::max(3, static_cast<int>(longest * zoom / 100));
   for (const auto& contour : result.contours) {
     std::vector<cv::Point> drawn;
     for (const auto& p : contour.points) drawn.push_back(at(cv::Point2d(p.x, p.y)));
@@ -201,6 +187,34 @@ cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result) {
     cv::putText(canvas, std::to_string(s), at(skeleton.front()), cv::FONT_HERSHEY_SIMPLEX,
                 0.4 * radius / 3, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
+}
+
+}  // namespace
+
+cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result) {
+  return renderOverlay(image, std::vector<DecompositionResult>{result});
+}
+
+cv::Mat renderOverlay(const cv::Mat& image, const std::vector<DecompositionResult>& characters) {
+  static const cv::Scalar kPalette[] = {
+      {230, 159, 0}, {0, 114, 178},  {0, 158, 115},  {204, 121, 167}, {86, 180, 233},
+      {213, 94, 0},  {240, 228, 66}, {120, 60, 160}, {0, 90, 50},     {150, 150, 30}};
+  const cv::Mat grey = toGrey(image);
+  const int longest = std::max(grey.cols, grey.rows);
+  const double zoom = longest < 480 ? std::ceil(480.0 / longest) : 1.0;
+  cv::Mat canvas;
+  cv::cvtColor(grey, canvas, cv::COLOR_GRAY2BGR);
+  for (const auto& result : characters) {
+    for (size_t s = 0; s < result.strokes.size(); ++s) {
+      cv::Mat colour(canvas.size(), canvas.type(), kPalette[s % std::size(kPalette)]);
+      cv::Mat blended;
+      cv::addWeighted(canvas, 0.4, colour, 0.6, 0, blended);
+      blended.copyTo(canvas, result.strokes[s].mask_input);
+    }
+  }
+  if (zoom > 1) cv::resize(canvas, canvas, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
+  const int radius = std::max(3, static_cast<int>(longest * zoom / 100));
+  for (const auto& result : characters) drawStages(canvas, result, zoom, radius);
   return canvas;
 }
 

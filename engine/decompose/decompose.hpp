@@ -53,12 +53,15 @@ struct DecomposeParams {
   bool clean_photo = true;                ///< Even lighting, drop grids and specks first.
   double background_kernel_ratio = 0.25;  ///< First paper estimate: closing this share of a side,
   double background_kernel_strokes = 3;   ///< then this many stroke widths.
+  double edge_smoothing_strokes = 0.06;   ///< Gaussian sigma against ragged edges ...
+  double noisy_paper_level = 3;           ///< ... when the paper's grey level varies this much.
   double speck_width_ratio = 0.35;        ///< Ink blobs smaller than (ratio x stroke)^2 go.
   double grid_max_width_ratio = 0.5;      ///< Grid lines are thinner than this many strokes.
   double grid_min_length_strokes = 6;     ///< ... and longer than this many stroke widths.
   double grid_min_stroke_width_px = 4;    ///< Thinner strokes cannot be told from lines.
+  double thin_piece_strokes = 0.4;        ///< Ink never this thick (x stroke) is a line.
   double grid_remnant_width_ratio = 0.7;  ///< After a grid: blobs below (ratio x stroke)^2 go.
-  double character_max_span_ratio = 1.3;  ///< A character spans at most this many sizes.
+  double character_max_span_ratio = 1.6;  ///< A character spans at most this many sizes.
   double character_min_ink_ratio = 0.05;  ///< Smaller ink groups than this share are marks.
 
   // Writing direction of each skeleton (docs/algorithms.md); tuned on ranks 1-3,500 only.
@@ -175,5 +178,7 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
 
 /// Draws contour, real cross-corners and strokes in colours over the input (BGR).
 cv::Mat renderOverlay(const cv::Mat& image, const DecompositionResult& result);
+/// The same for every character of a page at once.
+cv::Mat renderOverlay(const cv::Mat& image, const std::vector<DecompositionResult>& characters);
 
 }  // namespace shufa::decompose

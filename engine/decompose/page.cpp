@@ -115,6 +115,17 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
   return removed;
 }
 
+/// Standard deviation of the paper's grey level, a stroke width away from any ink.
+double paperNoise(const cv::Mat& even, double stroke_width_px) {
+  cv::Mat near_ink;
+  cv::threshold(even, near_ink, inkThreshold(even), 255, cv::THRESH_BINARY_INV);
+  const int reach = odd(2 * stroke_width_px);
+  cv::dilate(near_ink, near_ink, cv::getStructuringElement(cv::MORPH_RECT, {reach, reach}));
+  cv::Scalar mean, deviation;
+  cv::meanStdDev(even, mean, deviation, ~near_ink);
+  return deviation[0];
+}
+
 void dropSpecks(cv::Mat& binary, int min_area_px) {
   cv::Mat labels, stats, centroids;
   const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
@@ -124,6 +135,26 @@ void dropSpecks(cv::Mat& binary, int min_area_px) {
     const int* label = labels.ptr<int>(y);
     unsigned char* pixel = binary.ptr<unsigned char>(y);
     for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? pixel[x] : 0;
+  }
+}
+
+/// Pieces of ink that are nowhere as thick as max_thickness_px: leftover lines and hairs.
+void dropThinPieces(cv::Mat& binary, double max_thickness_px) {
+  cv::Mat labels, distance;
+  const int count = cv::connectedComponents(binary, labels, 8, CV_32S);
+  cv::distanceTransform(binary, distance, cv::DIST_L2, cv::DIST_MASK_3);
+  std::vector<float> thickest(count, 0);
+  for (int y = 0; y < binary.rows; ++y) {
+    const int* label = labels.ptr<int>(y);
+    const float* d = distance.ptr<float>(y);
+    for (int x = 0; x < binary.cols; ++x) thickest[label[x]] = std::max(thickest[label[x]], d[x]);
+  }
+  for (int y = 0; y < binary.rows; ++y) {
+    const int* label = labels.ptr<int>(y);
+    unsigned char* pixel = binary.ptr<unsigned char>(y);
+    for (int x = 0; x < binary.cols; ++x) {
+      if (2 * thickest[label[x]] < max_thickness_px) pixel[x] = 0;
+    }
   }
 }
 
@@ -183,7 +214,9 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
     const cv::Mat band = ink.rowRange(top, bottom);
     cv::Mat columns;
     cv::reduce(band / 255, columns, 0, cv::REDUCE_SUM, CV_32S);
-    for (const auto& [left, right] : joinRuns(occupiedRuns(columns), max_span)) {
+    // A row is one character high, and characters are about as wide as they are high.
+    const double row_span = params.character_max_span_ratio * std::max<double>(size, bottom - top);
+    for (const auto& [left, right] : joinRuns(occupiedRuns(columns), row_span)) {
       const cv::Rect cell(left, top, right - left, bottom - top);
       const cv::Rect box = cv::boundingRect(ink(cell)) + cell.tl();
       if (box.area() > 0) characters.push_back(box);
@@ -206,30 +239,42 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
 Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   Page page;
   const cv::Mat grey = brightestChannel(toEightBit(image));
+  const double shorter_side = std::min(grey.cols, grey.rows);
   // First a paper estimate far wider than any stroke, to measure strokes; then one just
   // wide enough, which follows shadows more closely.
-  cv::Mat even = evenLighting(
-      grey, paperBrightness(grey, params.background_kernel_ratio * std::min(grey.cols, grey.rows)));
-  page.threshold = inkThreshold(even);
-  cv::Mat binary;
-  cv::threshold(even, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
-  page.stroke_width_px = typicalStrokeWidth(binary);
+  cv::Mat even =
+      evenLighting(grey, paperBrightness(grey, params.background_kernel_ratio * shorter_side));
+  auto inkOf = [&page](const cv::Mat& grey_image) {
+    page.threshold = inkThreshold(grey_image);
+    cv::Mat binary;
+    cv::threshold(grey_image, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
+    return binary;
+  };
+  page.stroke_width_px = typicalStrokeWidth(inkOf(even));
   const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
-  if (fitted_kernel_px > 0 &&
-      fitted_kernel_px < params.background_kernel_ratio * std::min(grey.cols, grey.rows)) {
+  if (fitted_kernel_px > 0 && fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
-    page.threshold = inkThreshold(even);
-    cv::threshold(even, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
   }
-  const double speck_side = params.speck_width_ratio * page.stroke_width_px;
+  // Grid lines become paper before any smoothing can fuse them with the strokes they touch.
+  if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
+    cv::Mat grid = gridLinePixels(inkOf(even), page.stroke_width_px, params, &page.grid_lines);
+    cv::dilate(grid, grid, cv::Mat());  // with their anti-aliased rims
+    even.setTo(255, grid);
+  }
+  // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
+  // clean image keeps its exact edges.
+  const double smoothing_px = params.edge_smoothing_strokes * page.stroke_width_px;
+  if (smoothing_px >= 0.5 && paperNoise(even, page.stroke_width_px) >= params.noisy_paper_level) {
+    cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
+  }
+  cv::Mat binary = inkOf(even);
+  const double speck_side =
+      (page.grid_lines > 0 ? params.grid_remnant_width_ratio : params.speck_width_ratio) *
+      page.stroke_width_px;
   dropSpecks(binary, std::max(params.min_component_area_px,
                               static_cast<int>(std::lround(speck_side * speck_side))));
   if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
-    const cv::Mat grid = gridLinePixels(binary, page.stroke_width_px, params, &page.grid_lines);
-    binary.setTo(0, grid);
-    // Crossings and corners of removed lines leave blobs: larger specks go too.
-    const double remnant_side = params.grid_remnant_width_ratio * page.stroke_width_px;
-    if (page.grid_lines > 0) dropSpecks(binary, std::lround(remnant_side * remnant_side));
+    dropThinPieces(binary, params.thin_piece_strokes * page.stroke_width_px);
   }
   page.characters = findCharacters(binary, params);
   // Ink outside every character (a grid remnant, a mark at the edge) is not decomposed.

@@ -143,9 +143,8 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
     const double angle = degrees(random) * (random() % 2 ? 1 : -1);
     const cv::Mat turn =
         cv::getRotationMatrix2D(cv::Point2f(canvas_px / 2.f, canvas_px / 2.f), angle, 1.0);
-    const cv::Scalar paper_colour = cv::mean(image(cv::Rect(0, 0, 8, 8)));
-    cv::warpAffine(image, image, turn, image.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                   paper_colour);
+    // A photo has no blank corners: the page goes on beyond the frame.
+    cv::warpAffine(image, image, turn, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
     for (cv::Mat& mask : page.stroke_masks) {
       cv::warpAffine(mask, mask, turn, mask.size(), cv::INTER_LINEAR);
       cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);

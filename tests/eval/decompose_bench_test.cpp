@@ -210,7 +210,8 @@ TEST(EvalBenchTest, ReportsFontInputWithOutlineDomain) {
   Fakes bridged;
   DecomposeBenchOptions bridge_options;
   bridge_options.inputs = {"outline"};
-  const nlohmann::json bridge_report = runDecomposeBench(allNames(), bridged.stages(), bridge_options);
+  const nlohmann::json bridge_report =
+      runDecomposeBench(allNames(), bridged.stages(), bridge_options);
   EXPECT_EQ(bridged.outline_calls, 5 + 4);  // 5 characters, 4 of them decomposable
   EXPECT_EQ(bridge_report.at("domain").at("in_domain"), 2);
   EXPECT_FALSE(report.at("inputs").contains("outline"));

@@ -15,7 +15,6 @@
 namespace shufa::eval {
 namespace {
 
-
 // Masks: a 10 x 10 frame with filled rectangles.
 cv::Mat maskWith(std::initializer_list<cv::Rect> rects, cv::Size size = {10, 10},
                  unsigned char value = 255) {

@@ -29,7 +29,9 @@ constexpr const char* kUsage =
     "  DIR/overlay.png. Coordinates are input pixels. --method paper runs the paper's\n"
     "  Section II-C as printed; bridges (the default) is shufa's own method. Strokes are\n"
     "  listed in writing order: by the learned order model (the default; --order-model\n"
-    "  picks another file) or, with --order reading, top to bottom and left to right.\n";
+    "  picks another file) or, with --order reading, top to bottom and left to right.\n"
+    "  Every character of the image is decomposed (\"characters\" in result.json, in\n"
+    "  reading order); the top-level strokes are the first character's.\n";
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
@@ -102,6 +104,33 @@ void writeJsonAtomically(const fs::path& path, const json& value) {
   fs::rename(temporary, path);
 }
 
+/// Writes the masks as PREFIXstroke_NNN.png and returns the strokes' JSON.
+json strokesJson(const DecompositionResult& result, const std::string& prefix,
+                 const fs::path& out_dir) {
+  json strokes = json::array();
+  for (size_t s = 0; s < result.strokes.size(); ++s) {
+    const auto& stroke = result.strokes[s];
+    char name[32];
+    std::snprintf(name, sizeof name, "stroke_%03zu.png", s);
+    writePng(out_dir / (prefix + name), stroke.mask_input);
+    json contour = json::array();
+    for (const auto& p : stroke.contour_working) {
+      contour.push_back(workingPointJson(p, result.transform));
+    }
+    strokes.push_back({{"index", s},
+                       {"mask", prefix + name},
+                       {"contour", contour},
+                       {"skeleton", pointsJson(stroke.skeleton_input)},
+                       {"width", roundedList(stroke.width_input)},
+                       {"points", pointsJson(stroke.points_input)},
+                       {"representation", pointsJson(stroke.representation)},
+                       {"label", nullptr},
+                       {"type", nullptr},
+                       {"confidence", nullptr}});
+  }
+  return strokes;
+}
+
 }  // namespace
 
 int runDecompose(int argc, char** argv) {
@@ -145,42 +174,39 @@ int runDecompose(int argc, char** argv) {
     std::optional<order::StrokeOrderModel> order_model;
     if (order_by == "model") order_model = order::StrokeOrderModel::load(order_model_path);
     const cv::Mat image = loadImage(image_path, params);
-    DecompositionResult result = shufa::decompose::decompose(image, params);
-    order::orderStrokes(result, order_model ? &*order_model : nullptr);
+    PageDecomposition page = decomposePage(image, params);
+    for (auto& character : page.characters) {
+      order::orderStrokes(character, order_model ? &*order_model : nullptr);
+    }
 
     fs::create_directories(out_dir);
-    json strokes = json::array();
-    for (size_t s = 0; s < result.strokes.size(); ++s) {
-      const auto& stroke = result.strokes[s];
-      char name[32];
-      std::snprintf(name, sizeof name, "stroke_%03zu.png", s);
-      writePng(fs::path(out_dir) / name, stroke.mask_input);
-      json contour = json::array();
-      for (const auto& p : stroke.contour_working) {
-        contour.push_back(workingPointJson(p, result.transform));
-      }
-      strokes.push_back({{"index", s},
-                         {"mask", name},
-                         {"contour", contour},
-                         {"skeleton", pointsJson(stroke.skeleton_input)},
-                         {"width", roundedList(stroke.width_input)},
-                         {"points", pointsJson(stroke.points_input)},
-                         {"representation", pointsJson(stroke.representation)},
-                         {"label", nullptr},
-                         {"type", nullptr},
-                         {"confidence", nullptr}});
+    json characters = json::array();
+    for (size_t c = 0; c < page.characters.size(); ++c) {
+      const DecompositionResult& character = page.characters[c];
+      // The first character keeps the single-character names of the contract.
+      const std::string prefix = c == 0 ? "" : "char_" + std::to_string(c) + "_";
+      const cv::Rect box = page.page.characters.size() > c ? page.page.characters[c] : cv::Rect();
+      characters.push_back({{"index", c},
+                            {"box", {box.x, box.y, box.width, box.height}},
+                            {"strokes", strokesJson(character, prefix, out_dir)}});
     }
-    writePng(fs::path(out_dir) / "binary.png", result.binary_input);
-    writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, result));
+    const DecompositionResult& result = page.characters.front();
+    writePng(fs::path(out_dir) / "binary.png", page.page.ink);
+    writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, page.characters));
     const json document = {
         {"input", {{"width", result.input_size.width}, {"height", result.input_size.height}}},
         {"method", method},
         {"order", order_by},
         {"overlay", "overlay.png"},
-        {"strokes", strokes},
+        {"strokes", characters.front().at("strokes")},
+        {"characters", characters},
+        {"page",
+         {{"stroke_width", rounded(page.page.stroke_width_px)},
+          {"grid_lines_removed", page.page.grid_lines}}},
         {"stages", stagesJson(result)}};
     writeJsonAtomically(fs::path(out_dir) / "result.json", document);
-    std::cout << "shufa decompose: " << result.strokes.size() << " strokes; wrote "
+    std::cout << "shufa decompose: " << page.characters.size() << " character(s), "
+              << result.strokes.size() << " strokes in the first; wrote "
               << (fs::path(out_dir) / "result.json").string() << " and "
               << (fs::path(out_dir) / "overlay.png").string() << "\n";
     return 0;

@@ -1,0 +1,205 @@
+// Stroke order: the ranking, the reading rule, the model file, and the shipped model's
+// held-out order of well-known characters against the corpus order.
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <random>
+
+#include "corpus/corpus.hpp"
+#include "decompose/decompose.hpp"
+#include "eval/eval.hpp"
+#include "eval/order_data.hpp"
+#include "order/order.hpp"
+
+namespace shufa::order {
+namespace {
+
+const corpus::Corpus& sharedCorpus() {
+  static const corpus::Corpus instance(corpus::defaultSources());
+  return instance;
+}
+
+const StrokeOrderModel& shippedModel() {
+  static const StrokeOrderModel model = StrokeOrderModel::load(defaultModelPath());
+  return model;
+}
+
+StrokeShape rectStroke(cv::Rect r, bool vertical) {
+  StrokeShape shape{cv::Mat::zeros(160, 160, CV_8U), {}};
+  cv::rectangle(shape.mask, r, cv::Scalar(255), cv::FILLED);
+  const cv::Point2d a =
+      vertical ? cv::Point2d(r.x + r.width / 2.0, r.y) : cv::Point2d(r.x, r.y + r.height / 2.0);
+  const cv::Point2d b =
+      vertical ? cv::Point2d(a.x, r.y + r.height - 1) : cv::Point2d(r.x + r.width - 1, a.y);
+  shape.skeleton = {a, (a + b) / 2, b};
+  return shape;
+}
+
+TEST(RankByPrecedence, RecoversAConsistentOrder) {
+  std::mt19937 random(3);
+  for (int n : {1, 2, 5, 12}) {
+    std::vector<int> truth(n);
+    std::iota(truth.begin(), truth.end(), 0);
+    std::shuffle(truth.begin(), truth.end(), random);
+    std::vector<int> position(n);
+    for (int p = 0; p < n; ++p) position[truth[p]] = p;
+    std::vector<std::vector<double>> precedes(n, std::vector<double>(n, 0.5));
+    for (int a = 0; a < n; ++a) {
+      for (int b = 0; b < n; ++b) {
+        if (a != b) precedes[a][b] = position[a] < position[b] ? 0.9 : 0.1;
+      }
+    }
+    EXPECT_EQ(rankByPrecedence(precedes), truth) << n << " strokes";
+  }
+}
+
+TEST(RankByPrecedence, ConfidentPairsOutweighAWeakContradiction) {
+  // 0 before 1 (sure), 1 before 2 (sure), 2 before 0 (barely): 0, 1, 2.
+  const std::vector<std::vector<double>> precedes = {
+      {0.5, 0.95, 0.45}, {0.05, 0.5, 0.95}, {0.55, 0.05, 0.5}};
+  EXPECT_EQ(rankByPrecedence(precedes), (std::vector<int>{0, 1, 2}));
+}
+
+TEST(ReadingOrder, RowsTopToBottomThenLeftToRight) {
+  // Given out of order: bottom bar, right post, top bar, left post.
+  const std::vector<StrokeShape> strokes = {
+      rectStroke({20, 130, 120, 10}, false), rectStroke({100, 60, 10, 50}, true),
+      rectStroke({20, 20, 120, 10}, false), rectStroke({40, 60, 10, 50}, true)};
+  EXPECT_EQ(readingOrder(strokes), (std::vector<int>{2, 3, 1, 0}));
+}
+
+TEST(PairFeatures, OneRowPerOrderedPair) {
+  const std::vector<StrokeShape> strokes = {rectStroke({20, 75, 120, 10}, false),
+                                            rectStroke({75, 20, 10, 120}, true),
+                                            rectStroke({20, 140, 120, 8}, false)};
+  const auto features = pairFeatures(strokes);
+  ASSERT_EQ(features.size(), 3u);
+  for (size_t a = 0; a < 3; ++a) {
+    for (size_t b = 0; b < 3; ++b) {
+      EXPECT_EQ(features[a][b].size(), a == b ? 0u : static_cast<size_t>(kPairFeatureCount));
+    }
+  }
+  // The two bars of a plus cross; the bottom bar crosses nothing. Swapping a pair swaps
+  // its first and second stroke's blocks.
+  EXPECT_NE(features[0][1], features[1][0]);
+  EXPECT_EQ(std::vector<float>(features[0][1].begin(), features[0][1].begin() + 17),
+            std::vector<float>(features[1][0].begin() + 17, features[1][0].begin() + 34));
+}
+
+TEST(PairFeatures, RefusesMasksOfDifferentSizes) {
+  std::vector<StrokeShape> strokes = {rectStroke({20, 75, 120, 10}, false),
+                                      rectStroke({75, 20, 10, 120}, true)};
+  strokes[1].mask = cv::Mat::zeros(100, 100, CV_8U);
+  EXPECT_THROW(pairFeatures(strokes), OrderError);
+}
+
+TEST(FoldOf, StableAndSpread) {
+  EXPECT_EQ(foldOf("永", 5), foldOf("永", 5));
+  std::vector<int> count(5, 0);
+  for (const auto& c : sharedCorpus().topCharacters(200)) {
+    const int fold = foldOf(c, 5);
+    ASSERT_GE(fold, 0);
+    ASSERT_LT(fold, 5);
+    ++count[fold];
+  }
+  for (int n : count) EXPECT_GT(n, 20);  // 40 expected per fold
+}
+
+TEST(StrokeOrderModel, MissingOrForeignFilesAreClearErrors) {
+  EXPECT_THROW(StrokeOrderModel::load("/nonexistent/model.yml.gz"), OrderError);
+  const auto path = std::filesystem::temp_directory_path() / "shufa_wrong_model.yml";
+  {
+    std::ofstream out(path);
+    out << "%YAML:1.0\n---\nfolds: 5\nfeatures: 3\n";
+  }
+  try {
+    StrokeOrderModel::load(path);
+    ADD_FAILURE() << "a model for 3 features was accepted";
+  } catch (const OrderError& error) {
+    EXPECT_NE(std::string(error.what()).find("features"), std::string::npos) << error.what();
+  }
+  std::filesystem::remove(path);
+}
+
+TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
+  // Bars stacked top to bottom, written top first: a rule a model must pick up.
+  std::vector<OrderExample> examples;
+  std::mt19937 random(11);
+  for (int i = 0; i < 60; ++i) {
+    OrderExample example{"synthetic" + std::to_string(i), {}};
+    const int bars = 2 + i % 3;
+    for (int b = 0; b < bars; ++b) {
+      const int y = 15 + b * (120 / bars) + static_cast<int>(random() % 8);
+      example.strokes.push_back(
+          rectStroke({20 + static_cast<int>(random() % 10), y, 110, 8}, false));
+    }
+    examples.push_back(std::move(example));
+  }
+  const StrokeOrderModel model = StrokeOrderModel::train(examples, {2, 20, 2});
+  const auto path = std::filesystem::temp_directory_path() / "shufa_order_model.yml.gz";
+  model.save(path);
+  const StrokeOrderModel loaded = StrokeOrderModel::load(path);
+  std::filesystem::remove(path);
+  ASSERT_EQ(loaded.folds(), 2);
+  const std::vector<StrokeShape> test = {rectStroke({20, 120, 110, 8}, false),
+                                         rectStroke({20, 20, 110, 8}, false),
+                                         rectStroke({20, 70, 110, 8}, false)};
+  EXPECT_EQ(model.order(test), (std::vector<int>{1, 2, 0}));
+  const auto before = model.precedence(test), after = loaded.precedence(test);
+  for (size_t a = 0; a < 3; ++a) {
+    for (size_t b = 0; b < 3; ++b) EXPECT_NEAR(before[a][b], after[a][b], 1e-6);
+  }
+  EXPECT_THROW(model.precedence(test, 2), OrderError);
+}
+
+class WellKnownCharacter : public ::testing::TestWithParam<const char*> {};
+
+// The corpus order of the ground-truth strokes, predicted by the fold model that never
+// saw the character.
+TEST_P(WellKnownCharacter, HeldOutModelWritesTheCorpusOrder) {
+  const std::string character = GetParam();
+  const auto shapes = eval::truthShapes(sharedCorpus().render(character, 160));
+  const int fold = foldOf(character, shippedModel().folds());
+  std::vector<int> expected(shapes.size());
+  std::iota(expected.begin(), expected.end(), 0);
+  EXPECT_EQ(shippedModel().order(shapes, fold), expected);
+}
+
+INSTANTIATE_TEST_SUITE_P(Order, WellKnownCharacter,
+                         ::testing::Values("永", "十", "口", "国", "火", "小"));
+
+// End to end: decomposed from the rendered outline, then ordered.
+TEST(OrderStrokes, DecomposedStrokesComeInWritingOrder) {
+  for (const char* character : {"十", "火", "小", "川", "大"}) {
+    SCOPED_TRACE(character);
+    const corpus::GroundTruth truth = sharedCorpus().render(character, 160);
+    decompose::DecompositionResult result = decompose::decompose(truth.outline_image);
+    orderStrokes(result, &shippedModel(), foldOf(character, shippedModel().folds()));
+    std::vector<cv::Mat> masks;
+    for (const auto& stroke : result.strokes) masks.push_back(stroke.mask_input);
+    const eval::CharacterScore score = eval::scoreCharacter(masks, truth.stroke_masks);
+    ASSERT_TRUE(score.exact());
+    EXPECT_TRUE(score.order_exact());
+  }
+}
+
+// Without a model the strokes are sorted by the reading rule: sorting again changes nothing.
+TEST(OrderStrokes, WithoutAModelFallsBackToReadingOrder) {
+  const corpus::GroundTruth truth = sharedCorpus().render("国", 160);
+  decompose::DecompositionResult result = decompose::decompose(truth.outline_image);
+  const size_t count = result.strokes.size();
+  ASSERT_GT(count, 3u);
+  std::reverse(result.strokes.begin(), result.strokes.end());
+  orderStrokes(result, nullptr);
+  ASSERT_EQ(result.strokes.size(), count);
+  std::vector<int> identity(count);
+  std::iota(identity.begin(), identity.end(), 0);
+  EXPECT_EQ(readingOrder(shapesOf(result)), identity);
+}
+
+}  // namespace
+}  // namespace shufa::order
