@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
@@ -143,6 +144,96 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     table.partners[i] = options;
   }
   return table;
+}
+
+namespace {
+
+enum Axis { kRight, kDown, kLeft, kUp, kSlanted };
+
+/// The axis a direction runs along, or kSlanted when it is off every axis by more than
+/// tolerance.
+Axis axisOf(cv::Point2d d, double tolerance_rad) {
+  const double angle = std::atan2(d.y, d.x);  // y down: pi/2 is down
+  for (Axis axis : {kRight, kDown, kLeft, kUp}) {
+    if (std::abs(std::remainder(angle - axis * std::numbers::pi / 2, 2 * std::numbers::pi)) <=
+        tolerance_rad) {
+      return axis;
+    }
+  }
+  return kSlanted;
+}
+
+/// Where a ray from `from` along `direction` leaves the ink: the contour point nearest its
+/// last ink sample, if within max_length.
+std::optional<ContourIndex> rayExit(cv::Point2d from, cv::Point2d direction,
+                                    const std::vector<Contour>& contours, const cv::Mat& binary,
+                                    double max_length) {
+  direction /= std::max(1e-9, cv::norm(direction));
+  cv::Point2d last = from;
+  double travelled = 0.5;
+  for (; travelled <= max_length; travelled += 0.5) {
+    const cv::Point2d p = from + direction * travelled;
+    const cv::Point q(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+    if (q.x < 0 || q.y < 0 || q.x >= binary.cols || q.y >= binary.rows ||
+        binary.at<unsigned char>(q) == 0) {
+      break;
+    }
+    last = p;
+  }
+  if (travelled > max_length || cv::norm(last - from) < 2) return std::nullopt;
+  std::optional<ContourIndex> nearest;
+  double best = 2.25;  // within 1.5 px
+  for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
+    for (int i = 0; i < static_cast<int>(contours[c].points.size()); ++i) {
+      const cv::Point2d d = cv::Point2d(contours[c].points[i]) - last;
+      if (d.dot(d) < best) {
+        best = d.dot(d);
+        nearest = ContourIndex{c, i};
+      }
+    }
+  }
+  return nearest;
+}
+
+}  // namespace
+
+void cutJoins(std::vector<ContourIndex>& corners, LinkTable& table,
+              const std::vector<Contour>& contours, const cv::Mat& binary,
+              const DecomposeParams& params) {
+  const size_t original = corners.size();
+  for (size_t k = 0; k < original; ++k) {
+    if (!table.partners[k].empty()) continue;
+    const CornerGeometry g = geometryOf(corners[k], contours, params.direction_baseline_px);
+    // The two arms of ink meeting at the corner run back along the incoming edge and on
+    // along the outgoing one.
+    const Axis arm_in = axisOf(-g.incoming, params.join_axis_tolerance_rad);
+    const Axis arm_out = axisOf(g.outgoing, params.join_axis_tolerance_rad);
+    if (arm_in == kSlanted || arm_out == kSlanted || (arm_in + arm_out) % 2 == 0) continue;
+    const bool has_right = arm_in == kRight || arm_out == kRight;
+    const bool has_down = arm_in == kDown || arm_out == kDown;
+    const bool on_hole = contours[corners[k].contour].is_hole;
+    // Arms right and down (the top left of 口, 厂) meet at a join; arms left and down are a
+    // fold (横折); the bottom corners of an enclosure are joins.
+    const bool join = (has_right && has_down) || (on_hole && !has_down);
+    if (!join) continue;
+    std::optional<ContourIndex> best;
+    double best_length = 1e9;
+    for (cv::Point2d direction : {g.incoming, -g.outgoing}) {
+      const auto exit = rayExit(g.point, direction, contours, binary, params.join_max_cut_px);
+      if (!exit) continue;
+      const double length = cv::norm(cv::Point2d(contourPoint(contours, *exit)) - g.point);
+      if (length < best_length) {
+        best_length = length;
+        best = exit;
+      }
+    }
+    if (!best || std::find(corners.begin(), corners.end(), *best) != corners.end()) continue;
+    const int far = static_cast<int>(corners.size());
+    corners.push_back(*best);
+    table.partners[k] = {far};
+    table.partners.push_back({static_cast<int>(k)});
+    table.links.push_back({static_cast<int>(k), far, "join"});
+  }
 }
 
 }  // namespace shufa::decompose

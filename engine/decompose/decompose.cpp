@@ -73,6 +73,9 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
     result.candidates = findConcaveCorners(result.contours, params);
     result.cross_corners = numberCrossCorners(result.candidates);
     table = matchBridges(result.cross_corners, result.contours, frame.binary, params);
+    if (params.cut_joins) {
+      cutJoins(result.cross_corners, table, result.contours, frame.binary, params);
+    }
   } else {
     result.candidates =
         findCornerCandidates(result.contours, harrisResponse(frame.binary, params), params);

@@ -48,6 +48,9 @@ struct DecomposeParams {
   double bridge_min_ink = 0.9;           ///< Share of a bridge that must lie on ink.
   double bridge_reversal_penalty = 0.5;  ///< Cost of reading a bridge backwards.
   double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
+  bool cut_joins = true;                 ///< Cut L joins at lone corners (cutJoins).
+  double join_axis_tolerance_rad = 0.5;  ///< Arms of a join run this close to the axes.
+  double join_max_cut_px = 30;           ///< Longer cuts are not made.
 
   // Photographs (docs/algorithms.md); bridge method only. Tuned on ranks 1-3,500 only.
   bool clean_photo = true;                ///< Even lighting, drop grids and specks first.

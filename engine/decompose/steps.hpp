@@ -95,6 +95,13 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
                        const std::vector<Contour>& contours, const cv::Mat& binary,
                        const DecomposeParams& params);
 
+/// Bridge method, joins: a corner left without a partner where two strokes meet in an L
+/// (the corners of 口, the top of 厂) is cut straight across the shorter arm, to a new
+/// corner appended to corners. Folds (横折: arms left and down) stay whole.
+void cutJoins(std::vector<ContourIndex>& corners, LinkTable& table,
+              const std::vector<Contour>& contours, const cv::Mat& binary,
+              const DecomposeParams& params);
+
 /// II-C-4 fill: the closed stroke contour filled, grown by grow_px (a contour drawn from
 /// a coarser frame lies half a coarse pixel inside the ink), clipped to the ink. CV_8U 0/255.
 cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& binary,

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <numeric>
 
 #include "order/order.hpp"
@@ -76,6 +77,10 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
 }
 
 StrokeOrderModel StrokeOrderModel::load(const std::filesystem::path& file) {
+  // Checked here because OpenCV would also log its own complaint to stderr.
+  if (!std::ifstream(file).good()) {
+    throw OrderError("stroke order model " + file.string() + ": cannot be read");
+  }
   cv::FileStorage storage;
   try {
     storage.open(file.string(), cv::FileStorage::READ);

@@ -135,6 +135,56 @@ TEST_F(DecomposeCli, BothMethodsRunAndSayWhichRan) {
   }
 }
 
+// Two plus signs side by side: two characters, reading order, each with its own masks.
+TEST_F(DecomposeCli, EveryCharacterOfAPage) {
+  cv::Mat image(200, 420, CV_8UC3, cv::Scalar(250, 250, 250));
+  for (int x0 : {20, 230}) {
+    cv::rectangle(image, cv::Rect(x0, 90, 170, 16), cv::Scalar(10, 10, 10), cv::FILLED);
+    cv::rectangle(image, cv::Rect(x0 + 77, 20, 16, 160), cv::Scalar(10, 10, 10), cv::FILLED);
+  }
+  const fs::path path = dir_ / "two.png", out = dir_ / "out";
+  cv::imwrite(path.string(), image);
+  const CliRun run = shufa("decompose " + path.string() + " --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  std::ifstream in(out / "result.json");
+  const json result = json::parse(in);
+  ASSERT_EQ(result["characters"].size(), 2u);
+  EXPECT_EQ(result["strokes"], result["characters"][0]["strokes"]);
+  for (size_t c = 0; c < 2; ++c) {
+    const json& character = result["characters"][c];
+    SCOPED_TRACE(c);
+    EXPECT_NEAR(character["box"][0].get<int>(), c == 0 ? 20 : 230, 2);
+    ASSERT_EQ(character["strokes"].size(), 2u);
+    for (const json& stroke : character["strokes"]) {
+      const cv::Mat mask =
+          cv::imread((out / stroke["mask"].get<std::string>()).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_EQ(mask.size(), image.size());
+      const cv::Rect box = cv::boundingRect(mask);
+      EXPECT_GE(box.x, c == 0 ? 15 : 225);
+      EXPECT_LE(box.x + box.width, c == 0 ? 195 : 405);
+    }
+    // Horizontal before the vertical that crosses it, each written from its start.
+    const json& first = character["strokes"][0]["points"];
+    EXPECT_LT(first[0][0].get<double>(), first[14][0].get<double>());
+    const json& second = character["strokes"][1]["points"];
+    EXPECT_LT(second[0][1].get<double>(), second[14][1].get<double>());
+  }
+}
+
+TEST_F(DecomposeCli, OrderByRuleOrModelFile) {
+  const fs::path out = dir_ / "out", plus = writePlus("plus.png");
+  CliRun run = shufa("decompose " + plus.string() + " --out " + out.string() + " --order reading");
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  std::ifstream in(out / "result.json");
+  EXPECT_EQ(json::parse(in)["order"], "reading");
+  expectCleanFailure(
+      shufa("decompose " + plus.string() + " --out " + out.string() + " --order sideways"));
+  run = shufa("decompose " + plus.string() + " --out " + out.string() + " --order-model " +
+              (dir_ / "no-such-model.yml.gz").string());
+  expectCleanFailure(run);
+  EXPECT_NE(run.error.find("no-such-model"), std::string::npos) << run.error;
+}
+
 TEST_F(DecomposeCli, BadInputsFailWithOneLine) {
   const fs::path out = dir_ / "out";
   expectCleanFailure(

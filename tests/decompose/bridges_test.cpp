@@ -42,6 +42,7 @@ TEST(DecomposeBridges, TeeGetsOneBridge) {
   EXPECT_GT(bestIoU(result, rectMask(stem)), 0.85);
 }
 
+// 横折: arms left and down are one folded stroke.
 TEST(DecomposeBridges, ElbowCornerStaysUnbridged) {
   const DecompositionResult result = bridged(withRects({{20, 30, 120, 12}, {128, 30, 12, 110}}));
   EXPECT_EQ(result.cross_corners.size(), 1u);
@@ -50,11 +51,40 @@ TEST(DecomposeBridges, ElbowCornerStaysUnbridged) {
 }
 
 TEST(DecomposeBridges, BridgesNeverCrossPaper) {
-  // Two bars side by side with a gap: their facing corners are close but paper lies between.
+  // ┌ and ┐ side by side with a gap: their facing corners are close but paper lies
+  // between. The ┌ is a join (cut on its own), the ┐ a fold.
   const DecompositionResult result =
       bridged(withRects({{20, 40, 50, 12}, {20, 52, 12, 60}, {76, 40, 50, 12}, {114, 52, 12, 60}}));
-  EXPECT_TRUE(result.links.empty());
-  EXPECT_EQ(result.strokes.size(), 2u);
+  for (const auto& link : result.links) EXPECT_EQ(link.rule, "join");
+  EXPECT_EQ(result.links.size(), 1u);
+  EXPECT_EQ(result.strokes.size(), 3u);
+}
+
+// Arms right and down (the top left of 口 or 厂): two strokes meet, cut across the corner.
+TEST(DecomposeBridges, JoinCornerIsCutIntoTwoStrokes) {
+  const cv::Rect bar(40, 30, 100, 12), post(40, 42, 12, 100);
+  const DecompositionResult result = bridged(withRects({bar, post}));
+  ASSERT_EQ(result.links.size(), 1u);
+  EXPECT_EQ(result.links[0].rule, "join");
+  ASSERT_EQ(result.strokes.size(), 2u);
+  // The cut runs across the shorter arm: one stroke keeps the corner square.
+  EXPECT_GT(std::max(bestIoU(result, rectMask(bar)), bestIoU(result, rectMask(post))), 0.85);
+  EXPECT_GT(std::min(bestIoU(result, rectMask(bar | cv::Rect(40, 30, 12, 12))),
+                     bestIoU(result, rectMask(post | cv::Rect(40, 30, 12, 12)))),
+            0.8);
+}
+
+// A frame like 口: 竖, 横折 and the closing 横, as a calligrapher counts them.
+TEST(DecomposeBridges, FrameSplitsLikeKou) {
+  const cv::Rect left(30, 30, 12, 100), top(42, 30, 88, 12), right(118, 42, 12, 88),
+      bottom(42, 118, 76, 12);
+  const DecompositionResult result = bridged(withRects({left, top, right, bottom}));
+  EXPECT_EQ(result.hole_count, 1);
+  ASSERT_EQ(result.strokes.size(), 3u);
+  EXPECT_GT(bestIoU(result, rectMask(left)), 0.8);
+  cv::Mat fold = rectMask(top) | rectMask(right);
+  EXPECT_GT(bestIoU(result, fold), 0.8);
+  EXPECT_GT(bestIoU(result, rectMask(bottom)), 0.7);
 }
 
 TEST(DecomposeBridges, MethodNamesRoundTrip) {

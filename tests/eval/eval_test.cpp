@@ -275,5 +275,48 @@ TEST(AggregateTest, MergeEqualsAddingEverything) {
   EXPECT_EQ(first.toJson(), all.toJson());
 }
 
+CharacterScore withMatches(std::vector<int> truth_to_predicted, int predicted) {
+  CharacterScore score;
+  score.truth_strokes = static_cast<int>(truth_to_predicted.size());
+  score.predicted_strokes = predicted;
+  for (int p : truth_to_predicted) score.matched += p >= 0;
+  score.truth_to_predicted = std::move(truth_to_predicted);
+  return score;
+}
+
+TEST(OrderScore, ExactNeedsEveryStrokeInOrder) {
+  EXPECT_TRUE(withMatches({0, 1, 2}, 3).order_exact());
+  EXPECT_FALSE(withMatches({0, 2, 1}, 3).order_exact());
+  EXPECT_FALSE(withMatches({0, 1, -1}, 3).order_exact());  // a stroke unmatched
+  EXPECT_FALSE(withMatches({0, 1, 2}, 4).order_exact());   // an extra stroke
+}
+
+TEST(OrderScore, KendallTauOverMatchedStrokes) {
+  double tau = 0;
+  ASSERT_TRUE(withMatches({0, 1, 2, 3}, 4).kendallTau(&tau));
+  EXPECT_DOUBLE_EQ(tau, 1);
+  ASSERT_TRUE(withMatches({3, 2, 1, 0}, 4).kendallTau(&tau));
+  EXPECT_DOUBLE_EQ(tau, -1);
+  // One swapped neighbour pair among 4: (5 - 1) / 6.
+  ASSERT_TRUE(withMatches({1, 0, 2, 3}, 4).kendallTau(&tau));
+  EXPECT_DOUBLE_EQ(tau, 4.0 / 6);
+  // Unmatched strokes are left out: 0 and 2 keep their order.
+  ASSERT_TRUE(withMatches({0, -1, 2}, 3).kendallTau(&tau));
+  EXPECT_DOUBLE_EQ(tau, 1);
+  EXPECT_FALSE(withMatches({0, -1}, 2).kendallTau(&tau));
+}
+
+TEST(OrderScore, AggregateAveragesTauOverCharactersWithPairs) {
+  Aggregate aggregate;
+  aggregate.add(withMatches({0, 1, 2}, 3), 1);  // exact, tau 1
+  aggregate.add(withMatches({1, 0}, 2), 1);     // tau -1
+  aggregate.add(withMatches({0, -1}, 2), 1);    // no pair: no tau
+  EXPECT_EQ(aggregate.order_exact, 1);
+  EXPECT_EQ(aggregate.tau_characters, 2);
+  EXPECT_DOUBLE_EQ(aggregate.meanKendallTau(), 0);
+  EXPECT_DOUBLE_EQ(aggregate.orderExactRate(), 1.0 / 3);
+  EXPECT_EQ(aggregate.toJson().at("order_exact"), 1);
+}
+
 }  // namespace
 }  // namespace shufa::eval
