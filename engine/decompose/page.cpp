@@ -94,10 +94,19 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
                    cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(opening, opening)),
                    cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::subtract(binary, thick, thin);
-  const double min_length = params.grid_min_length_strokes * stroke_width_px;
+  // Lines are found on a copy where strokes are about 12 px wide: the Hough transform's
+  // cost grows with the pixel count, and any thin pixel marks its block.
+  const double shrink = std::min(1.0, 12.0 / stroke_width_px);
+  cv::Mat thin_small = thin;
+  if (shrink < 1) {
+    cv::resize(thin, thin_small, cv::Size(), shrink, shrink, cv::INTER_AREA);
+    thin_small = thin_small > 0;
+  }
+  const double min_length = params.grid_min_length_strokes * stroke_width_px * shrink;
   std::vector<cv::Vec4i> lines;
-  cv::HoughLinesP(thin, lines, 1, CV_PI / 360, std::max(10, static_cast<int>(min_length / 2)),
-                  min_length, 1.5 * stroke_width_px);
+  cv::HoughLinesP(thin_small, lines, 1, CV_PI / 360,
+                  std::max(10, static_cast<int>(min_length / 2)), min_length,
+                  1.5 * stroke_width_px * shrink);
   cv::Mat band = cv::Mat::zeros(binary.size(), CV_8U);
   *lines_found = 0;
   const double reach = binary.cols + binary.rows;
@@ -105,10 +114,11 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
     if (!nearGridAngle(line, 0.12)) continue;
     ++*lines_found;
     // A grid line runs on across the cell, also where a stroke hides or splits it.
-    const cv::Point2d a(line[0], line[1]), b(line[2], line[3]);
+    const cv::Point2d a = cv::Point2d(line[0] + 0.5, line[1] + 0.5) / shrink,
+                      b = cv::Point2d(line[2] + 0.5, line[3] + 0.5) / shrink;
     const cv::Point2d along = (b - a) / std::max(1e-9, cv::norm(b - a));
-    cv::line(band, a - along * reach, b + along * reach, cv::Scalar(255), std::max(3, opening),
-             cv::LINE_8);
+    cv::line(band, a - along * reach, b + along * reach, cv::Scalar(255),
+             std::max(3, std::max(opening, static_cast<int>(std::ceil(2 / shrink)))), cv::LINE_8);
   }
   cv::Mat removed;
   cv::bitwise_and(thin, band, removed);
@@ -116,9 +126,14 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
 }
 
 /// Standard deviation of the paper's grey level, a stroke width away from any ink.
-double paperNoise(const cv::Mat& even, double stroke_width_px) {
+double paperNoise(const cv::Mat& even_full, double threshold, double stroke_width_px) {
+  // Noise is pixel-level: every n-th pixel (no averaging) keeps it and costs less.
+  const double keep = std::min(1.0, 384.0 / std::max(even_full.cols, even_full.rows));
+  cv::Mat even = even_full;
+  if (keep < 1) cv::resize(even_full, even, cv::Size(), keep, keep, cv::INTER_NEAREST);
+  stroke_width_px *= keep;
   cv::Mat near_ink;
-  cv::threshold(even, near_ink, inkThreshold(even), 255, cv::THRESH_BINARY_INV);
+  cv::threshold(even, near_ink, threshold, 255, cv::THRESH_BINARY_INV);
   const int reach = odd(2 * stroke_width_px);
   cv::dilate(near_ink, near_ink, cv::getStructuringElement(cv::MORPH_RECT, {reach, reach}));
   cv::Scalar mean, deviation;
@@ -138,22 +153,27 @@ void dropSpecks(cv::Mat& binary, int min_area_px) {
   }
 }
 
-/// Pieces of ink that are nowhere as thick as max_thickness_px: leftover lines and hairs.
+/// Pieces of ink that are nowhere as thick as max_thickness_px (leftover lines and hairs):
+/// those an erosion by that square wipes out completely.
 void dropThinPieces(cv::Mat& binary, double max_thickness_px) {
-  cv::Mat labels, distance;
+  const int side = std::max(1, static_cast<int>(max_thickness_px));
+  cv::Mat core;
+  cv::erode(binary, core, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(side, side)));
+  cv::Mat labels;
   const int count = cv::connectedComponents(binary, labels, 8, CV_32S);
-  cv::distanceTransform(binary, distance, cv::DIST_L2, cv::DIST_MASK_3);
-  std::vector<float> thickest(count, 0);
+  std::vector<unsigned char> thick(count, 0);
   for (int y = 0; y < binary.rows; ++y) {
     const int* label = labels.ptr<int>(y);
-    const float* d = distance.ptr<float>(y);
-    for (int x = 0; x < binary.cols; ++x) thickest[label[x]] = std::max(thickest[label[x]], d[x]);
+    const unsigned char* kept = core.ptr<unsigned char>(y);
+    for (int x = 0; x < binary.cols; ++x) {
+      if (kept[x]) thick[label[x]] = 1;
+    }
   }
   for (int y = 0; y < binary.rows; ++y) {
     const int* label = labels.ptr<int>(y);
     unsigned char* pixel = binary.ptr<unsigned char>(y);
     for (int x = 0; x < binary.cols; ++x) {
-      if (2 * thickest[label[x]] < max_thickness_px) pixel[x] = 0;
+      if (!thick[label[x]]) pixel[x] = 0;
     }
   }
 }
@@ -264,7 +284,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
   // clean image keeps its exact edges.
   const double smoothing_px = params.edge_smoothing_strokes * page.stroke_width_px;
-  if (smoothing_px >= 0.5 && paperNoise(even, page.stroke_width_px) >= params.noisy_paper_level) {
+  if (smoothing_px >= 0.5 && paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
     cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
   }
   cv::Mat binary = inkOf(even);

@@ -22,6 +22,7 @@ constexpr const char* kUsage =
     "usage: shufa bench decompose [--top N] [--input SETS] [--threads N]\n"
     "                             [--json FILE|-] [--method bridges|paper|both]\n"
     "                             [--order model|reading] [--order-model FILE]\n"
+    "                             [--page-px N] [--glyph-px N]\n"
     "  --top N        the N most frequent characters (default 3500)\n"
     "  --input SETS   comma list of: outline (rendered stroke outlines), font (Kai glyph),\n"
     "                 both (the two, default), page (on a 480 px page with margins), grid,\n"
@@ -32,7 +33,9 @@ constexpr const char* kUsage =
     "  --method NAME  bridges (default), paper, or both side by side\n"
     "  --order BY     stroke order by the model (default; each character is ordered by the\n"
     "                 fold model that never saw it) or by the reading rule\n"
-    "  --order-model FILE  the order model (default: the shipped one)\n";
+    "  --order-model FILE  the order model (default: the shipped one)\n"
+    "  --page-px N    size of the degraded pages (default 480) ...\n"
+    "  --glyph-px N   ... and of the character on them (default 300)\n";
 
 struct BenchArgs {
   eval::DecomposeBenchOptions options;
@@ -100,13 +103,18 @@ BenchArgs parseArgs(int argc, char** argv) {
       return args;
     }
     if (option != "--top" && option != "--input" && option != "--threads" && option != "--json" &&
-        option != "--method" && option != "--order" && option != "--order-model") {
+        option != "--method" && option != "--order" && option != "--order-model" &&
+        option != "--page-px" && option != "--glyph-px") {
       throw UsageError{"unknown option '" + option + "' (try 'shufa bench --help')"};
     }
     if (i + 1 >= words.size()) throw UsageError{option + " needs a value"};
     const std::string& value = words[++i];
     if (option == "--top") {
       args.options.top_n = parsePositive(option, value);
+    } else if (option == "--page-px") {
+      args.options.page_size_px = parsePositive(option, value);
+    } else if (option == "--glyph-px") {
+      args.options.page_glyph_px = parsePositive(option, value);
     } else if (option == "--threads") {
       args.options.threads = parsePositive(option, value);
     } else if (option == "--input") {
