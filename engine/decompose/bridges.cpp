@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -121,7 +122,24 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     }
     score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
   }
-  const std::vector<int> match = math::maximizeAssignment(score);
+  std::vector<int> match = math::maximizeAssignment(score);
+  // A three-cycle of bridges would cut out a sliver of ink between three corners: keep its
+  // best bridge only, and let the third corner go (it may be a join, see cutJoins).
+  for (int i = 0; i < n; ++i) {
+    const int j = match[i];
+    if (j < 0 || j >= n) continue;
+    const int k = match[j];
+    if (k < 0 || k >= n || k == i || match[k] != i) continue;
+    const std::array<std::pair<int, int>, 3> sides = {{{i, j}, {j, k}, {k, i}}};
+    auto pairScore = [&](std::pair<int, int> e) {
+      return std::max(score[e.first][e.second], score[e.second][e.first]);
+    };
+    const auto best = *std::max_element(
+        sides.begin(), sides.end(), [&](auto a, auto b) { return pairScore(a) < pairScore(b); });
+    for (int corner : {i, j, k}) match[corner] = -1;
+    match[best.first] = best.second;
+    match[best.second] = best.first;
+  }
 
   std::vector<std::vector<int>> neighbours(n);
   for (int i = 0; i < n; ++i) {
