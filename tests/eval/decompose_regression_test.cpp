@@ -1,9 +1,10 @@
-// Holds the paper method's accuracy on the 500 most frequent characters at or above what
+// Holds each method's accuracy on the most frequent characters at or above what
 // docs/benchmarks.md reports (accuracy only; timings are never asserted).
 #include <gtest/gtest.h>
 
 #include "corpus/corpus.hpp"
 #include "eval/decompose_bench.hpp"
+#include "order/order.hpp"
 
 namespace shufa::eval {
 namespace {
@@ -11,36 +12,50 @@ namespace {
 struct Floor {
   const char* input;
   double f1, mean_iou, exact_rate;
+  double order_exact_rate = 0, mean_kendall_tau = -1;
 };
 
-void expectFloors(decompose::Method method, const std::vector<Floor>& floors) {
+void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>& floors) {
   const corpus::Corpus corpus(corpus::defaultSources());
+  const order::StrokeOrderModel model = order::StrokeOrderModel::load(order::defaultModelPath());
   DecomposeBenchOptions options;
-  options.top_n = 500;
+  options.top_n = top_n;
   options.threads = 2;
   options.method = decompose::methodName(method);
   options.params.method = method;
+  options.order_model = &model;  // each character by the fold model that never saw it
+  options.inputs.clear();
+  for (const Floor& floor : floors) options.inputs.push_back(floor.input);
   const nlohmann::json report = runDecomposeBench(corpus, options);
-  ASSERT_EQ(report["characters_scored"], 500);
+  ASSERT_EQ(report["characters_scored"], top_n);
   for (const Floor& floor : floors) {
     SCOPED_TRACE(floor.input);
     const auto& overall = report["inputs"][floor.input]["overall"];
     EXPECT_GE(overall["f1"].get<double>(), floor.f1);
     EXPECT_GE(overall["mean_iou"].get<double>(), floor.mean_iou);
     EXPECT_GE(overall["exact_rate"].get<double>(), floor.exact_rate);
+    EXPECT_GE(overall["order_exact_rate"].get<double>(), floor.order_exact_rate);
+    EXPECT_GE(overall["mean_kendall_tau"].get<double>(), floor.mean_kendall_tau);
     EXPECT_EQ(report["inputs"][floor.input]["failures"], 0);
   }
 }
 
-// Measured 2026-12-14 (docs/benchmarks.md, top 500), less a margin of about 0.01.
+// Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
-  expectFloors(decompose::Method::kPaper,
+  expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
 }
 
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
-  expectFloors(decompose::Method::kBridges,
-               {{"outline", 0.92, 0.83, 0.52}, {"font", 0.92, 0.80, 0.54}});
+  expectFloors(
+      decompose::Method::kBridges, 500,
+      {{"outline", 0.94, 0.88, 0.70, 0.53, 0.93}, {"font", 0.945, 0.85, 0.735, 0.58, 0.94}});
+}
+
+TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
+  expectFloors(
+      decompose::Method::kBridges, 200,
+      {{"page", 0.955, 0.90, 0.77, 0.59, 0.93}, {"combined", 0.94, 0.83, 0.66, 0.47, 0.89}});
 }
 
 }  // namespace
