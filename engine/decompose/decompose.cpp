@@ -136,6 +136,17 @@ PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& par
   }
   const Page& page = result.page;
   if (page.characters.empty()) throw DecomposeError("blank image: no ink found");
+  // Every stroke mask is as large as the photo: bound what a page may ask for up front.
+  const double mask_megapixels = static_cast<double>(page.characters.size()) *
+                                 params.page_strokes_per_character * image.total() / 1e6;
+  if (mask_megapixels > params.max_page_mask_megapixels) {
+    throw DecomposeError("image holds " + std::to_string(page.characters.size()) +
+                         " characters; at this size their masks would need about " +
+                         std::to_string(static_cast<long>(mask_megapixels)) +
+                         " megapixels (limit " +
+                         std::to_string(static_cast<long>(params.max_page_mask_megapixels)) +
+                         "): crop or scale the image down");
+  }
   std::string first_error;
   for (const cv::Rect& box : page.characters) {
     // Each character alone on blank paper, so that its masks stay in the input frame.

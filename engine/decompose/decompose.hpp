@@ -22,22 +22,24 @@ Method parseMethod(const std::string& name);
 /// Parameters of the paper's method; defaults are the paper's values where it gives one.
 struct DecomposeParams {
   Method method = Method::kBridges;
-  int working_size_px = 160;          ///< II-C-1: the working frame is 160 x 160.
-  int margin_px = 8;                  ///< Blank border kept around the ink in the working frame.
-  double max_input_megapixels = 50;   ///< Larger inputs are refused.
-  int min_component_area_px = 6;      ///< Ink specks smaller than this are noise.
-  int harris_block_size = 3;          ///< cv::cornerHarris neighbourhood.
-  int harris_aperture = 3;            ///< Sobel aperture for Harris.
-  double harris_k = 0.04;             ///< Harris free parameter.
-  double harris_quality = 0.01;       ///< Response threshold relative to the strongest corner.
-  int harris_min_separation = 6;      ///< Contour points between two candidates, at least.
-  int tangent_iota_px = 5;            ///< II-C-2 a): neighbour distance along the contour.
-  double tangent_delta_px = 5;        ///< II-C-2 b): tangent segment length.
-  double adjacent_radius_px = 25;     ///< II-C-3 step 3: adjacent cross-corner threshold.
-  int slope_neighbour_px = 5;         ///< II-C-3 step 5: previous/following point distance.
-  int min_stroke_area_px = 12;        ///< Stroke contours enclosing less ink are slivers.
-  double skeleton_rho_threshold = 1;  ///< II-C-4: rho <= this scans left to right (see docs).
-  int points_per_stroke = 15;         ///< II-D: 15 equidistant points.
+  int working_size_px = 160;         ///< II-C-1: the working frame is 160 x 160.
+  int margin_px = 8;                 ///< Blank border kept around the ink in the working frame.
+  double max_input_megapixels = 50;  ///< Larger inputs are refused.
+  double max_page_mask_megapixels = 2000;  ///< decomposePage: characters x strokes x image.
+  int page_strokes_per_character = 12;     ///< Stroke count assumed for that estimate.
+  int min_component_area_px = 6;           ///< Ink specks smaller than this are noise.
+  int harris_block_size = 3;               ///< cv::cornerHarris neighbourhood.
+  int harris_aperture = 3;                 ///< Sobel aperture for Harris.
+  double harris_k = 0.04;                  ///< Harris free parameter.
+  double harris_quality = 0.01;            ///< Response threshold relative to the strongest corner.
+  int harris_min_separation = 6;           ///< Contour points between two candidates, at least.
+  int tangent_iota_px = 5;                 ///< II-C-2 a): neighbour distance along the contour.
+  double tangent_delta_px = 5;             ///< II-C-2 b): tangent segment length.
+  double adjacent_radius_px = 25;          ///< II-C-3 step 3: adjacent cross-corner threshold.
+  int slope_neighbour_px = 5;              ///< II-C-3 step 5: previous/following point distance.
+  int min_stroke_area_px = 12;             ///< Stroke contours enclosing less ink are slivers.
+  double skeleton_rho_threshold = 1;       ///< II-C-4: rho <= this scans left to right (see docs).
+  int points_per_stroke = 15;              ///< II-D: 15 equidistant points.
 
   // The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
   int corner_baseline_px = 4;            ///< Contour points either side for the turn.

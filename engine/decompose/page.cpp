@@ -104,9 +104,8 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
   }
   const double min_length = params.grid_min_length_strokes * stroke_width_px * shrink;
   std::vector<cv::Vec4i> lines;
-  cv::HoughLinesP(thin_small, lines, 1, CV_PI / 360,
-                  std::max(10, static_cast<int>(min_length / 2)), min_length,
-                  1.5 * stroke_width_px * shrink);
+  cv::HoughLinesP(thin_small, lines, 1, CV_PI / 360, std::max(10, static_cast<int>(min_length / 2)),
+                  min_length, 1.5 * stroke_width_px * shrink);
   cv::Mat band = cv::Mat::zeros(binary.size(), CV_8U);
   *lines_found = 0;
   const double reach = binary.cols + binary.rows;
@@ -284,7 +283,8 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
   // clean image keeps its exact edges.
   const double smoothing_px = params.edge_smoothing_strokes * page.stroke_width_px;
-  if (smoothing_px >= 0.5 && paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
+  if (smoothing_px >= 0.5 &&
+      paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
     cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
   }
   cv::Mat binary = inkOf(even);

@@ -130,6 +130,21 @@ TEST(DecomposePage, GoldenPhotosWithGrid) {
   }
 }
 
+TEST(DecomposePage, RefusesPagesWhoseMasksWouldNotFit) {
+  std::vector<cv::Mat> left, right;
+  const cv::Mat image = twoCharacters("十", "人", &left, &right);
+  DecomposeParams small_budget;
+  small_budget.max_page_mask_megapixels = 2 * 12 * image.total() / 1e6 - 0.1;
+  try {
+    decomposePage(image, small_budget);
+    ADD_FAILURE() << "a page over its mask budget was decomposed";
+  } catch (const DecomposeError& error) {
+    EXPECT_NE(std::string(error.what()).find("crop"), std::string::npos) << error.what();
+  }
+  small_budget.max_page_mask_megapixels += 0.2;
+  EXPECT_EQ(decomposePage(image, small_budget).characters.size(), 2u);
+}
+
 TEST(DecomposePage, BlankPageIsAnError) {
   const cv::Mat blank(200, 200, CV_8UC3, cv::Scalar(230, 240, 250));
   EXPECT_THROW(decomposePage(blank), DecomposeError);
