@@ -52,10 +52,11 @@ std::vector<int> components(const std::vector<StrokeShape>& strokes, std::vector
   std::vector<int> owner;
   for (const auto& stroke : strokes) {
     std::vector<int> votes(count, 0);
-    for (int y = 0; y < labels.rows; ++y) {
+    const cv::Rect box = cv::boundingRect(stroke.mask);
+    for (int y = box.y; y < box.y + box.height; ++y) {
       const int* row = labels.ptr<int>(y);
       const unsigned char* mask = stroke.mask.ptr<unsigned char>(y);
-      for (int x = 0; x < labels.cols; ++x) {
+      for (int x = box.x; x < box.x + box.width; ++x) {
         if (mask[x] && row[x] > 0) ++votes[row[x]];
       }
     }
@@ -165,6 +166,11 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
     cv::dilate(strokes[i].mask, dilated, kernel);
     grown.push_back(dilated);
   }
+  std::vector<cv::Rect> box, grown_box;
+  for (size_t i = 0; i < n; ++i) {
+    box.push_back(cv::boundingRect(strokes[i].mask));
+    grown_box.push_back(cv::boundingRect(grown[i]));
+  }
   // Context: where each stroke falls in reading order, and how entangled it is.
   std::vector<double> reading_position(n), crossings(n, 0), touches(n, 0);
   const std::vector<int> reading = readingOrder(strokes);
@@ -172,9 +178,13 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
   std::vector<std::vector<char>> touching(n, std::vector<char>(n, 0));
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = a + 1; b < n; ++b) {
-      cv::Mat common;
-      cv::bitwise_and(grown[a], strokes[b].mask, common);
-      touching[a][b] = touching[b][a] = cv::countNonZero(common) > 0;
+      // Only where the boxes overlap can the strokes touch.
+      const cv::Rect both = grown_box[a] & box[b];
+      if (both.area() > 0) {
+        cv::Mat common;
+        cv::bitwise_and(grown[a](both), strokes[b].mask(both), common);
+        touching[a][b] = touching[b][a] = cv::countNonZero(common) > 0;
+      }
       const bool cross = crossing(summary[a], summary[b]).first >= 0;
       crossings[a] += cross;
       crossings[b] += cross;
