@@ -32,10 +32,8 @@ double inkThreshold(const cv::Mat& grey) {
   return std::max(otsu, (ink_mean + paper_mean) / 2);
 }
 
-cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px) {
-  cv::Mat binary;
-  cv::threshold(grey, binary, threshold, 255, cv::THRESH_BINARY_INV);
-  if (min_area_px <= 1) return binary;
+void dropSpecks(cv::Mat& binary, int min_area_px) {
+  if (min_area_px <= 1) return;
   cv::Mat labels, stats, centroids;
   const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
   std::vector<unsigned char> keep(count, 0);
@@ -43,8 +41,14 @@ cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px) {
   for (int y = 0; y < binary.rows; ++y) {
     const int* label = labels.ptr<int>(y);
     unsigned char* pixel = binary.ptr<unsigned char>(y);
-    for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? 255 : 0;
+    for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? pixel[x] : 0;
   }
+}
+
+cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px) {
+  cv::Mat binary;
+  cv::threshold(grey, binary, threshold, 255, cv::THRESH_BINARY_INV);
+  dropSpecks(binary, min_area_px);
   return binary;
 }
 

@@ -140,18 +140,6 @@ double paperNoise(const cv::Mat& even_full, double threshold, double stroke_widt
   return deviation[0];
 }
 
-void dropSpecks(cv::Mat& binary, int min_area_px) {
-  cv::Mat labels, stats, centroids;
-  const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
-  std::vector<unsigned char> keep(count, 0);
-  for (int i = 1; i < count; ++i) keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area_px;
-  for (int y = 0; y < binary.rows; ++y) {
-    const int* label = labels.ptr<int>(y);
-    unsigned char* pixel = binary.ptr<unsigned char>(y);
-    for (int x = 0; x < binary.cols; ++x) pixel[x] = keep[label[x]] ? pixel[x] : 0;
-  }
-}
-
 /// Pieces of ink that are nowhere as thick as max_thickness_px (leftover lines and hairs):
 /// those an erosion by that square wipes out completely.
 void dropThinPieces(cv::Mat& binary, double max_thickness_px) {

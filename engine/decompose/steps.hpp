@@ -18,6 +18,9 @@ cv::Mat toGrey(const cv::Mat& image);
 /// (near-uniform) image.
 double inkThreshold(const cv::Mat& grey);
 
+/// Clears the 8-connected pieces of ink (nonzero) smaller than min_area_px.
+void dropSpecks(cv::Mat& binary, int min_area_px);
+
 /// Ink = 255 where grey <= threshold; connected specks below min_area_px are dropped.
 cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px);
 
