@@ -107,9 +107,19 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
   return result;
 }
 
-}  // namespace
+/// OpenCV's own failures (odd shapes it refuses) become a one-line DecomposeError.
+template <typename Work>
+auto reportingOpenCvErrors(Work work) {
+  try {
+    return work();
+  } catch (const cv::Exception& error) {
+    std::string message = error.err.empty() ? error.what() : error.err;
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    throw DecomposeError("image could not be processed: " + message);
+  }
+}
 
-DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
+DecompositionResult decomposeImage(const cv::Mat& image, const DecomposeParams& params) {
   checkInput(image, params);
   if (params.method == Method::kBridges && params.clean_photo) {
     const Page page = preparePage(image, params);
@@ -122,7 +132,7 @@ DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& param
                       params);
 }
 
-PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& params) {
+PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams& params) {
   checkInput(image, params);
   PageDecomposition result;
   if (params.method == Method::kBridges && params.clean_photo) {
@@ -156,12 +166,23 @@ PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& par
     page.ink(box).copyTo(ink(box));
     try {
       result.characters.push_back(decomposeInk(grey, ink, page.threshold, params));
+      result.boxes.push_back(box);
     } catch (const DecomposeError& error) {
       if (first_error.empty()) first_error = error.what();
     }
   }
   if (result.characters.empty()) throw DecomposeError(first_error);
   return result;
+}
+
+}  // namespace
+
+DecompositionResult decompose(const cv::Mat& image, const DecomposeParams& params) {
+  return reportingOpenCvErrors([&] { return decomposeImage(image, params); });
+}
+
+PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& params) {
+  return reportingOpenCvErrors([&] { return decomposePageImage(image, params); });
 }
 
 namespace {

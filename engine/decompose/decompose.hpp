@@ -167,6 +167,7 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
 struct PageDecomposition {
   Page page;
   std::vector<DecompositionResult> characters;
+  std::vector<cv::Rect> boxes;  ///< Ink box of each decomposed character (input pixels).
 };
 PageDecomposition decomposePage(const cv::Mat& image, const DecomposeParams& params = {});
 

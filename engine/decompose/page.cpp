@@ -28,7 +28,10 @@ cv::Mat brightestChannel(const cv::Mat& eight_bit) {
 cv::Mat paperBrightness(const cv::Mat& grey, double kernel_px) {
   const double shrink = std::min(1.0, 128.0 / std::max(grey.cols, grey.rows));
   cv::Mat small;
-  cv::resize(grey, small, cv::Size(), shrink, shrink, cv::INTER_AREA);
+  // Explicit sizes: a very long, thin image must not shrink a side to nothing.
+  const cv::Size reduced(std::max(1, static_cast<int>(std::lround(grey.cols * shrink))),
+                         std::max(1, static_cast<int>(std::lround(grey.rows * shrink))));
+  cv::resize(grey, small, reduced, 0, 0, cv::INTER_AREA);
   const int kernel = odd(kernel_px * shrink);
   cv::morphologyEx(small, small, cv::MORPH_CLOSE,
                    cv::getStructuringElement(cv::MORPH_RECT, cv::Size(kernel, kernel)),
@@ -99,7 +102,9 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
   const double shrink = std::min(1.0, 12.0 / stroke_width_px);
   cv::Mat thin_small = thin;
   if (shrink < 1) {
-    cv::resize(thin, thin_small, cv::Size(), shrink, shrink, cv::INTER_AREA);
+    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(thin.cols * shrink))),
+                           std::max(1, static_cast<int>(std::lround(thin.rows * shrink))));
+    cv::resize(thin, thin_small, reduced, 0, 0, cv::INTER_AREA);
     thin_small = thin_small > 0;
   }
   const double min_length = params.grid_min_length_strokes * stroke_width_px * shrink;
@@ -129,7 +134,11 @@ double paperNoise(const cv::Mat& even_full, double threshold, double stroke_widt
   // Noise is pixel-level: every n-th pixel (no averaging) keeps it and costs less.
   const double keep = std::min(1.0, 384.0 / std::max(even_full.cols, even_full.rows));
   cv::Mat even = even_full;
-  if (keep < 1) cv::resize(even_full, even, cv::Size(), keep, keep, cv::INTER_NEAREST);
+  if (keep < 1) {
+    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(even_full.cols * keep))),
+                           std::max(1, static_cast<int>(std::lround(even_full.rows * keep))));
+    cv::resize(even_full, even, reduced, 0, 0, cv::INTER_NEAREST);
+  }
   stroke_width_px *= keep;
   cv::Mat near_ink;
   cv::threshold(even, near_ink, threshold, 255, cv::THRESH_BINARY_INV);
@@ -216,11 +225,11 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
   if (size == 0) return characters;
   const double max_span = params.character_max_span_ratio * size;
   cv::Mat rows;
-  cv::reduce(ink / 255, rows, 1, cv::REDUCE_SUM, CV_32S);
+  const cv::Mat ones = (ink != 0) / 255;  // any nonzero mask, 0/1 or 0/255
+  cv::reduce(ones, rows, 1, cv::REDUCE_SUM, CV_32S);
   for (const auto& [top, bottom] : joinRuns(occupiedRuns(rows), max_span)) {
-    const cv::Mat band = ink.rowRange(top, bottom);
     cv::Mat columns;
-    cv::reduce(band / 255, columns, 0, cv::REDUCE_SUM, CV_32S);
+    cv::reduce(ones.rowRange(top, bottom), columns, 0, cv::REDUCE_SUM, CV_32S);
     // A row is one character high, and characters are about as wide as they are high.
     const double row_span = params.character_max_span_ratio * std::max<double>(size, bottom - top);
     for (const auto& [left, right] : joinRuns(occupiedRuns(columns), row_span)) {
@@ -257,7 +266,10 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     cv::threshold(grey_image, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
     return binary;
   };
-  page.stroke_width_px = typicalStrokeWidth(inkOf(even));
+  const cv::Mat first_ink = inkOf(even);
+  // Strokes wider than an eighth of the image are not strokes; bounded, every window
+  // below stays small.
+  page.stroke_width_px = std::min(typicalStrokeWidth(first_ink), shorter_side / 8);
   const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
   if (fitted_kernel_px > 0 && fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));

@@ -150,12 +150,17 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
             runInput(truth.font_image, truth.stroke_masks, fold, stages, options, nullptr);
       }
     } else {
-      if (page_truth.stroke_masks.empty()) page_truth = stages.render_page(character);
-      // One page per character and set, the same on every run.
-      const std::uint64_t seed =
-          static_cast<std::uint64_t>(order::foldOf(character, 1 << 30)) * 31 + i;
-      const DegradedPage page =
-          degradePage(page_truth, degradationsOf(input), seed, options.page_size_px);
+      // A page that cannot be made counts as "no input" for this set, not a stopped run.
+      DegradedPage page;
+      try {
+        if (page_truth.stroke_masks.empty()) page_truth = stages.render_page(character);
+        // One page per character and set, the same on every run.
+        const std::uint64_t seed =
+            static_cast<std::uint64_t>(order::foldOf(character, 1 << 30)) * 31 + i;
+        page = degradePage(page_truth, degradationsOf(input), seed, options.page_size_px);
+      } catch (const std::exception&) {
+        continue;
+      }
       outcome.inputs[i] = runInput(page.image, page.stroke_masks, fold, stages, options, nullptr);
     }
   }

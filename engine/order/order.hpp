@@ -34,8 +34,8 @@ constexpr int kPairFeatureCount = 56;
 /// features[a][b] is the row for (a, b); the diagonal is left empty.
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes);
 
-/// The reading-order rule without a model: by the topmost point of each stroke, then its
-/// leftmost (rows of ink 1/8 of the character apart count as one row).
+/// The reading-order rule without a model: rows by the top of each stroke (the character's
+/// height cut into 8 fixed bands from its top), left to right within a row.
 std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes);
 
 /// Training settings; the defaults are those of the shipped model.

@@ -38,13 +38,10 @@ TEST(PreparePage, RemovesRedAndGreyGridsUnderTheInk) {
   for (std::uint64_t seed : {1, 2}) {
     SCOPED_TRACE(seed);
     const auto page = eval::degradePage(truth, {"grid"}, seed);
-    // The grid alone is a lot of dark pixels: without removal the IoU would be far lower.
-    cv::Mat dark;
-    cv::cvtColor(page.image, dark, cv::COLOR_BGR2GRAY);
-    cv::threshold(dark, dark, 128, 255, cv::THRESH_BINARY_INV);
     EXPECT_GT(inkIoU(page), 0.93);
     DecomposeParams keep_everything;
     keep_everything.grid_min_stroke_width_px = 1e9;  // grid line removal off
+    // The grey grid is ink to a threshold: without line removal the IoU is far lower.
     if (seed == 2) EXPECT_LT(inkIoU(page, keep_everything), 0.85);
   }
 }
@@ -56,6 +53,24 @@ TEST(PreparePage, EvensOutShadowsTextureAndNoise) {
     EXPECT_GT(inkIoU(eval::degradePage(truth, {degradation}, 4)), 0.9);
   }
   EXPECT_GT(inkIoU(eval::degradePage(truth, eval::degradationNames(), 4)), 0.85);
+}
+
+TEST(PreparePage, OddShapesAreClearErrorsOrWork) {
+  // Long thin strips once shrank a side to nothing inside OpenCV.
+  for (const cv::Size size : {cv::Size(1000, 1), cv::Size(1000, 3), cv::Size(3, 900)}) {
+    cv::Mat strip(size, CV_8U, cv::Scalar(255));
+    strip(cv::Rect(0, 0, size.width / 2 + 1, size.height / 2 + 1)).setTo(0);
+    try {
+      decompose(strip);
+    } catch (const DecomposeError& error) {
+      EXPECT_EQ(std::string(error.what()).find('\n'), std::string::npos) << error.what();
+    }
+  }
+  // Nearly all ink (an under-exposed photo) once took minutes in the grid search: the
+  // stroke width is now bounded by the image, and the page is cleaned at once.
+  cv::Mat dark(1500, 1500, CV_8U, cv::Scalar(0));
+  dark.at<unsigned char>(3, 3) = 255;
+  EXPECT_LE(preparePage(dark).stroke_width_px, 1500 / 8.0);
 }
 
 TEST(PreparePage, MeasuresTheStrokeWidth) {

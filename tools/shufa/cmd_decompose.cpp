@@ -185,7 +185,7 @@ int runDecompose(int argc, char** argv) {
       const DecompositionResult& character = page.characters[c];
       // The first character keeps the single-character names of the contract.
       const std::string prefix = c == 0 ? "" : "char_" + std::to_string(c) + "_";
-      const cv::Rect box = page.page.characters.size() > c ? page.page.characters[c] : cv::Rect();
+      const cv::Rect box = page.boxes[c];
       characters.push_back({{"index", c},
                             {"box", {box.x, box.y, box.width, box.height}},
                             {"strokes", strokesJson(character, prefix, out_dir)}});
