@@ -119,31 +119,28 @@ auto reportingOpenCvErrors(Work work) {
   }
 }
 
-DecompositionResult decomposeImage(const cv::Mat& image, const DecomposeParams& params) {
+/// The ink to decompose: a cleaned photo for the bridge method, the paper's plain Otsu
+/// binarization otherwise (its characters found only when asked for).
+Page inkOf(const cv::Mat& image, const DecomposeParams& params, bool find_characters) {
   checkInput(image, params);
-  if (params.method == Method::kBridges && params.clean_photo) {
-    const Page page = preparePage(image, params);
-    if (cv::countNonZero(page.ink) == 0) throw DecomposeError("blank image: no ink found");
-    return decomposeInk(page.ink_grey, page.ink, page.threshold, params);
-  }
-  const cv::Mat grey = toGrey(image);
-  const double threshold = inkThreshold(grey);
-  return decomposeInk(grey, binarize(grey, threshold, params.min_component_area_px), threshold,
-                      params);
+  if (params.method == Method::kBridges && params.clean_photo) return preparePage(image, params);
+  Page page;
+  page.ink_grey = toGrey(image);
+  page.threshold = inkThreshold(page.ink_grey);
+  page.ink = binarize(page.ink_grey, page.threshold, params.min_component_area_px);
+  if (find_characters) page.characters = findCharacters(page.ink, params);
+  return page;
+}
+
+DecompositionResult decomposeImage(const cv::Mat& image, const DecomposeParams& params) {
+  const Page page = inkOf(image, params, false);
+  if (cv::countNonZero(page.ink) == 0) throw DecomposeError("blank image: no ink found");
+  return decomposeInk(page.ink_grey, page.ink, page.threshold, params);
 }
 
 PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams& params) {
-  checkInput(image, params);
   PageDecomposition result;
-  if (params.method == Method::kBridges && params.clean_photo) {
-    result.page = preparePage(image, params);
-  } else {
-    const cv::Mat grey = toGrey(image);
-    result.page.threshold = inkThreshold(grey);
-    result.page.ink = binarize(grey, result.page.threshold, params.min_component_area_px);
-    result.page.ink_grey = grey;
-    result.page.characters = findCharacters(result.page.ink, params);
-  }
+  result.page = inkOf(image, params, true);
   const Page& page = result.page;
   if (page.characters.empty()) throw DecomposeError("blank image: no ink found");
   // Every stroke mask is as large as the photo: bound what a page may ask for up front.

@@ -13,6 +13,15 @@ namespace {
 
 int odd(double value) { return std::max(3, static_cast<int>(std::lround(value)) | 1); }
 
+/// image resized by factor, each side at least 1 px (a long thin strip must not vanish).
+cv::Mat resizedBy(const cv::Mat& image, double factor, int interpolation) {
+  const cv::Size size(std::max(1, static_cast<int>(std::lround(image.cols * factor))),
+                      std::max(1, static_cast<int>(std::lround(image.rows * factor))));
+  cv::Mat resized;
+  cv::resize(image, resized, size, 0, 0, interpolation);
+  return resized;
+}
+
 /// Darkness that ignores hue: the brightest channel, so red or blue grid lines read as paper.
 cv::Mat brightestChannel(const cv::Mat& eight_bit) {
   if (eight_bit.channels() == 1) return eight_bit.clone();
@@ -27,11 +36,7 @@ cv::Mat brightestChannel(const cv::Mat& eight_bit) {
 /// reduced copy because lighting varies slowly.
 cv::Mat paperBrightness(const cv::Mat& grey, double kernel_px) {
   const double shrink = std::min(1.0, 128.0 / std::max(grey.cols, grey.rows));
-  cv::Mat small;
-  // Explicit sizes: a very long, thin image must not shrink a side to nothing.
-  const cv::Size reduced(std::max(1, static_cast<int>(std::lround(grey.cols * shrink))),
-                         std::max(1, static_cast<int>(std::lround(grey.rows * shrink))));
-  cv::resize(grey, small, reduced, 0, 0, cv::INTER_AREA);
+  cv::Mat small = resizedBy(grey, shrink, cv::INTER_AREA);
   const int kernel = odd(kernel_px * shrink);
   cv::morphologyEx(small, small, cv::MORPH_CLOSE,
                    cv::getStructuringElement(cv::MORPH_RECT, cv::Size(kernel, kernel)),
@@ -102,10 +107,7 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
   const double shrink = std::min(1.0, 12.0 / stroke_width_px);
   cv::Mat thin_small = thin;
   if (shrink < 1) {
-    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(thin.cols * shrink))),
-                           std::max(1, static_cast<int>(std::lround(thin.rows * shrink))));
-    cv::resize(thin, thin_small, reduced, 0, 0, cv::INTER_AREA);
-    thin_small = thin_small > 0;
+    thin_small = resizedBy(thin, shrink, cv::INTER_AREA) > 0;
   }
   const double min_length = params.grid_min_length_strokes * stroke_width_px * shrink;
   std::vector<cv::Vec4i> lines;
@@ -134,11 +136,7 @@ double paperNoise(const cv::Mat& even_full, double threshold, double stroke_widt
   // Noise is pixel-level: every n-th pixel (no averaging) keeps it and costs less.
   const double keep = std::min(1.0, 384.0 / std::max(even_full.cols, even_full.rows));
   cv::Mat even = even_full;
-  if (keep < 1) {
-    const cv::Size reduced(std::max(1, static_cast<int>(std::lround(even_full.cols * keep))),
-                           std::max(1, static_cast<int>(std::lround(even_full.rows * keep))));
-    cv::resize(even_full, even, reduced, 0, 0, cv::INTER_NEAREST);
-  }
+  if (keep < 1) even = resizedBy(even_full, keep, cv::INTER_NEAREST);
   stroke_width_px *= keep;
   cv::Mat near_ink;
   cv::threshold(even, near_ink, threshold, 255, cv::THRESH_BINARY_INV);

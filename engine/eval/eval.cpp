@@ -120,14 +120,19 @@ bool CharacterScore::kendallTau(double* tau) const {
     if (p >= 0) positions.push_back(p);
   }
   if (positions.size() < 2) return false;
+  const auto [concordant, discordant] = concordantPairs(positions);
+  *tau = static_cast<double>(concordant - discordant) / (concordant + discordant);
+  return true;
+}
+
+std::pair<long, long> concordantPairs(const std::vector<int>& positions) {
   long concordant = 0, discordant = 0;
   for (size_t i = 0; i < positions.size(); ++i) {
     for (size_t j = i + 1; j < positions.size(); ++j) {
       ++(positions[i] < positions[j] ? concordant : discordant);
     }
   }
-  *tau = static_cast<double>(concordant - discordant) / (concordant + discordant);
-  return true;
+  return {concordant, discordant};
 }
 
 double nearestRankPercentile(std::vector<double> values, int percent) {

@@ -5,6 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "math/assignment.hpp"
@@ -34,6 +35,10 @@ struct CharacterScore {
   /// false when fewer than two strokes matched.
   bool kendallTau(double* tau) const;
 };
+
+/// Pairs of a ranking that keep their order (first) and that swap it (second): over all
+/// i < j, whether positions[i] < positions[j].
+std::pair<long, long> concordantPairs(const std::vector<int>& positions);
 
 /// Hungarian assignment on IoU; a match needs IoU >= min_iou.
 CharacterScore scoreCharacter(const std::vector<cv::Mat>& predicted,

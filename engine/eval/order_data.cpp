@@ -8,6 +8,7 @@
 
 #include "decompose/steps.hpp"
 #include "eval/decompose_bench.hpp"
+#include "eval/eval.hpp"
 
 namespace shufa::eval {
 
@@ -59,12 +60,7 @@ struct OrderTally {
     // predicted lists truth indices in predicted order; position[t] is where t landed.
     std::vector<int> position(predicted.size());
     for (size_t p = 0; p < predicted.size(); ++p) position[predicted[p]] = static_cast<int>(p);
-    long concordant = 0, discordant = 0;
-    for (size_t a = 0; a < position.size(); ++a) {
-      for (size_t b = a + 1; b < position.size(); ++b) {
-        ++(position[a] < position[b] ? concordant : discordant);
-      }
-    }
+    const auto [concordant, discordant] = concordantPairs(position);
     if (discordant == 0) ++exact;
     if (concordant + discordant > 0) {
       tau_sum += static_cast<double>(concordant - discordant) / (concordant + discordant);

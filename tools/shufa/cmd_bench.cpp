@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "args.hpp"
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 #include "eval/decompose_bench.hpp"
@@ -51,17 +52,11 @@ struct UsageError {
 };
 
 int parsePositive(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  long value = 0;
-  try {
-    value = std::stol(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || text.empty() || value < 1 || value > 1'000'000) {
+  const std::optional<int> value = parsePositiveInt(text);
+  if (!value || *value > 1'000'000) {
     throw UsageError{option + " needs a positive whole number, got '" + text + "'"};
   }
-  return static_cast<int>(value);
+  return *value;
 }
 
 /// "both" = outline and font; "degraded" = every degraded page set; or a comma list.

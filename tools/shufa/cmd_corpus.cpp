@@ -1,8 +1,6 @@
 // shufa corpus: writes the rendered ground truth of the most frequent characters to disk.
 #include <atomic>
-#include <charconv>
 #include <cmath>
-#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "args.hpp"
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 
@@ -55,14 +54,6 @@ struct CorpusOptions {
   int jobs = 0;  // 0: one per core.
   bool help = false;
 };
-
-std::optional<int> parsePositiveInt(const char* text) {
-  int value = 0;
-  const char* end = text + std::strlen(text);
-  const auto result = std::from_chars(text, end, value);
-  if (result.ec != std::errc() || result.ptr != end || value <= 0) return std::nullopt;
-  return value;
-}
 
 // Returns an error message, or nothing when the arguments are usable.
 std::optional<std::string> parseOptions(int argc, char** argv, CorpusOptions& options) {

@@ -2,9 +2,11 @@
 // frequent characters, report its held-out figures and write the model file.
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "args.hpp"
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 #include "eval/order_data.hpp"
@@ -21,17 +23,11 @@ constexpr const char* kUsage =
     "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n";
 
 int positive(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  int value = 0;
-  try {
-    value = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (text.empty() || used != text.size() || value < 1) {
+  const std::optional<int> value = parsePositiveInt(text);
+  if (!value) {
     throw std::invalid_argument(option + " needs a positive whole number, got '" + text + "'");
   }
-  return value;
+  return *value;
 }
 
 }  // namespace
