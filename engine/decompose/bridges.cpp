@@ -50,6 +50,43 @@ double inkFraction(cv::Point2d a, cv::Point2d b, const cv::Mat& binary) {
 
 constexpr double kImpossible = -1e6;
 
+bool isBridged(const std::vector<int>& match, int corner) {
+  const int n = static_cast<int>(match.size());
+  return match[corner] >= 0 && match[corner] < n;
+}
+
+// Y junctions: three pieces meet where a lone corner sits close to both corners of a bridge
+// on the same contour (the right side of 永, where 撇 ends and 捺 begins on the vertical).
+// One bridge closes only one of the three pieces; the junction needs all three sides.
+std::vector<std::array<int, 3>> findYJunctions(const std::vector<int>& match,
+                                               const std::vector<ContourIndex>& corners,
+                                               const std::vector<CornerGeometry>& geometry,
+                                               const std::vector<std::vector<double>>& score,
+                                               const DecomposeParams& params) {
+  const int n = static_cast<int>(corners.size());
+  std::vector<std::array<int, 3>> junctions;
+  std::vector<bool> taken(n, false);
+  auto acceptable = [&](int a, int b) {
+    return std::max(score[a][b], score[b][a]) > params.bridge_min_score &&
+           cv::norm(geometry[a].point - geometry[b].point) <= params.y_junction_max_side_px;
+  };
+  for (int lone = 0; lone < n; ++lone) {
+    if (isBridged(match, lone)) continue;
+    for (int v = 0; v < n; ++v) {
+      if (v == lone || !isBridged(match, v)) continue;
+      const int w = match[v];
+      if (w == lone || taken[v] || taken[w]) continue;
+      const int contour = corners[lone].contour;
+      if (corners[v].contour != contour || corners[w].contour != contour) continue;
+      if (!acceptable(lone, v) || !acceptable(lone, w)) continue;
+      junctions.push_back({lone, v, w});
+      taken[lone] = taken[v] = taken[w] = true;
+      break;
+    }
+  }
+  return junctions;
+}
+
 }  // namespace
 
 std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& contours,
@@ -141,6 +178,12 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     match[best.second] = best.first;
   }
 
+  const std::vector<std::array<int, 3>> junctions =
+      findYJunctions(match, corners, geometry, score, params);
+  for (const auto& junction : junctions) {
+    for (int corner : junction) match[corner] = -1;
+  }
+
   std::vector<std::vector<int>> neighbours(n);
   for (int i = 0; i < n; ++i) {
     const int j = match[i];
@@ -160,6 +203,18 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     };
     std::sort(options.begin(), options.end(), [&](int a, int b) { return turn(a) < turn(b); });
     table.partners[i] = options;
+  }
+  // The walk closes each piece that meets at a Y junction: arriving at one of its corners it
+  // crosses back to the corner where the piece it came along began, the one before along
+  // the contour.
+  for (auto junction : junctions) {
+    std::sort(junction.begin(), junction.end(),
+              [&](int a, int b) { return corners[a].index < corners[b].index; });
+    for (int m = 0; m < 3; ++m) {
+      const int here = junction[m], before = junction[(m + 2) % 3];
+      table.partners[here] = {before, junction[(m + 1) % 3]};
+      table.links.push_back({std::min(here, before), std::max(here, before), "bridge"});
+    }
   }
   return table;
 }

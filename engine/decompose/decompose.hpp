@@ -50,6 +50,8 @@ struct DecomposeParams {
   double bridge_min_ink = 0.9;           ///< Share of a bridge that must lie on ink.
   double bridge_reversal_penalty = 0.5;  ///< Cost of reading a bridge backwards.
   double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
+  /// A lone corner this close to both corners of a bridge makes a Y junction with them.
+  double y_junction_max_side_px = 8;
   bool cut_joins = true;                 ///< Cut L joins at lone corners (cutJoins).
   double join_axis_tolerance_rad = 0.5;  ///< Arms of a join run this close to the axes.
   double join_max_cut_px = 30;           ///< Longer cuts are not made.
