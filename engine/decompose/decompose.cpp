@@ -85,9 +85,29 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
   }
   result.links = table.links;
 
+  std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> pieces;
   for (auto& contour : traceStrokeContours(result.contours, result.cross_corners, table)) {
+    cv::Mat mask = fillStroke(contour, frame.binary);
+    const bool split = params.method == Method::kBridges && params.split_branches;
+    const std::vector<cv::Mat> parts =
+        split ? splitBranches(mask, params) : std::vector<cv::Mat>{mask};
+    if (parts.size() == 1) {
+      pieces.emplace_back(std::move(contour), mask);
+      continue;
+    }
+    for (const cv::Mat& part : parts) {
+      std::vector<std::vector<cv::Point>> outlines;
+      cv::findContours(part.clone(), outlines, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+      if (outlines.empty()) continue;
+      auto largest = std::max_element(
+          outlines.begin(), outlines.end(),
+          [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
+      pieces.emplace_back(*largest, part);
+    }
+  }
+  for (auto& [contour, mask] : pieces) {
     Stroke stroke;
-    stroke.mask_working = fillStroke(contour, frame.binary);
+    stroke.mask_working = mask;
     if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;
     stroke.contour_working = std::move(contour);
     stroke.mask_input = maskInInputFrame(stroke.contour_working, result);

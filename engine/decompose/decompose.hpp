@@ -53,6 +53,11 @@ struct DecomposeParams {
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
   bool cut_joins = true;                 ///< Cut L joins at lone corners (cutJoins).
+  bool split_branches = true;            ///< Split strokes whose skeleton branches.
+  double branch_spur_widths = 2;         ///< Free skeleton branches shorter are blunt ends.
+  double branch_merge_widths = 1.5;      ///< Junctions closer are one crossing.
+  double branch_reach_widths = 2;        ///< Branch directions are taken this far out.
+  double branch_max_bend_rad = 0.8;      ///< Branches bending more do not continue.
   double join_axis_tolerance_rad = 0.5;  ///< Arms of a join run this close to the axes.
   double join_max_cut_px = 30;           ///< Longer cuts are not made.
 

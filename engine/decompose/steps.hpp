@@ -132,4 +132,8 @@ std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& pol
 /// Eq. 2/5: the first point, then the difference of each point to the one before.
 std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points);
 
+/// Splits a stroke mask (0/255, working frame) whose skeleton branches into one mask per
+/// path that runs straight through each junction; {mask} when it does not branch.
+std::vector<cv::Mat> splitBranches(const cv::Mat& mask, const DecomposeParams& params);
+
 }  // namespace shufa::decompose

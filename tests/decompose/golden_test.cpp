@@ -62,13 +62,14 @@ INSTANTIATE_TEST_SUITE_P(Paper, GoldenCharacter,
                                                     "山"})));
 
 // The bridge method also splits three-stroke junctions, meeting points and many crossings,
-// and Y junctions where one stroke ends and another begins on a third (永 冰).
+// Y junctions where one stroke ends and another begins on a third (永 冰), and strokes that
+// leave another where a third crosses it (木 相 本).
 INSTANTIATE_TEST_SUITE_P(Bridges, GoldenCharacter,
                          ::testing::ValuesIn(cases(decompose::Method::kBridges,
                                                    {"十", "人", "王", "二", "三", "上", "下",
                                                     "小", "八", "入", "工", "干", "土", "丁",
                                                     "七", "力", "又", "千", "大", "川", "国",
-                                                    "火", "永", "冰", "泳"})));
+                                                    "火", "永", "冰", "泳", "木", "相", "本"})));
 
 // Beyond the paper's reach strokes may be merged, but no ink is lost and none invented.
 TEST(GoldenCharacterCoverage, MasksCoverTheInkOfHardCharacters) {

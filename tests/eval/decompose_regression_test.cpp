@@ -40,7 +40,8 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
   }
 }
 
-// Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02.
+// Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02; the bridge
+// method's after branch splitting (session 3).
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -49,13 +50,13 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.94, 0.88, 0.70, 0.53, 0.93}, {"font", 0.945, 0.85, 0.735, 0.58, 0.94}});
+      {{"outline", 0.955, 0.90, 0.745, 0.56, 0.93}, {"font", 0.96, 0.87, 0.78, 0.62, 0.94}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 200,
-      {{"page", 0.955, 0.90, 0.77, 0.59, 0.93}, {"combined", 0.94, 0.83, 0.66, 0.47, 0.89}});
+      {{"page", 0.965, 0.915, 0.80, 0.61, 0.93}, {"combined", 0.95, 0.85, 0.72, 0.495, 0.89}});
 }
 
 }  // namespace
