@@ -15,6 +15,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Freetype REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+# libsvm ships no CMake or pkg-config file in Debian 12.
+find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
+find_library(LIBSVM_LIBRARY svm REQUIRED)
 
 # Ground truth lives in node_modules (npm ci, see tools/install-deps.sh).
 set(SHUFA_NODE_MODULES "${CMAKE_SOURCE_DIR}/node_modules" CACHE PATH "npm packages with the ground-truth data")

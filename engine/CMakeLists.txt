@@ -1,20 +1,27 @@
-# One library, a folder per module (decompose, order, corpus, eval, math; later learn, match, control).
+# One library, a folder per module (decompose, order, gesture, learn, style, corpus, eval, math;
+# later control).
 file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/order/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/gesture/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/learn/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/style/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
 add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
 target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
 target_include_directories(shufa_engine SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_include_directories(shufa_engine SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(shufa_engine PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json
-                                      PRIVATE Freetype::Freetype Threads::Threads)
+                                      PRIVATE Freetype::Freetype Threads::Threads ${LIBSVM_LIBRARY})
 target_compile_definitions(shufa_engine PRIVATE
   SHUFA_DEFAULT_NODE_MODULES="${SHUFA_NODE_MODULES}"
   SHUFA_DEFAULT_TYPES_TSV="${CMAKE_BINARY_DIR}/data/stroke-types.tsv"
   SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}"
-  SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz")
+  SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz"
+  SHUFA_DEFAULT_CLASSIFIER="${CMAKE_BINARY_DIR}/data/stroke-classifier.model"
+  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles")
 add_dependencies(shufa_engine shufa_stroke_types)
 
 # cnchar-order keeps its table inside minified JavaScript: node exports it as TSV.

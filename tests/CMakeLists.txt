@@ -6,6 +6,6 @@ target_link_libraries(shufa_tests PRIVATE shufa_engine GTest::gtest GTest::gtest
 target_compile_definitions(shufa_tests PRIVATE
   SHUFA_BINARY="$<TARGET_FILE:shufa>"
   SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(shufa_tests shufa)
+add_dependencies(shufa_tests shufa shufa_default_classifier)
 include(GoogleTest)
 gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

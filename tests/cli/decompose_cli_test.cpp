@@ -9,32 +9,14 @@
 #include <fstream>
 #include <string>
 
+#include "cli/cli_run.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-struct CliRun {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-  std::string error;   // stderr alone
-};
-
-CliRun shufa(const std::string& arguments) {
-  const fs::path err = fs::temp_directory_path() / ("shufa_cli_err_" + std::to_string(::getpid()));
-  const std::string command = std::string(SHUFA_BINARY) + " " + arguments + " 2>" + err.string();
-  CliRun run;
-  if (FILE* pipe = ::popen(command.c_str(), "r")) {
-    char buffer[4096];
-    while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) run.output.append(buffer, n);
-    const int status = ::pclose(pipe);
-    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  std::ifstream in(err);
-  run.error.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  fs::remove(err);
-  return run;
-}
+using shufa::test::CliRun;
+using shufa::test::shufa;
 
 class DecomposeCli : public ::testing::Test {
  protected:
@@ -94,9 +76,13 @@ TEST_F(DecomposeCli, WritesTheResultContract) {
       // Both bars are 14 px thick; a quarter along, the skeleton is on plain bar (the
       // middle is the crossing).
       EXPECT_NEAR(stroke["width"][stroke["width"].size() / 4].get<double>(), 14, 2);
-      EXPECT_TRUE(stroke["label"].is_null());
-      EXPECT_TRUE(stroke["type"].is_null());
-      EXPECT_TRUE(stroke["confidence"].is_null());
+      // The plus is 十: a 横 and a 竖, named by the default classifier.
+      const bool horizontal =
+          stroke["points"][14][0].get<double>() - stroke["points"][0][0].get<double>() > 100;
+      EXPECT_EQ(stroke["type"], horizontal ? "横" : "竖");
+      EXPECT_EQ(stroke["label"], horizontal ? "horizontal" : "vertical");
+      EXPECT_GT(stroke["confidence"].get<double>(), 0.5);
+      EXPECT_LE(stroke["confidence"].get<double>(), 1);
       const cv::Mat mask =
           cv::imread((out / stroke["mask"].get<std::string>()).string(), cv::IMREAD_GRAYSCALE);
       ASSERT_FALSE(mask.empty());

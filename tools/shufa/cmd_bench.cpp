@@ -21,6 +21,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: shufa bench decompose [--top N] [--input SETS] [--threads N]\n"
+    "       (shufa bench classify --help for the classifier's benchmark)\n"
     "                             [--json FILE|-] [--method bridges|paper|both]\n"
     "                             [--order model|reading] [--order-model FILE]\n"
     "                             [--page-px N] [--glyph-px N]\n"
@@ -89,7 +90,7 @@ BenchArgs parseArgs(int argc, char** argv) {
   }
   if (words.empty()) throw UsageError{"missing benchmark name (try 'shufa bench --help')"};
   if (words[0] != "decompose") {
-    throw UsageError{"unknown benchmark '" + words[0] + "' (only 'decompose')"};
+    throw UsageError{"unknown benchmark '" + words[0] + "' (decompose or classify)"};
   }
   for (size_t i = 1; i < words.size(); ++i) {
     const std::string& option = words[i];
@@ -188,6 +189,7 @@ void printTable(const nlohmann::json& report) {
 }  // namespace
 
 int runBench(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "classify") return runBenchClassify(argc - 1, argv + 1);
   BenchArgs args;
   try {
     args = parseArgs(argc, argv);

@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
+#include "learn/classify.hpp"
 #include "order/order.hpp"
 
 namespace shufa::cli {
@@ -23,7 +24,7 @@ using namespace shufa::decompose;
 
 constexpr const char* kUsage =
     "usage: shufa decompose IMAGE --out DIR [--method bridges|paper] [--order model|reading]\n"
-    "                       [--order-model FILE]\n"
+    "                       [--order-model FILE] [--classifier FILE] [--no-labels]\n"
     "  Splits the character in IMAGE (PNG, JPEG, BMP, TIFF, WebP) into strokes and writes\n"
     "  DIR/result.json, DIR/stroke_NNN.png (masks in the input's size), DIR/binary.png and\n"
     "  DIR/overlay.png. Coordinates are input pixels. --method paper runs the paper's\n"
@@ -31,7 +32,10 @@ constexpr const char* kUsage =
     "  listed in writing order: by the learned order model (the default; --order-model\n"
     "  picks another file) or, with --order reading, top to bottom and left to right.\n"
     "  Every character of the image is decomposed (\"characters\" in result.json, in\n"
-    "  reading order); the top-level strokes are the first character's.\n";
+    "  reading order); the top-level strokes are the first character's.\n"
+    "  Each stroke is named by the stroke classifier (type: cnchar's name, label: the\n"
+    "  paper's five classes or null, confidence: its probability): the one the build\n"
+    "  trained unless --classifier FILE; --no-labels leaves them null.\n";
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
@@ -106,7 +110,9 @@ void writeJsonAtomically(const fs::path& path, const json& value) {
 
 /// Writes the masks as PREFIXstroke_NNN.png and returns the strokes' JSON.
 json strokesJson(const DecompositionResult& result, const std::string& prefix,
-                 const fs::path& out_dir) {
+                 const fs::path& out_dir, const learn::StrokeClassifier* classifier) {
+  const std::vector<learn::Prediction> predictions =
+      classifier ? learn::classifyStrokes(result, *classifier) : std::vector<learn::Prediction>{};
   json strokes = json::array();
   for (size_t s = 0; s < result.strokes.size(); ++s) {
     const auto& stroke = result.strokes[s];
@@ -127,6 +133,12 @@ json strokesJson(const DecompositionResult& result, const std::string& prefix,
                        {"label", nullptr},
                        {"type", nullptr},
                        {"confidence", nullptr}});
+    if (s < predictions.size()) {
+      const auto label = learn::paperClassOf(predictions[s].type);
+      strokes.back()["label"] = label ? json(*label) : json();
+      strokes.back()["type"] = predictions[s].type;
+      strokes.back()["confidence"] = rounded(predictions[s].confidence * 1000) / 1000;
+    }
   }
   return strokes;
 }
@@ -136,6 +148,8 @@ json strokesJson(const DecompositionResult& result, const std::string& prefix,
 int runDecompose(int argc, char** argv) {
   std::string image_path, out_dir, method = "bridges", order_by = "model";
   fs::path order_model_path = order::defaultModelPath();
+  std::string classifier_path = learn::defaultClassifierPath();
+  bool classifier_given = false, labels = true;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
@@ -145,6 +159,11 @@ int runDecompose(int argc, char** argv) {
       (arg == "--out" ? out_dir : arg == "--method" ? method : order_by) = argv[++i];
     } else if (arg == "--order-model" && i + 1 < argc) {
       order_model_path = argv[++i];
+    } else if (arg == "--classifier" && i + 1 < argc) {
+      classifier_path = argv[++i];
+      classifier_given = true;
+    } else if (arg == "--no-labels") {
+      labels = false;
     } else if (!arg.empty() && arg[0] == '-') {
       std::cerr << "shufa decompose: unknown or incomplete option '" << arg << "'\n";
       return 2;
@@ -173,6 +192,13 @@ int runDecompose(int argc, char** argv) {
   try {
     std::optional<order::StrokeOrderModel> order_model;
     if (order_by == "model") order_model = order::StrokeOrderModel::load(order_model_path);
+    std::optional<learn::StrokeClassifier> classifier;
+    if (labels && (classifier_given || fs::exists(classifier_path))) {
+      classifier = learn::StrokeClassifier::load(classifier_path);
+    } else if (labels) {
+      std::cerr << "shufa decompose: no classifier at " << classifier_path
+                << ": strokes are left unlabeled\n";
+    }
     const cv::Mat image = loadImage(image_path, params);
     PageDecomposition page = decomposePage(image, params);
     for (auto& character : page.characters) {
@@ -188,7 +214,8 @@ int runDecompose(int argc, char** argv) {
       const cv::Rect box = page.boxes[c];
       characters.push_back({{"index", c},
                             {"box", {box.x, box.y, box.width, box.height}},
-                            {"strokes", strokesJson(character, prefix, out_dir)}});
+                            {"strokes", strokesJson(character, prefix, out_dir,
+                                                    classifier ? &*classifier : nullptr)}});
     }
     const DecompositionResult& result = page.characters.front();
     writePng(fs::path(out_dir) / "binary.png", page.page.ink);

@@ -16,6 +16,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: shufa train order --out FILE [--top N] [--folds K] [--trees N] [--depth N]\n"
+    "       shufa train classifier --out FILE [options]  (shufa train classifier --help)\n"
     "  --out FILE   model file (.yml or .yml.gz)\n"
     "  --top N      train on the N most frequent characters (default 3500, at most 3500:\n"
     "               rarer characters are kept for independent evaluation)\n"
@@ -38,12 +39,14 @@ int runTrain(int argc, char** argv) {
     std::cout << kUsage;
     return 0;
   }
+  if (!words.empty() && words[0] == "classifier") return runTrainClassifier(words);
   std::string out;
   int top_n = 3500;
   order::OrderTrainParams params;
   try {
     if (words.empty() || words[0] != "order") {
-      throw std::invalid_argument("what to train? only 'order' (try 'shufa train --help')");
+      throw std::invalid_argument(
+          "what to train? 'order' or 'classifier' (try 'shufa train --help')");
     }
     for (size_t i = 1; i < words.size(); i += 2) {
       const std::string& option = words[i];

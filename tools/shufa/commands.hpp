@@ -2,11 +2,20 @@
 // subcommand's own name. Errors: one line on stderr, non-zero exit.
 #pragma once
 
+#include <string>
+#include <vector>
+
 namespace shufa::cli {
 
 int runDecompose(int argc, char** argv);  ///< shufa decompose IMAGE --out DIR [--method paper]
 int runCorpus(int argc, char** argv);     ///< shufa corpus --out DIR [--top N]
 int runBench(int argc, char** argv);  ///< shufa bench decompose [--top N] [--input outline|font]
-int runTrain(int argc, char** argv);  ///< shufa train order --out FILE [--top N]
+int runTrain(int argc, char** argv);  ///< shufa train order|classifier --out FILE [--top N]
+int runTrainClassifier(const std::vector<std::string>& words);  ///< words[0] == "classifier"
+int runClassify(int argc, char** argv);
+int runBenchClassify(int argc, char** argv);  ///< argv[0] == "classify"
+int runStyle(int argc, char** argv);          ///< shufa style build|show
+int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE ///<
+                                        ///< shufa classify IMAGE [--model FILE]
 
 }  // namespace shufa::cli

@@ -15,6 +15,10 @@ void printUsage(std::ostream& out) {
          "  corpus --out DIR [--top N]  write the ground-truth corpus (images, masks, medians)\n"
          "  bench decompose [options]   measure decomposition against the corpus\n"
          "  train order --out FILE      learn the stroke-order model from the corpus\n"
+         "  train classifier --out FILE learn the stroke classifier (libsvm) from the corpus\n"
+         "  classify IMAGE              name each stroke of a character image\n"
+         "  style build|show            make the shipped styles, or list what a style holds\n"
+         "  gesture import FILE         store a recorded gesture as a stroke of a style\n"
          "run 'shufa <command> --help' for a command's options\n";
 }
 
@@ -31,6 +35,9 @@ int main(int argc, char** argv) {
     if (command == "corpus") return shufa::cli::runCorpus(argc - 1, argv + 1);
     if (command == "bench") return shufa::cli::runBench(argc - 1, argv + 1);
     if (command == "train") return shufa::cli::runTrain(argc - 1, argv + 1);
+    if (command == "classify") return shufa::cli::runClassify(argc - 1, argv + 1);
+    if (command == "style") return shufa::cli::runStyle(argc - 1, argv + 1);
+    if (command == "gesture") return shufa::cli::runGesture(argc - 1, argv + 1);
   } catch (const std::exception& error) {
     std::cerr << "shufa " << command << ": " << error.what() << "\n";
     return 1;

@@ -1,0 +1,88 @@
+// Label sets and the features a stroke is classified by.
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "decompose/steps.hpp"
+#include "learn/classify.hpp"
+
+namespace shufa::learn {
+
+const std::vector<std::string>& paperClasses() {
+  static const std::vector<std::string> classes = {"horizontal", "vertical", "left-falling",
+                                                   "right-falling", "point"};
+  return classes;
+}
+
+std::optional<std::string> paperClassOf(const std::string& type_name) {
+  if (type_name == "横") return "horizontal";
+  if (type_name == "竖") return "vertical";
+  if (type_name == "撇") return "left-falling";
+  if (type_name == "捺") return "right-falling";
+  // cnchar names a second, slanted dot form 点2; both are the paper's point stroke.
+  if (type_name == "点" || type_name == "点2") return "point";
+  const auto& five = paperClasses();
+  if (std::find(five.begin(), five.end(), type_name) != five.end()) return type_name;
+  return std::nullopt;
+}
+
+const char* labelSetName(LabelSet set) { return set == LabelSet::kPaper ? "five" : "full"; }
+
+LabelSet parseLabelSet(const std::string& name) {
+  if (name == "five") return LabelSet::kPaper;
+  if (name == "full") return LabelSet::kFull;
+  throw ClassifyError("unknown label set '" + name + "' (available: five, full)");
+}
+
+std::vector<double> strokeFeatures(const std::vector<cv::Point2d>& points_working,
+                                   const FeatureParams& params) {
+  if (points_working.empty()) throw ClassifyError("a stroke without points has no features");
+  if (params.scale_px <= 0 || params.points < 2) throw ClassifyError("bad feature parameters");
+  const std::vector<cv::Point2d> points =
+      static_cast<int>(points_working.size()) == params.points
+          ? points_working
+          : decompose::resampleEquidistant(points_working, params.points);
+  std::vector<double> features;
+  features.reserve(2 * (points.size() - 1));
+  for (size_t i = 1; i < points.size(); ++i) {
+    features.push_back((points[i].x - points[0].x) / params.scale_px);
+    features.push_back((points[i].y - points[0].y) / params.scale_px);
+  }
+  for (double f : features) {
+    if (!std::isfinite(f)) throw ClassifyError("a stroke point is not a finite number");
+  }
+  return features;
+}
+
+std::vector<double> strokeFeatures(const decompose::Stroke& stroke, const FeatureParams& params) {
+  return strokeFeatures(stroke.skeleton_working, params);
+}
+
+std::vector<Prediction> classifyStrokes(const decompose::DecompositionResult& result,
+                                        const StrokeClassifier& classifier) {
+  std::vector<Prediction> predictions;
+  for (const auto& stroke : result.strokes) {
+    predictions.push_back(classifier.predict(strokeFeatures(stroke, classifier.featureParams())));
+  }
+  return predictions;
+}
+
+std::string defaultClassifierPath() {
+  if (const char* path = std::getenv("SHUFA_CLASSIFIER_MODEL"); path && *path) return path;
+  return SHUFA_DEFAULT_CLASSIFIER;
+}
+
+std::vector<LabeledStroke> withLabels(const std::vector<LabeledStroke>& strokes, LabelSet set) {
+  std::vector<LabeledStroke> kept;
+  for (const auto& s : strokes) {
+    if (set == LabelSet::kFull) {
+      kept.push_back(s);
+    } else if (const auto name = paperClassOf(s.type)) {
+      kept.push_back(s);
+      kept.back().type = *name;
+    }
+  }
+  return kept;
+}
+
+}  // namespace shufa::learn

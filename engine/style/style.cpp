@@ -1,0 +1,307 @@
+#include "style/style.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "decompose/steps.hpp"
+
+namespace shufa::style {
+namespace {
+
+constexpr int kPoints = 15;
+
+// Folded strokes as the primitives a person writes them with, in order. "hook", "hook-up"
+// and "rise" stand for the short flicks when a style has no stroke of their own.
+const std::map<std::string, std::vector<std::string>>& composition() {
+  static const std::map<std::string, std::vector<std::string>> table = {
+      {"横折", {"横", "竖"}},
+      {"横撇", {"横", "撇"}},
+      {"横钩", {"横", "hook"}},
+      {"竖钩", {"竖", "hook"}},
+      {"竖提", {"竖", "提"}},
+      {"竖弯", {"竖", "横"}},
+      {"竖弯钩", {"竖", "横", "hook-up"}},
+      {"竖折", {"竖", "横"}},
+      {"竖折折", {"竖", "横", "竖"}},
+      {"竖折撇", {"竖", "横", "撇"}},
+      {"撇折", {"撇", "提"}},
+      {"撇点", {"撇", "点"}},
+      {"横折钩", {"横", "竖", "hook"}},
+      {"横折提", {"横", "竖", "提"}},
+      {"横折弯", {"横", "竖", "横"}},
+      {"横折折", {"横", "竖", "横"}},
+      {"横折折折", {"横", "竖", "横", "竖"}},
+      {"横斜钩", {"横", "捺", "hook-up"}},
+      {"斜钩", {"捺", "hook-up"}},
+      {"卧钩", {"捺", "hook-up"}},
+      {"弯钩", {"竖", "hook"}},
+      {"竖折折钩", {"竖", "横", "竖", "hook"}},
+      {"横折折撇", {"横", "竖", "横", "撇"}},
+      {"横折折折钩", {"横", "撇", "竖", "hook"}},
+      {"横撇弯钩", {"横", "撇", "竖", "hook"}},
+      {"提", {"rise"}},
+      {"点2", {"点"}},
+  };
+  return table;
+}
+
+const std::map<std::string, std::string>& paperNames() {
+  static const std::map<std::string, std::string> names = {{"横", "horizontal"},
+                                                           {"竖", "vertical"},
+                                                           {"撇", "left-falling"},
+                                                           {"捺", "right-falling"},
+                                                           {"点", "point"}};
+  return names;
+}
+
+StyleStroke flick(cv::Point2d end) {
+  StyleStroke s;
+  for (int i = 0; i < kPoints; ++i) s.points.push_back(end * (i / double(kPoints - 1)));
+  s.source = "built-in flick";
+  return s;
+}
+
+/// The style's own stroke for a type, by its name, either half of a double name, or its
+/// five-class name.
+std::optional<StyleStroke> ownStroke(const Style& style, const std::string& type) {
+  if (auto it = style.strokes.find(type); it != style.strokes.end()) return it->second;
+  for (const auto& [name, stroke] : style.strokes) {
+    const auto bar = name.find('|');
+    if (bar != std::string::npos && (name.substr(0, bar) == type || name.substr(bar + 1) == type)) {
+      return stroke;
+    }
+  }
+  if (auto it = paperNames().find(type); it != paperNames().end()) {
+    if (auto own = style.strokes.find(it->second); own != style.strokes.end()) return own->second;
+  }
+  if (type == "hook") return flick({-0.05, -0.05});
+  if (type == "hook-up") return flick({0, -0.06});
+  if (type == "rise") return flick({0.15, -0.08});
+  return std::nullopt;
+}
+
+/// Parts joined end to start, then resampled to 15 points.
+StyleStroke joined(const std::vector<StyleStroke>& parts, const std::string& source) {
+  std::vector<cv::Point2d> path;
+  std::vector<double> width;
+  cv::Point2d at(0, 0);
+  bool widths = true;
+  for (const auto& part : parts) {
+    for (size_t i = path.empty() ? 0 : 1; i < part.points.size(); ++i) {
+      path.push_back(at + part.points[i]);
+      if (part.width.size() == part.points.size()) width.push_back(part.width[i]);
+    }
+    widths = widths && part.width.size() == part.points.size();
+    at += part.points.back();
+  }
+  StyleStroke stroke;
+  stroke.points = decompose::resampleEquidistant(path, kPoints);
+  if (widths && width.size() == path.size()) {
+    for (int i = 0; i < kPoints; ++i) {
+      stroke.width.push_back(width[std::lround(i * (width.size() - 1) / double(kPoints - 1))]);
+    }
+  }
+  stroke.source = source;
+  return stroke;
+}
+
+std::vector<std::string> halves(const std::string& type) {
+  const auto bar = type.find('|');
+  if (bar == std::string::npos) return {type};
+  return {type.substr(0, bar), type.substr(bar + 1)};
+}
+
+}  // namespace
+
+const std::vector<std::string>& knownTypes() {
+  static const std::vector<std::string> types = [] {
+    std::vector<std::string> all = {"横",
+                                    "竖",
+                                    "撇",
+                                    "捺",
+                                    "点",
+                                    "horizontal",
+                                    "vertical",
+                                    "left-falling",
+                                    "right-falling",
+                                    "point",
+                                    "横撇|横钩",
+                                    "斜钩|卧钩",
+                                    "横折折|横折弯",
+                                    "横折折折钩|横撇弯钩",
+                                    "竖折撇|竖折折"};
+    for (const auto& [type, parts] : composition()) all.push_back(type);
+    std::sort(all.begin(), all.end());
+    all.erase(std::unique(all.begin(), all.end()), all.end());
+    return all;
+  }();
+  return types;
+}
+
+std::string builtinStylesDir() {
+  if (const char* dir = std::getenv("SHUFA_STYLES_BUILTIN"); dir && *dir) return dir;
+  return SHUFA_DEFAULT_STYLES_DIR;
+}
+
+std::string findStyleFile(const std::string& name_or_file, const std::string& user_dir) {
+  if (isValidStyleName(name_or_file)) {
+    for (const auto& dir : {user_dir, builtinStylesDir()}) {
+      const std::filesystem::path candidate = std::filesystem::path(dir) / (name_or_file + ".json");
+      if (!dir.empty() && std::filesystem::exists(candidate)) return candidate.string();
+    }
+  }
+  return name_or_file;
+}
+
+bool isValidStyleName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char c : name) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') return false;
+  }
+  return true;
+}
+
+nlohmann::json toJson(const Style& style) {
+  nlohmann::json strokes = nlohmann::json::object();
+  auto rounded = [](double v) { return std::round(v * 1e5) / 1e5; };
+  for (const auto& [type, stroke] : style.strokes) {
+    nlohmann::json points = nlohmann::json::array();
+    for (const auto& p : stroke.points) points.push_back({rounded(p.x), rounded(p.y)});
+    nlohmann::json width = nlohmann::json::array();
+    for (double w : stroke.width) width.push_back(rounded(w));
+    strokes[type] = {{"points", points}, {"width", width}, {"source", stroke.source}};
+  }
+  return {{"name", style.name},
+          {"description", style.description},
+          {"units", "character"},
+          {"strokes", strokes}};
+}
+
+Style fromJson(const nlohmann::json& json, const std::string& origin) {
+  auto fail = [&](const std::string& why) { return StyleError(origin + ": " + why); };
+  if (!json.is_object()) throw fail("a style is a JSON object");
+  Style style;
+  if (!json.contains("name") || !json["name"].is_string()) throw fail("no \"name\" string");
+  style.name = json["name"];
+  if (!isValidStyleName(style.name)) {
+    throw fail("name '" + style.name + "' is not letters, digits, '-' or '_' (at most 64)");
+  }
+  style.description = json.value("description", "");
+  if (json.value("units", "character") != "character") {
+    throw fail("units must be \"character\" (1 = a character's extent)");
+  }
+  if (!json.contains("strokes") || !json["strokes"].is_object())
+    throw fail("no \"strokes\" object");
+  for (const auto& [type, value] : json["strokes"].items()) {
+    const std::string where = "stroke '" + type + "': ";
+    if (!value.is_object() || !value.contains("points") || !value["points"].is_array()) {
+      throw fail(where + "no \"points\" array");
+    }
+    StyleStroke stroke;
+    for (const auto& p : value["points"]) {
+      if (!p.is_array() || p.size() != 2 || !p[0].is_number() || !p[1].is_number()) {
+        throw fail(where + "a point is not [x, y]");
+      }
+      const cv::Point2d point(p[0].get<double>(), p[1].get<double>());
+      if (!std::isfinite(point.x) || !std::isfinite(point.y) || std::abs(point.x) > 10 ||
+          std::abs(point.y) > 10) {
+        throw fail(where + "a point lies beyond 10 character sizes");
+      }
+      stroke.points.push_back(point);
+    }
+    if (stroke.points.size() < 2) throw fail(where + "needs at least 2 points");
+    if (stroke.points.front() != cv::Point2d(0, 0)) throw fail(where + "must start at [0, 0]");
+    if (value.contains("width")) {
+      for (const auto& w : value["width"]) {
+        if (!w.is_number() || !(w.get<double>() >= 0) || w.get<double>() > 1) {
+          throw fail(where + "a width is not a number in 0..1");
+        }
+        stroke.width.push_back(w.get<double>());
+      }
+      if (!stroke.width.empty() && stroke.width.size() != stroke.points.size()) {
+        throw fail(where + "has " + std::to_string(stroke.width.size()) + " widths for " +
+                   std::to_string(stroke.points.size()) + " points");
+      }
+    }
+    stroke.source = value.value("source", "");
+    style.strokes[type] = std::move(stroke);
+  }
+  return style;
+}
+
+Style readStyle(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw StyleError(path + ": cannot open the style file");
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& error) {
+    throw StyleError(path + ": not JSON (" + std::string(error.what()) + ")");
+  }
+  return fromJson(json, path);
+}
+
+void writeStyle(const Style& style, const std::string& path) {
+  const std::filesystem::path target(path);
+  std::random_device seed;
+  const std::filesystem::path temporary =
+      target.string() + ".tmp" + std::to_string(seed() % 1000000);
+  {
+    // One line per field of a stroke, so that a person can find and edit a stroke.
+    const nlohmann::json json = toJson(style);
+    std::ofstream out(temporary);
+    out << "{\n  \"name\": " << json["name"].dump()
+        << ",\n  \"description\": " << json["description"].dump()
+        << ",\n  \"units\": \"character\",\n  \"strokes\": {";
+    bool first = true;
+    for (const auto& [type, stroke] : json["strokes"].items()) {
+      out << (first ? "\n" : ",\n") << "    " << nlohmann::json(type).dump() << ": {\n"
+          << "      \"source\": " << stroke["source"].dump() << ",\n"
+          << "      \"points\": " << stroke["points"].dump() << ",\n"
+          << "      \"width\": " << stroke["width"].dump() << "\n    }";
+      first = false;
+    }
+    out << "\n  }\n}\n";
+    if (!out) throw StyleError(path + ": cannot write the style file");
+  }
+  std::error_code error;
+  std::filesystem::rename(temporary, target, error);
+  if (error) {
+    std::filesystem::remove(temporary);
+    throw StyleError(path + ": cannot write the style file (" + error.message() + ")");
+  }
+}
+
+StyleStroke strokeFromPath(const std::vector<cv::Point2d>& path, double extent,
+                           const std::string& source) {
+  if (path.size() < 2) throw StyleError(source + ": a stroke needs at least 2 points");
+  if (!(extent > 0)) throw StyleError(source + ": the character extent must be positive");
+  StyleStroke stroke;
+  for (const auto& p : decompose::resampleEquidistant(path, kPoints)) {
+    stroke.points.push_back((p - path.front()) / extent);
+  }
+  stroke.source = source;
+  return stroke;
+}
+
+std::optional<StyleStroke> strokeFor(const Style& style, const std::string& type) {
+  if (auto own = ownStroke(style, type)) return own;
+  for (const std::string& half : halves(type)) {
+    auto it = composition().find(half);
+    if (it == composition().end()) continue;
+    std::vector<StyleStroke> parts;
+    for (const std::string& part : it->second) {
+      auto stroke = ownStroke(style, part);
+      if (!stroke) break;
+      parts.push_back(*stroke);
+    }
+    if (parts.size() == it->second.size()) return joined(parts, "composed: " + half);
+  }
+  return std::nullopt;
+}
+
+}  // namespace shufa::style

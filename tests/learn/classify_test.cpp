@@ -1,0 +1,175 @@
+// The stroke classifier: labels, features, libsvm training, model files, confusion counts.
+#include "learn/classify.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace shufa::learn {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<cv::Point2d> line(cv::Point2d from, cv::Point2d to, int points = 15) {
+  std::vector<cv::Point2d> out;
+  for (int i = 0; i < points; ++i) out.push_back(from + (to - from) * (i / double(points - 1)));
+  return out;
+}
+
+// Horizontal, vertical and falling strokes of random length and place, a little noise.
+std::vector<LabeledStroke> syntheticStrokes(int per_class, unsigned seed) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> place(20, 100), length(30, 60), noise(-1.5, 1.5);
+  std::vector<LabeledStroke> strokes;
+  for (int i = 0; i < per_class; ++i) {
+    const cv::Point2d start(place(random), place(random));
+    const double l = length(random);
+    const std::vector<std::pair<std::string, cv::Point2d>> kinds = {
+        {"横", {l, noise(random)}}, {"竖", {noise(random), l}}, {"撇", {-0.7 * l, 0.7 * l}}};
+    for (const auto& [type, delta] : kinds) {
+      auto points = line(start, start + delta);
+      for (auto& p : points) p += cv::Point2d(noise(random), noise(random));
+      strokes.push_back({strokeFeatures(points), type, "c" + std::to_string(i), "test"});
+    }
+  }
+  return strokes;
+}
+
+TEST(LearnLabels, PaperClassesOfCncharNames) {
+  EXPECT_EQ(paperClassOf("横"), "horizontal");
+  EXPECT_EQ(paperClassOf("竖"), "vertical");
+  EXPECT_EQ(paperClassOf("撇"), "left-falling");
+  EXPECT_EQ(paperClassOf("捺"), "right-falling");
+  EXPECT_EQ(paperClassOf("点"), "point");
+  EXPECT_EQ(paperClassOf("点2"), "point");
+  EXPECT_EQ(paperClassOf("point"), "point");
+  EXPECT_FALSE(paperClassOf("提").has_value());
+  EXPECT_FALSE(paperClassOf("横折").has_value());
+  EXPECT_FALSE(paperClassOf("横撇|横钩").has_value());
+}
+
+TEST(LearnLabels, WithLabelsKeepsOrRenames) {
+  const std::vector<LabeledStroke> strokes = {
+      {{0}, "横", "", ""}, {{0}, "提", "", ""}, {{0}, "点2", "", ""}};
+  const auto five = withLabels(strokes, LabelSet::kPaper);
+  ASSERT_EQ(five.size(), 2u);
+  EXPECT_EQ(five[0].type, "horizontal");
+  EXPECT_EQ(five[1].type, "point");
+  EXPECT_EQ(withLabels(strokes, LabelSet::kFull).size(), 3u);
+  EXPECT_THROW(parseLabelSet("seven"), ClassifyError);
+}
+
+TEST(LearnFeatures, PointsRelativeToTheFirstOverTheScale) {
+  const auto features = strokeFeatures(line({10, 20}, {38, 20}));  // 2 px per step
+  ASSERT_EQ(features.size(), 28u);
+  for (int i = 0; i < 14; ++i) {
+    EXPECT_NEAR(features[2 * i], 2.0 * (i + 1) / 144, 1e-12);
+    EXPECT_NEAR(features[2 * i + 1], 0, 1e-12);
+  }
+}
+
+TEST(LearnFeatures, ResamplesOtherPointCounts) {
+  // Two points of a straight stroke give the same features as its fifteen.
+  const auto two = strokeFeatures(line({0, 0}, {0, 70}, 2));
+  const auto fifteen = strokeFeatures(line({0, 0}, {0, 70}, 15));
+  ASSERT_EQ(two.size(), fifteen.size());
+  for (size_t i = 0; i < two.size(); ++i) EXPECT_NEAR(two[i], fifteen[i], 1e-9);
+  EXPECT_THROW(strokeFeatures(std::vector<cv::Point2d>{}), ClassifyError);
+  EXPECT_THROW(strokeFeatures({{0, 0}, {NAN, 1}}), ClassifyError);
+}
+
+TEST(LearnClassifier, LearnsDirectionsAndKeepsThemThroughItsFile) {
+  const auto train = syntheticStrokes(40, 1);
+  const auto test = syntheticStrokes(20, 2);
+  const auto model = StrokeClassifier::train(train, SvmParams{8, 8});
+  EXPECT_EQ(model.classes(), (std::vector<std::string>{"撇", "横", "竖"}));
+  const ConfusionMatrix matrix = evaluate(model, test);
+  EXPECT_GE(matrix.accuracy(), 0.98);
+
+  const fs::path path = fs::temp_directory_path() / "shufa-classify-test.model";
+  model.save(path.string());
+  const auto loaded = StrokeClassifier::load(path.string());
+  fs::remove(path);
+  EXPECT_EQ(loaded.classes(), model.classes());
+  EXPECT_EQ(loaded.labelSet(), LabelSet::kFull);
+  for (const auto& s : test) {
+    const Prediction a = model.predict(s.features), b = loaded.predict(s.features);
+    EXPECT_EQ(a.type, b.type);
+    EXPECT_NEAR(a.confidence, b.confidence, 1e-6);
+    ASSERT_EQ(a.probabilities.size(), 3u);
+    double sum = 0;
+    for (const auto& [type, p] : a.probabilities) sum += p;
+    EXPECT_NEAR(sum, 1, 1e-6);
+    EXPECT_EQ(a.probabilities.front().first, a.type);
+  }
+}
+
+TEST(LearnClassifier, RefusesWhatItCannotTrainOn) {
+  auto strokes = syntheticStrokes(5, 3);
+  std::vector<LabeledStroke> one_class;
+  for (const auto& s : strokes)
+    if (s.type == "横") one_class.push_back(s);
+  EXPECT_THROW(StrokeClassifier::train(one_class), ClassifyError);
+  strokes[1].features.pop_back();
+  EXPECT_THROW(StrokeClassifier::train(strokes), ClassifyError);
+}
+
+TEST(LearnClassifier, BadModelFilesNameTheFile) {
+  const fs::path path = fs::temp_directory_path() / "shufa-bad.model";
+  for (const std::string text : {"", "not a model\n", "shufa-stroke-classifier 1\nlabel_set full\n",
+                                 "shufa-stroke-classifier 1\nlabel_set full\nfeatures 15 144\n"
+                                 "classes 2\na\nb\nlibsvm\ngarbage\n"}) {
+    std::ofstream(path) << text;
+    try {
+      StrokeClassifier::load(path.string());
+      ADD_FAILURE() << "loaded: " << text;
+    } catch (const ClassifyError& error) {
+      EXPECT_NE(std::string(error.what()).find(path.string()), std::string::npos) << error.what();
+    }
+  }
+  fs::remove(path);
+  EXPECT_THROW(StrokeClassifier::load("/no/such/model"), ClassifyError);
+}
+
+TEST(LearnConfusion, CountsAccuracyAndRecall) {
+  ConfusionMatrix m;
+  m.add("a", "a");
+  m.add("a", "b");
+  m.add("b", "b");
+  m.add("b", "b");
+  EXPECT_EQ(m.total(), 4);
+  EXPECT_DOUBLE_EQ(m.accuracy(), 0.75);
+  EXPECT_DOUBLE_EQ(*m.recall("a"), 0.5);
+  EXPECT_DOUBLE_EQ(*m.recall("b"), 1.0);
+  EXPECT_FALSE(m.recall("c").has_value());
+  EXPECT_EQ(m.counts[0][1], 1);  // truth a, predicted b
+}
+
+TEST(LearnGridSearch, BestIsTheMostAccuratePointOfTheGrid) {
+  const auto strokes = syntheticStrokes(15, 4);
+  GridSearchParams params;
+  params.log2_c = {-1, 3};
+  params.log2_gamma = {-9, 3};
+  params.folds = 3;
+  params.threads = 2;
+  const auto result = gridSearch(strokes, params);
+  ASSERT_EQ(result.grid.size(), 4u);
+  double best = 0;
+  for (const auto& p : result.grid) {
+    EXPECT_GE(p.accuracy, 0);
+    EXPECT_LE(p.accuracy, 1);
+    best = std::max(best, p.accuracy);
+  }
+  EXPECT_DOUBLE_EQ(result.best.accuracy, best);
+  EXPECT_GE(best, 0.95);
+  EXPECT_DOUBLE_EQ(result.grid[0].c, 0.5);
+  EXPECT_DOUBLE_EQ(result.grid[0].gamma, 1.0 / 512);
+  EXPECT_DOUBLE_EQ(result.grid[3].c, 8);
+  EXPECT_DOUBLE_EQ(result.grid[3].gamma, 8);
+}
+
+}  // namespace
+}  // namespace shufa::learn
