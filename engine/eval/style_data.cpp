@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <exception>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -46,10 +47,18 @@ style::Style meanCorpusStyle(const corpus::Corpus& corpus, int top_n, int thread
   std::map<std::string, Sum> sums;
   std::mutex lock;
   std::atomic<size_t> next{0};
+  std::exception_ptr failure;
   auto work = [&] {
     std::map<std::string, Sum> mine;
-    for (size_t i; (i = next++) < characters.size();)
-      addCharacter(corpus.render(characters[i]), mine);
+    try {
+      for (size_t i; (i = next++) < characters.size();) {
+        addCharacter(corpus.render(characters[i]), mine);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> guard(lock);
+      failure = std::current_exception();
+      return;
+    }
     std::lock_guard<std::mutex> guard(lock);
     for (auto& [type, sum] : mine) {
       Sum& into = sums[type];
@@ -64,6 +73,7 @@ style::Style meanCorpusStyle(const corpus::Corpus& corpus, int top_n, int thread
   for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
   work();
   for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
 
   style::Style style;
   style.name = "kai-mean";

@@ -148,6 +148,10 @@ void parseEndSite(Parser& parser, Joint& joint) {
 /// After ROOT or JOINT: the name, then "{ OFFSET x y z CHANNELS n ... children }".
 void parseJoint(Parser& parser, std::vector<Joint>& joints, int parent, size_t& channel_count) {
   const Token name = parser.take();
+  // A skeleton is a few dozen joints; a runaway nesting would exhaust the stack.
+  int depth = 0;
+  for (int p = parent; p >= 0; p = joints[p].parent) ++depth;
+  if (depth > 256) parser.fail(name.line, "joints nested more than 256 deep");
   const int index = static_cast<int>(joints.size());
   joints.push_back({name.text, parent, name.line, {}, {}, channel_count, std::nullopt, {}});
   if (parent >= 0) joints[parent].children.push_back(index);
@@ -311,8 +315,8 @@ ArmTrack readBvh(std::istream& in, const std::string& name, double units_per_met
 
   const Token frames_token = parser.expect("Frames:");
   const double frames = parser.number("Frames");
-  if (frames < 0 || frames != std::floor(frames)) {
-    parser.fail(frames_token.line, "Frames is not a non-negative integer");
+  if (frames < 0 || frames != std::floor(frames) || frames > 1e8) {
+    parser.fail(frames_token.line, "Frames is not a non-negative integer below 10^8");
   }
   parser.expect("Frame");
   const Token time_token = parser.expect("Time:");

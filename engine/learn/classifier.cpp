@@ -4,11 +4,11 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <filesystem>
+#include <cstdlib>
 #include <fstream>
+#include <locale>
 #include <map>
 #include <mutex>
-#include <random>
 #include <sstream>
 #include <thread>
 
@@ -80,14 +80,6 @@ std::vector<std::string> classesOf(const std::vector<const LabeledStroke*>& stro
   return classes;
 }
 
-std::string temporaryPath() {
-  static std::atomic<unsigned> counter{0};
-  std::random_device seed;
-  return (std::filesystem::temp_directory_path() /
-          ("shufa-svm-" + std::to_string(seed()) + "-" + std::to_string(counter++) + ".model"))
-      .string();
-}
-
 }  // namespace
 
 struct StrokeClassifier::Model {
@@ -133,66 +125,206 @@ StrokeClassifier StrokeClassifier::train(const std::vector<LabeledStroke>& strok
   if (const char* error = svm_check_parameter(&model->problem->problem, &p)) {
     throw ClassifyError(std::string("libsvm refused the parameters: ") + error);
   }
-  model->svm = svm_train(&model->problem->problem, &p);
+  if (params.probability) {
+    // Probability estimates split their cross-validation with the C library's rand(): one
+    // training at a time, from the same seed, so that a model is the same on every run.
+    static std::mutex rand_lock;
+    std::lock_guard<std::mutex> lock(rand_lock);
+    std::srand(1);
+    model->svm = svm_train(&model->problem->problem, &p);
+  } else {
+    model->svm = svm_train(&model->problem->problem, &p);
+  }
   return StrokeClassifier(std::move(model), classes, set);
 }
 
+// The model's own text, written and read here rather than by svm_save_model and
+// svm_load_model: those switch the whole process's locale while they run (not thread-safe)
+// and trust their input (a cut file overruns their buffers).
 void StrokeClassifier::save(const std::string& path) const {
-  const std::string svm_path = temporaryPath();
-  if (svm_save_model(svm_path.c_str(), model_->svm) != 0) {
-    throw ClassifyError("could not write the model to " + svm_path);
-  }
-  std::ifstream svm_file(svm_path);
-  std::stringstream svm_text;
-  svm_text << svm_file.rdbuf();
-  svm_file.close();
-  std::filesystem::remove(svm_path);
-
-  std::ofstream out(path);
+  const svm_model& m = *model_->svm;
+  std::ostringstream out;
+  out.imbue(std::locale::classic());
+  out.precision(17);
   out << kMagic << "\n"
       << "label_set " << labelSetName(set_) << "\n"
       << "features " << features_.points << " " << features_.scale_px << "\n"
       << "classes " << classes_.size() << "\n";
   for (const auto& c : classes_) out << c << "\n";
-  out << "libsvm\n" << svm_text.str();
-  if (!out) throw ClassifyError("could not write the model to " + path);
+  const int n = m.nr_class, pairs = n * (n - 1) / 2;
+  out << "svm " << n << " " << m.l << " " << m.param.gamma << " " << (m.probA ? 1 : 0) << "\n";
+  auto list = [&](const char* name, auto* values, int count) {
+    out << name;
+    for (int i = 0; i < count; ++i) out << " " << values[i];
+    out << "\n";
+  };
+  list("labels", m.label, n);
+  list("nsv", m.nSV, n);
+  list("rho", m.rho, pairs);
+  if (m.probA) {
+    list("prob_a", m.probA, pairs);
+    list("prob_b", m.probB, pairs);
+  }
+  for (int i = 0; i < m.l; ++i) {
+    for (int k = 0; k < n - 1; ++k) out << m.sv_coef[k][i] << " ";
+    for (const svm_node* node = m.SV[i]; node->index != -1; ++node) {
+      out << node->index << ":" << node->value << " ";
+    }
+    out << "\n";
+  }
+  std::ofstream file(path);
+  file << out.str();
+  if (!file) throw ClassifyError(path + ": could not write the model file");
 }
+
+namespace {
+
+/// An svm_model laid out as svm_load_model lays one out, so that svm_free_and_destroy_model
+/// frees it: every array malloc'ed, all support vectors in one block.
+template <typename T>
+T* allocated(size_t count) {
+  T* p = static_cast<T*>(std::calloc(std::max<size_t>(1, count), sizeof(T)));
+  if (!p) throw std::bad_alloc();
+  return p;
+}
+
+struct ModelReader {
+  std::istringstream in;
+  std::string path;
+  ClassifyError fail(const std::string& why) const { return ClassifyError(path + ": " + why); }
+  template <typename T>
+  void values(const char* name, T* into, int count) {
+    std::string key;
+    if (!(in >> key) || key != name) throw fail(std::string("no ") + name + " line");
+    for (int i = 0; i < count; ++i) {
+      if (!(in >> into[i])) throw fail(std::string(name) + " line cut short");
+    }
+  }
+};
+
+svm_model* readSvm(ModelReader& r, int classes, int dims) {
+  std::string key;
+  int n = 0, total = 0, probability = 0;
+  double gamma = 0;
+  if (!(r.in >> key >> n >> total >> gamma >> probability) || key != "svm") {
+    throw r.fail("no svm line");
+  }
+  if (n != classes)
+    throw r.fail("svm section has " + std::to_string(n) + " classes, the header " +
+                 std::to_string(classes));
+  if (total < 1 || !(gamma > 0) || !std::isfinite(gamma)) throw r.fail("bad svm line");
+  // Each support vector is a whole line: fewer lines left than vectors is a cut file.
+  {
+    const std::string text = r.in.str();
+    const size_t at = std::min<size_t>(text.size(), static_cast<size_t>(r.in.tellg()));
+    if (total > std::count(text.begin() + at, text.end(), '\n')) {
+      throw r.fail("support vectors cut short");
+    }
+  }
+  const int pairs = n * (n - 1) / 2;
+  svm_model* m = allocated<svm_model>(1);
+  std::unique_ptr<svm_model*, void (*)(svm_model**)> guard(&m, svm_free_and_destroy_model);
+  m->param.svm_type = C_SVC;
+  m->param.kernel_type = RBF;
+  m->param.gamma = gamma;
+  m->nr_class = n;
+  m->l = total;
+  m->free_sv = 1;
+  m->label = allocated<int>(n);
+  m->nSV = allocated<int>(n);
+  m->rho = allocated<double>(pairs);
+  // Everything the destructor frees exists before anything can fail.
+  m->sv_coef = allocated<double*>(n - 1);
+  for (int k = 0; k < n - 1; ++k) m->sv_coef[k] = allocated<double>(total);
+  m->SV = allocated<svm_node*>(total);
+  svm_node* block = allocated<svm_node>(static_cast<size_t>(total) * (dims + 1));
+  for (int i = 0; i < total; ++i) m->SV[i] = block + static_cast<size_t>(i) * (dims + 1);
+  r.values("labels", m->label, n);
+  r.values("nsv", m->nSV, n);
+  r.values("rho", m->rho, pairs);
+  std::vector<bool> seen(n, false);
+  long sum = 0;
+  for (int i = 0; i < n; ++i) {
+    if (m->label[i] < 0 || m->label[i] >= n || seen[m->label[i]])
+      throw r.fail("labels are not 0..n-1");
+    seen[m->label[i]] = true;
+    if (m->nSV[i] < 0) throw r.fail("negative support vector count");
+    sum += m->nSV[i];
+  }
+  if (sum != total) throw r.fail("support vector counts do not add up");
+  if (probability) {
+    m->probA = allocated<double>(pairs);
+    m->probB = allocated<double>(pairs);
+    r.values("prob_a", m->probA, pairs);
+    r.values("prob_b", m->probB, pairs);
+  }
+  std::string line;
+  std::getline(r.in, line);
+  const std::string text = r.in.str();
+  const size_t rows_at = std::min<size_t>(text.size(), static_cast<size_t>(r.in.tellg()));
+  if (total > std::count(text.begin() + rows_at, text.end(), '\n')) {
+    throw r.fail("support vectors cut short");
+  }
+  for (int i = 0; i < total; ++i) {
+    if (!std::getline(r.in, line)) throw r.fail("support vectors cut short");
+    std::istringstream row(line);
+    row.imbue(std::locale::classic());
+    for (int k = 0; k < n - 1; ++k) {
+      if (!(row >> m->sv_coef[k][i]))
+        throw r.fail("support vector " + std::to_string(i) + " cut short");
+    }
+    int used = 0, index = 0, last = 0;
+    char colon = 0;
+    double value = 0;
+    while (row >> index >> colon >> value) {
+      if (colon != ':' || index <= last || index > dims || used >= dims || !std::isfinite(value)) {
+        throw r.fail("support vector " + std::to_string(i) + " is malformed");
+      }
+      m->SV[i][used++] = {index, value};
+      last = index;
+    }
+    if (!row.eof() || used != dims) {
+      throw r.fail("support vector " + std::to_string(i) + " is malformed");
+    }
+    m->SV[i][used] = {-1, 0};
+  }
+  guard.release();
+  return m;
+}
+
+}  // namespace
 
 StrokeClassifier StrokeClassifier::load(const std::string& path) {
   silenceLibsvm();
-  std::ifstream in(path);
-  if (!in) throw ClassifyError(path + ": cannot open the model file");
-  auto fail = [&](const std::string& why) { return ClassifyError(path + ": " + why); };
+  std::ifstream file(path);
+  if (!file) throw ClassifyError(path + ": cannot open the model file");
+  std::stringstream text;
+  text << file.rdbuf();
+  ModelReader r{std::istringstream(text.str()), path};
+  r.in.imbue(std::locale::classic());
   std::string line;
-  if (!std::getline(in, line) || line != kMagic) throw fail("not a shufa stroke classifier");
+  if (!std::getline(r.in, line) || line != kMagic) throw r.fail("not a shufa stroke classifier");
   std::string key, set_name;
-  if (!(in >> key >> set_name) || key != "label_set") throw fail("no label_set line");
+  if (!(r.in >> key >> set_name) || key != "label_set") throw r.fail("no label_set line");
+  if (set_name != "five" && set_name != "full")
+    throw r.fail("unknown label set '" + set_name + "'");
   FeatureParams features;
-  if (!(in >> key >> features.points >> features.scale_px) || key != "features") {
-    throw fail("no features line");
+  if (!(r.in >> key >> features.points >> features.scale_px) || key != "features" ||
+      features.points < 2 || features.points > 1000 || !(features.scale_px > 0) ||
+      !std::isfinite(features.scale_px)) {
+    throw r.fail("no valid features line");
   }
   size_t count = 0;
-  if (!(in >> key >> count) || key != "classes" || count < 2 || count > 10000) {
-    throw fail("no classes line");
+  if (!(r.in >> key >> count) || key != "classes" || count < 2 || count > 10000) {
+    throw r.fail("no classes line");
   }
-  std::getline(in, line);
+  std::getline(r.in, line);
   std::vector<std::string> classes(count);
   for (auto& c : classes) {
-    if (!std::getline(in, c) || c.empty()) throw fail("class names cut short");
+    if (!std::getline(r.in, c) || c.empty()) throw r.fail("class names cut short");
   }
-  if (!std::getline(in, line) || line != "libsvm") throw fail("no libsvm section");
-  std::stringstream rest;
-  rest << in.rdbuf();
-  const std::string svm_path = temporaryPath();
-  std::ofstream(svm_path) << rest.str();
   auto model = std::make_unique<Model>();
-  model->svm = svm_load_model(svm_path.c_str());
-  std::filesystem::remove(svm_path);
-  if (!model->svm) throw fail("the libsvm section does not load");
-  if (model->svm->nr_class != static_cast<int>(count)) {
-    throw fail("the libsvm section has " + std::to_string(model->svm->nr_class) +
-               " classes, the header " + std::to_string(count));
-  }
+  model->svm = readSvm(r, static_cast<int>(count), 2 * (features.points - 1));
   StrokeClassifier classifier(std::move(model), classes, parseLabelSet(set_name));
   classifier.features_ = features;
   return classifier;
@@ -303,7 +435,7 @@ GridSearchResult gridSearch(const std::vector<LabeledStroke>& strokes,
         const StrokeClassifier model = StrokeClassifier::train(train[fold], p);
         right[point][fold] =
             static_cast<long>(evaluate(model, test[fold]).accuracy() * test[fold].size() + 0.5);
-      } catch (const ClassifyError& error) {
+      } catch (const std::exception& error) {
         std::lock_guard<std::mutex> lock(failure_lock);
         failure = error.what();
       }
@@ -315,6 +447,8 @@ GridSearchResult gridSearch(const std::vector<LabeledStroke>& strokes,
   for (auto& t : pool) t.join();
   if (!failure.empty()) throw ClassifyError("grid search: " + failure);
 
+  if (result.grid.empty()) throw ClassifyError("grid search over an empty grid");
+  result.best = result.grid.front();
   for (size_t i = 0; i < result.grid.size(); ++i) {
     long sum = 0;
     for (long r : right[i]) sum += r;

@@ -39,9 +39,7 @@ std::vector<double> strokeFeatures(const std::vector<cv::Point2d>& points_workin
   if (points_working.empty()) throw ClassifyError("a stroke without points has no features");
   if (params.scale_px <= 0 || params.points < 2) throw ClassifyError("bad feature parameters");
   const std::vector<cv::Point2d> points =
-      static_cast<int>(points_working.size()) == params.points
-          ? points_working
-          : decompose::resampleEquidistant(points_working, params.points);
+      decompose::resampleEquidistant(points_working, params.points);
   std::vector<double> features;
   features.reserve(2 * (points.size() - 1));
   for (size_t i = 1; i < points.size(); ++i) {

@@ -78,6 +78,10 @@ std::optional<StyleStroke> ownStroke(const Style& style, const std::string& type
   if (auto it = paperNames().find(type); it != paperNames().end()) {
     if (auto own = style.strokes.find(it->second); own != style.strokes.end()) return own->second;
   }
+  for (const auto& [cnchar, paper] : paperNames()) {
+    if (paper != type) continue;
+    if (auto own = style.strokes.find(cnchar); own != style.strokes.end()) return own->second;
+  }
   if (type == "hook") return flick({-0.05, -0.05});
   if (type == "hook-up") return flick({0, -0.06});
   if (type == "rise") return flick({0.15, -0.08});
@@ -190,8 +194,14 @@ Style fromJson(const nlohmann::json& json, const std::string& origin) {
   if (!isValidStyleName(style.name)) {
     throw fail("name '" + style.name + "' is not letters, digits, '-' or '_' (at most 64)");
   }
-  style.description = json.value("description", "");
-  if (json.value("units", "character") != "character") {
+  auto optionalString = [&](const nlohmann::json& object, const char* key) {
+    if (!object.contains(key)) return std::string();
+    if (!object[key].is_string()) throw fail(std::string("\"") + key + "\" is not a string");
+    return object[key].get<std::string>();
+  };
+  style.description = optionalString(json, "description");
+  if (const std::string units = optionalString(json, "units");
+      !units.empty() && units != "character") {
     throw fail("units must be \"character\" (1 = a character's extent)");
   }
   if (!json.contains("strokes") || !json["strokes"].is_object())
@@ -215,6 +225,8 @@ Style fromJson(const nlohmann::json& json, const std::string& origin) {
     }
     if (stroke.points.size() < 2) throw fail(where + "needs at least 2 points");
     if (stroke.points.front() != cv::Point2d(0, 0)) throw fail(where + "must start at [0, 0]");
+    if (value.contains("width") && !value["width"].is_array())
+      throw fail(where + "\"width\" is not an array");
     if (value.contains("width")) {
       for (const auto& w : value["width"]) {
         if (!w.is_number() || !(w.get<double>() >= 0) || w.get<double>() > 1) {
@@ -227,7 +239,7 @@ Style fromJson(const nlohmann::json& json, const std::string& origin) {
                    std::to_string(stroke.points.size()) + " points");
       }
     }
-    stroke.source = value.value("source", "");
+    stroke.source = optionalString(value, "source");
     style.strokes[type] = std::move(stroke);
   }
   return style;
@@ -246,6 +258,8 @@ Style readStyle(const std::string& path) {
 }
 
 void writeStyle(const Style& style, const std::string& path) {
+  // Never write a file that readStyle would refuse.
+  fromJson(toJson(style), path);
   const std::filesystem::path target(path);
   std::random_device seed;
   const std::filesystem::path temporary =
@@ -266,7 +280,11 @@ void writeStyle(const Style& style, const std::string& path) {
       first = false;
     }
     out << "\n  }\n}\n";
-    if (!out) throw StyleError(path + ": cannot write the style file");
+    if (!out) {
+      out.close();
+      std::filesystem::remove(temporary);
+      throw StyleError(path + ": cannot write the style file");
+    }
   }
   std::error_code error;
   std::filesystem::rename(temporary, target, error);

@@ -134,6 +134,35 @@ TEST(LearnClassifier, BadModelFilesNameTheFile) {
   EXPECT_THROW(StrokeClassifier::load("/no/such/model"), ClassifyError);
 }
 
+TEST(LearnClassifier, CutOrCorruptModelFilesAreRefusedNotRead) {
+  const auto model = StrokeClassifier::train(syntheticStrokes(10, 5), SvmParams{8, 8});
+  const fs::path path = fs::temp_directory_path() / "shufa-cut.model";
+  model.save(path.string());
+  std::string text;
+  {
+    std::ifstream in(path);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // Cut anywhere: every prefix is refused with the file's name, none crashes.
+  for (double share : {0.05, 0.2, 0.5, 0.8, 0.95, 0.999}) {
+    std::ofstream(path) << text.substr(0, static_cast<size_t>(text.size() * share));
+    EXPECT_THROW(StrokeClassifier::load(path.string()), ClassifyError) << share;
+  }
+  auto corrupted = [&](const std::string& from, const std::string& to) {
+    std::string changed = text;
+    const auto at = changed.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    changed.replace(at, from.size(), to);
+    std::ofstream(path) << changed;
+    EXPECT_THROW(StrokeClassifier::load(path.string()), ClassifyError) << to;
+  };
+  corrupted("labels ", "labels 7 ");       // a label beyond the classes
+  corrupted("nsv ", "nsv 1000 ");          // counts that do not add up
+  corrupted("features 15", "features 1");  // too few points
+  corrupted("label_set full", "label_set seven");
+  fs::remove(path);
+}
+
 TEST(LearnConfusion, CountsAccuracyAndRecall) {
   ConfusionMatrix m;
   m.add("a", "a");

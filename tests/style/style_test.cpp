@@ -92,6 +92,10 @@ TEST(Style, StrokeForFindsOwnDoubleNamesAndPrimitives) {
   EXPECT_NEAR(strokeFor(s, "横")->points.back().x, 0.4, 1e-9);    // its five-class primitive
   EXPECT_NEAR(strokeFor(s, "点2")->points.back().x, 0.05, 1e-9);  // cnchar's second dot
   EXPECT_FALSE(strokeFor(s, "no such type").has_value());
+  // A five-class name finds the cnchar primitive a style stores.
+  Style cnchar;
+  cnchar.strokes["横"] = straight({0.45, -0.01});
+  EXPECT_NEAR(strokeFor(cnchar, "horizontal")->points.back().x, 0.45, 1e-9);
 }
 
 TEST(Style, FoldedStrokesComposeFromPrimitives) {

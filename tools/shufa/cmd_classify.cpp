@@ -8,7 +8,9 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -95,6 +97,21 @@ struct TrainOptions {
   std::vector<std::string> styles;
 };
 
+/// "medians", "decomposed" or both, comma separated: which training strokes to use.
+std::pair<bool, bool> parseSources(const std::string& value) {
+  if (value == "medians") return {true, false};
+  if (value == "decomposed") return {false, true};
+  if (value == "medians,decomposed" || value == "decomposed,medians") return {true, true};
+  throw std::invalid_argument("--sources is a comma list of medians, decomposed; got '" + value +
+                              "'");
+}
+
+void writeText(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+  if (!out) throw std::runtime_error("cannot write " + path);
+}
+
 TrainOptions parseTrain(const std::vector<std::string>& words) {
   TrainOptions options;
   for (size_t i = 1; i < words.size(); ++i) {
@@ -118,13 +135,7 @@ TrainOptions parseTrain(const std::vector<std::string>& words) {
     } else if (option == "--threads") {
       options.threads = positiveInt(option, value);
     } else if (option == "--sources") {
-      options.medians = value.find("medians") != std::string::npos;
-      options.decomposed = value.find("decomposed") != std::string::npos;
-      if (value != "medians" && value != "decomposed" && value != "medians,decomposed" &&
-          value != "decomposed,medians") {
-        throw std::invalid_argument("--sources is a comma list of medians, decomposed; got '" +
-                                    value + "'");
-      }
+      std::tie(options.medians, options.decomposed) = parseSources(value);
     } else if (option == "--report") {
       options.report = value;
     } else if (option == "--style") {
@@ -224,7 +235,7 @@ int runTrainClassifier(const std::vector<std::string>& words) {
   report["training_seconds"] = seconds;
   report["model"] = options.out;
   std::printf("%s\n", report.dump(2).c_str());
-  if (!options.report.empty()) std::ofstream(options.report) << report.dump(2) << "\n";
+  if (!options.report.empty()) writeText(options.report, report.dump(2) + "\n");
   return 0;
 }
 
@@ -258,11 +269,9 @@ int runBenchClassify(int argc, char** argv) {
       } else if (option == "--json") {
         json_path = value;
       } else if (option == "--sources") {
-        options.train_medians = value.find("medians") != std::string::npos;
-        options.train_decomposed = value.find("decomposed") != std::string::npos;
-        if (!options.train_medians && !options.train_decomposed) {
-          throw std::invalid_argument("--sources lists medians and/or decomposed");
-        }
+        const auto [medians, decomposed] = parseSources(value);
+        options.train_medians = medians;
+        options.train_decomposed = decomposed;
       } else {
         throw std::invalid_argument("unknown option '" + option + "'");
       }
@@ -296,7 +305,7 @@ int runBenchClassify(int argc, char** argv) {
   if (json_path == "-") {
     std::printf("%s\n", report.dump(2).c_str());
   } else if (!json_path.empty()) {
-    std::ofstream(json_path) << report.dump(2) << "\n";
+    writeText(json_path, report.dump(2) + "\n");
   }
   return 0;
 }

@@ -1,6 +1,7 @@
 // shufa style build: the shipped styles from the corpus; shufa style show: what a style
 // holds; shufa gesture import: a recorded gesture stored as a style's stroke of a type.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -143,8 +144,15 @@ int runGesture(int argc, char** argv) {
       } else if (words[i - 1] == "--styles-dir") {
         dir = value;
       } else if (words[i - 1] == "--extent") {
-        extent = std::stod(value);
-        if (!(extent > 0)) throw std::invalid_argument("--extent must be positive");
+        size_t used = 0;
+        try {
+          extent = std::stod(value, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used != value.size() || !(extent > 0) || !std::isfinite(extent)) {
+          throw std::invalid_argument("--extent needs a positive number, got '" + value + "'");
+        }
       } else {
         throw std::invalid_argument("unknown option '" + words[i - 1] + "'");
       }
