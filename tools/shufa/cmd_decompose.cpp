@@ -137,7 +137,7 @@ json strokesJson(const DecompositionResult& result, const std::string& prefix,
       const auto label = learn::paperClassOf(predictions[s].type);
       strokes.back()["label"] = label ? json(*label) : json();
       strokes.back()["type"] = predictions[s].type;
-      strokes.back()["confidence"] = rounded(predictions[s].confidence * 1000) / 1000;
+      strokes.back()["confidence"] = std::round(predictions[s].confidence * 1000) / 1000;
     }
   }
   return strokes;
