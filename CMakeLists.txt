@@ -15,6 +15,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Freetype REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # libsvm ships no CMake or pkg-config file in Debian 12.
 find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
 find_library(LIBSVM_LIBRARY svm REQUIRED)

@@ -1,5 +1,5 @@
-# One library, a folder per module (decompose, order, gesture, learn, style, corpus, eval, math;
-# later control).
+# One library, a folder per module (decompose, order, gesture, learn, style, control, corpus,
+# eval, math).
 file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
@@ -8,12 +8,13 @@ file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/gesture/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/learn/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/style/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
 add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
 target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
 target_include_directories(shufa_engine SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_include_directories(shufa_engine SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
-target_link_libraries(shufa_engine PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+target_link_libraries(shufa_engine PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json Eigen3::Eigen
                                       PRIVATE Freetype::Freetype Threads::Threads ${LIBSVM_LIBRARY})
 target_compile_definitions(shufa_engine PRIVATE
   SHUFA_DEFAULT_NODE_MODULES="${SHUFA_NODE_MODULES}"

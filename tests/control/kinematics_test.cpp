@@ -1,0 +1,103 @@
+// The paper's arm: forward kinematics against the tip formula derived by hand from Table II
+// (NOTES section 2), and the closed-form inverse checked by forward kinematics.
+#include "control/kinematics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+namespace shufa::control {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+const Arm& paperArm() {
+  static const Arm arm = readArm(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json");
+  return arm;
+}
+
+// r = a1 + a2 c2 + a3 c23 + a4 c234, z = -(a2 s2 + a3 s23 + a4 s234), at azimuth theta1.
+Eigen::Vector3d tipByHand(double t1, double t2, double t3, double t4) {
+  const double r =
+      150 + 375 * std::cos(t2) + 354 * std::cos(t2 + t3) + 175 * std::cos(t2 + t3 + t4);
+  const double z = -(375 * std::sin(t2) + 354 * std::sin(t2 + t3) + 175 * std::sin(t2 + t3 + t4));
+  return {r * std::cos(t1), r * std::sin(t1), z};
+}
+
+TEST(ControlKinematics, ReadsThePapersArm) {
+  const Arm& arm = paperArm();
+  ASSERT_EQ(arm.joints.size(), 4u);
+  EXPECT_DOUBLE_EQ(arm.joints[1].a_mm, 375);
+  EXPECT_NEAR(arm.joints[0].alpha_rad, -std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(arm.joints[3].max_rad, 45 * kDeg, 1e-12);
+}
+
+TEST(ControlKinematics, ForwardMatchesTheTipFormula) {
+  // Stretched out along x0: 150 + 375 + 354 + 175.
+  EXPECT_TRUE(forwardKinematics(paperArm(), {0, 0, 0, 0})
+                  .translation()
+                  .isApprox(Eigen::Vector3d(1054, 0, 0), 1e-9));
+  // Upper arm straight down (z0 up, y1 down: theta2 = +90 deg lowers it), forearm level.
+  const Eigen::Vector3d down =
+      forwardKinematics(paperArm(), {0, 90 * kDeg, -90 * kDeg, 0}).translation();
+  EXPECT_NEAR(down.x(), 150 + 354 + 175, 1e-9);
+  EXPECT_NEAR(down.z(), -375, 1e-9);
+  std::mt19937 random(3);
+  std::uniform_real_distribution<double> angle(-1, 1);
+  for (int i = 0; i < 200; ++i) {
+    const double t1 = angle(random) * 2, t2 = angle(random) * 1.5, t3 = angle(random) * 1.5,
+                 t4 = angle(random) * 0.7;
+    const Eigen::Vector3d fk = forwardKinematics(paperArm(), {t1, t2, t3, t4}).translation();
+    EXPECT_LT((fk - tipByHand(t1, t2, t3, t4)).norm(), 1e-9);
+  }
+}
+
+TEST(ControlKinematics, InverseRoundTripsThroughForward) {
+  std::mt19937 random(4);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  int solved = 0;
+  for (int i = 0; i < 500; ++i) {
+    // Reachable by construction: a pose within the limits with the last link level.
+    const double t1 = unit(random) * 110 * kDeg, t2 = unit(random) * 80 * kDeg,
+                 t3 = unit(random) * 80 * kDeg;
+    if (std::abs(t2 + t3) > 44 * kDeg) continue;
+    const Eigen::Vector3d target = tipByHand(t1, t2, t3, -t2 - t3);
+    const auto q = inversePaperArm(paperArm(), target);
+    ASSERT_TRUE(q.has_value()) << target.transpose();
+    EXPECT_TRUE(withinLimits(paperArm(), *q));
+    EXPECT_NEAR((*q)[3], -(*q)[1] - (*q)[2], 1e-12);
+    EXPECT_LT((forwardKinematics(paperArm(), *q).translation() - target).norm(), 1e-6);
+    ++solved;
+  }
+  EXPECT_GT(solved, 100);
+}
+
+TEST(ControlKinematics, OutOfReachOrLimitsGivesNothing) {
+  EXPECT_FALSE(inversePaperArm(paperArm(), {2000, 0, 0}).has_value());     // beyond 1054 mm
+  EXPECT_FALSE(inversePaperArm(paperArm(), {-600, 0, -100}).has_value());  // behind: theta1 180
+  EXPECT_FALSE(withinLimits(paperArm(), {0, 0, 0, 50 * kDeg}));
+  EXPECT_FALSE(withinLimits(paperArm(), {0, 0, 0}));
+}
+
+TEST(ControlKinematics, BadArmFilesNameFileAndJoint) {
+  const auto path = std::filesystem::temp_directory_path() / "shufa-bad-arm.json";
+  std::ofstream(path) << R"({"joints": [{"a_mm": 1, "alpha_deg": 0, "min_deg": 10, "max_deg": 5,
+      "max_velocity_deg_s": 1, "max_acceleration_deg_s2": 1}]})";
+  try {
+    readArm(path.string());
+    ADD_FAILURE() << "accepted min above max";
+  } catch (const ArmError& error) {
+    EXPECT_NE(std::string(error.what()).find(path.string() + ": joint 1"), std::string::npos)
+        << error.what();
+  }
+  std::ofstream(path) << "{";
+  EXPECT_THROW(readArm(path.string()), ArmError);
+  std::filesystem::remove(path);
+  EXPECT_THROW(readArm("/no/such/arm.json"), ArmError);
+}
+
+}  // namespace
+}  // namespace shufa::control
