@@ -54,6 +54,34 @@ void checkInput(const cv::Mat& image, const DecomposeParams& params) {
   }
 }
 
+/// Each walked stroke outline with its mask; a mask whose skeleton branches (bridge method)
+/// becomes one piece per branch, outlined by its largest contour.
+std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
+    std::vector<std::vector<cv::Point>> outlines, const cv::Mat& binary,
+    const DecomposeParams& params) {
+  std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> pieces;
+  const bool split = params.method == Method::kBridges && params.split_branches;
+  for (auto& contour : outlines) {
+    cv::Mat mask = fillStroke(contour, binary);
+    const std::vector<cv::Mat> parts =
+        split ? splitBranches(mask, params) : std::vector<cv::Mat>{mask};
+    if (parts.size() == 1) {
+      pieces.emplace_back(std::move(contour), mask);
+      continue;
+    }
+    for (const cv::Mat& part : parts) {
+      std::vector<std::vector<cv::Point>> found;
+      cv::findContours(part.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+      if (found.empty()) continue;
+      auto largest = std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
+        return cv::contourArea(a) < cv::contourArea(b);
+      });
+      pieces.emplace_back(*largest, part);
+    }
+  }
+  return pieces;
+}
+
 /// Everything after binarization, for one character.
 DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, double threshold,
                                  const DecomposeParams& params) {
@@ -85,27 +113,9 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
   }
   result.links = table.links;
 
-  std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> pieces;
-  for (auto& contour : traceStrokeContours(result.contours, result.cross_corners, table)) {
-    cv::Mat mask = fillStroke(contour, frame.binary);
-    const bool split = params.method == Method::kBridges && params.split_branches;
-    const std::vector<cv::Mat> parts =
-        split ? splitBranches(mask, params) : std::vector<cv::Mat>{mask};
-    if (parts.size() == 1) {
-      pieces.emplace_back(std::move(contour), mask);
-      continue;
-    }
-    for (const cv::Mat& part : parts) {
-      std::vector<std::vector<cv::Point>> outlines;
-      cv::findContours(part.clone(), outlines, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-      if (outlines.empty()) continue;
-      auto largest = std::max_element(
-          outlines.begin(), outlines.end(),
-          [](const auto& a, const auto& b) { return cv::contourArea(a) < cv::contourArea(b); });
-      pieces.emplace_back(*largest, part);
-    }
-  }
-  for (auto& [contour, mask] : pieces) {
+  for (auto& [contour, mask] :
+       strokePieces(traceStrokeContours(result.contours, result.cross_corners, table), frame.binary,
+                    params)) {
     Stroke stroke;
     stroke.mask_working = mask;
     if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;

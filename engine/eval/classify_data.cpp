@@ -1,11 +1,8 @@
 #include "eval/classify_data.hpp"
 
-#include <atomic>
-#include <mutex>
-#include <thread>
-
 #include "decompose/steps.hpp"
 #include "eval/eval.hpp"
+#include "math/parallel.hpp"
 
 namespace shufa::eval {
 namespace {
@@ -66,20 +63,13 @@ ClassifyData classifyData(const corpus::Corpus& corpus, const std::vector<std::s
                           const decompose::DecomposeParams& params, const std::string& input,
                           int threads) {
   std::vector<CharacterData> per(characters.size());
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i; (i = next++) < characters.size();) {
-      try {
-        per[i] = dataOf(corpus, characters[i], params, input);
-      } catch (const std::exception&) {
-        per[i] = {};
-      }
+  math::parallelFor(characters.size(), threads, [&](size_t i) {
+    try {
+      per[i] = dataOf(corpus, characters[i], params, input);
+    } catch (const std::exception&) {
+      per[i] = {};  // counted as skipped
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  });
   ClassifyData data;
   for (size_t i = 0; i < characters.size(); ++i) {
     if (!per[i].ok) {

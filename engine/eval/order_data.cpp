@@ -2,13 +2,12 @@
 #include "eval/order_data.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <map>
-#include <thread>
 
 #include "decompose/steps.hpp"
 #include "eval/decompose_bench.hpp"
 #include "eval/eval.hpp"
+#include "math/parallel.hpp"
 
 namespace shufa::eval {
 
@@ -30,21 +29,14 @@ std::vector<order::OrderExample> orderExamples(const corpus::Corpus& corpus, int
                                                int threads) {
   const std::vector<std::string> characters = corpus.topCharacters(top_n);
   std::vector<order::OrderExample> examples(characters.size());
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i = next++; i < characters.size(); i = next++) {
-      examples[i].character = characters[i];
-      try {
-        examples[i].strokes = truthShapes(corpus.render(characters[i], size_px));
-      } catch (const corpus::CorpusError&) {
-        examples[i].strokes.clear();  // no outline data: nothing to learn from
-      }
+  math::parallelFor(characters.size(), threads, [&](size_t i) {
+    examples[i].character = characters[i];
+    try {
+      examples[i].strokes = truthShapes(corpus.render(characters[i], size_px));
+    } catch (const corpus::CorpusError&) {
+      examples[i].strokes.clear();  // no outline data: nothing to learn from
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& thread : pool) thread.join();
+  });
   std::erase_if(examples, [](const order::OrderExample& e) { return e.strokes.empty(); });
   return examples;
 }

@@ -2,14 +2,11 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <map>
-#include <mutex>
-#include <thread>
 
 #include "decompose/steps.hpp"
+#include "math/parallel.hpp"
 
 namespace shufa::eval {
 namespace {
@@ -20,16 +17,18 @@ struct Sum {
   long count = 0;
 };
 
-void addCharacter(const corpus::GroundTruth& truth, std::map<std::string, Sum>& sums) {
+/// One Sum per stroke of the character, by type, in stroke order.
+std::vector<std::pair<std::string, Sum>> strokeSums(const corpus::GroundTruth& truth) {
+  std::vector<std::pair<std::string, Sum>> sums;
   const cv::Rect ink = cv::boundingRect(truth.outline_image < 128);
   const double extent = std::max(ink.width, ink.height);
-  if (extent <= 0 || truth.type_names.size() != truth.medians.size()) return;
+  if (extent <= 0 || truth.type_names.size() != truth.medians.size()) return sums;
   for (size_t s = 0; s < truth.medians.size(); ++s) {
     if (truth.medians[s].size() < 2) continue;
     cv::Mat distance;
     cv::distanceTransform(truth.stroke_masks[s], distance, cv::DIST_L2, 3);
     const auto points = decompose::resampleEquidistant(truth.medians[s], 15);
-    Sum& sum = sums[truth.type_names[s]];
+    Sum& sum = sums.emplace_back(truth.type_names[s], Sum{}).second;
     for (int i = 0; i < 15; ++i) {
       sum.points[i] += (points[i] - points[0]) / extent;
       const cv::Point q(std::clamp<int>(std::lround(points[i].x), 0, distance.cols - 1),
@@ -38,29 +37,20 @@ void addCharacter(const corpus::GroundTruth& truth, std::map<std::string, Sum>& 
     }
     ++sum.count;
   }
+  return sums;
 }
 
 }  // namespace
 
 style::Style meanCorpusStyle(const corpus::Corpus& corpus, int top_n, int threads) {
   const auto characters = corpus.topCharacters(top_n);
+  std::vector<std::vector<std::pair<std::string, Sum>>> per(characters.size());
+  math::parallelFor(characters.size(), threads,
+                    [&](size_t i) { per[i] = strokeSums(corpus.render(characters[i])); });
+  // Added up in character order, so the style does not depend on the thread count.
   std::map<std::string, Sum> sums;
-  std::mutex lock;
-  std::atomic<size_t> next{0};
-  std::exception_ptr failure;
-  auto work = [&] {
-    std::map<std::string, Sum> mine;
-    try {
-      for (size_t i; (i = next++) < characters.size();) {
-        addCharacter(corpus.render(characters[i]), mine);
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> guard(lock);
-      failure = std::current_exception();
-      return;
-    }
-    std::lock_guard<std::mutex> guard(lock);
-    for (auto& [type, sum] : mine) {
+  for (const auto& character : per) {
+    for (const auto& [type, sum] : character) {
       Sum& into = sums[type];
       for (int k = 0; k < 15; ++k) {
         into.points[k] += sum.points[k];
@@ -68,12 +58,7 @@ style::Style meanCorpusStyle(const corpus::Corpus& corpus, int top_n, int thread
       }
       into.count += sum.count;
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  }
 
   style::Style style;
   style.name = "kai-mean";

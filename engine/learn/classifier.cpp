@@ -2,17 +2,17 @@
 #include <libsvm/svm.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <locale>
 #include <map>
 #include <mutex>
 #include <sstream>
-#include <thread>
 
 #include "learn/classify.hpp"
+#include "math/parallel.hpp"
 #include "order/order.hpp"
 
 namespace shufa::learn {
@@ -189,6 +189,7 @@ T* allocated(size_t count) {
 }
 
 struct ModelReader {
+  std::string text;  ///< The whole file; `in` reads a copy of it.
   std::istringstream in;
   std::string path;
   ClassifyError fail(const std::string& why) const { return ClassifyError(path + ": " + why); }
@@ -213,13 +214,11 @@ svm_model* readSvm(ModelReader& r, int classes, int dims) {
     throw r.fail("svm section has " + std::to_string(n) + " classes, the header " +
                  std::to_string(classes));
   if (total < 1 || !(gamma > 0) || !std::isfinite(gamma)) throw r.fail("bad svm line");
-  // Each support vector is a whole line: fewer lines left than vectors is a cut file.
-  {
-    const std::string text = r.in.str();
-    const size_t at = std::min<size_t>(text.size(), static_cast<size_t>(r.in.tellg()));
-    if (total > std::count(text.begin() + at, text.end(), '\n')) {
-      throw r.fail("support vectors cut short");
-    }
+  // What follows is the end of this line, the labels, nsv and rho lines (and the two
+  // probability lines), then one whole line per support vector: fewer is a cut file.
+  const size_t at = std::min<size_t>(r.text.size(), static_cast<size_t>(r.in.tellg()));
+  if (std::count(r.text.begin() + at, r.text.end(), '\n') < total + 4 + 2L * (probability != 0)) {
+    throw r.fail("support vectors cut short");
   }
   const int pairs = n * (n - 1) / 2;
   svm_model* m = allocated<svm_model>(1);
@@ -260,11 +259,6 @@ svm_model* readSvm(ModelReader& r, int classes, int dims) {
   }
   std::string line;
   std::getline(r.in, line);
-  const std::string text = r.in.str();
-  const size_t rows_at = std::min<size_t>(text.size(), static_cast<size_t>(r.in.tellg()));
-  if (total > std::count(text.begin() + rows_at, text.end(), '\n')) {
-    throw r.fail("support vectors cut short");
-  }
   for (int i = 0; i < total; ++i) {
     if (!std::getline(r.in, line)) throw r.fail("support vectors cut short");
     std::istringstream row(line);
@@ -298,9 +292,8 @@ StrokeClassifier StrokeClassifier::load(const std::string& path) {
   silenceLibsvm();
   std::ifstream file(path);
   if (!file) throw ClassifyError(path + ": cannot open the model file");
-  std::stringstream text;
-  text << file.rdbuf();
-  ModelReader r{std::istringstream(text.str()), path};
+  std::string text{std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
+  ModelReader r{text, std::istringstream(text), path};
   r.in.imbue(std::locale::classic());
   std::string line;
   if (!std::getline(r.in, line) || line != kMagic) throw r.fail("not a shufa stroke classifier");
@@ -412,40 +405,28 @@ GridSearchResult gridSearch(const std::vector<LabeledStroke>& strokes,
   for (double lc : params.log2_c)
     for (double lg : params.log2_gamma) result.grid.push_back({std::exp2(lc), std::exp2(lg), 0});
 
-  // Each (point, fold) is one training; threads take them in turn.
   std::vector<std::vector<LabeledStroke>> train(params.folds), test(params.folds);
   for (const auto& s : strokes) {
     const int fold = order::foldOf(s.character, params.folds);
     for (int f = 0; f < params.folds; ++f) (f == fold ? test : train)[f].push_back(s);
   }
   std::vector<std::vector<long>> right(result.grid.size(), std::vector<long>(params.folds, 0));
-  std::atomic<size_t> next{0};
-  const size_t jobs = result.grid.size() * params.folds;
-  std::mutex failure_lock;
-  std::string failure;
-  auto work = [&] {
-    for (size_t job; (job = next++) < jobs;) {
+  // Each (point, fold) is one training.
+  try {
+    math::parallelFor(result.grid.size() * params.folds, params.threads, [&](size_t job) {
       const size_t point = job / params.folds;
       const int fold = static_cast<int>(job % params.folds);
-      if (test[fold].empty()) continue;
+      if (test[fold].empty()) return;
       SvmParams p = base;
       p.c = result.grid[point].c;
       p.gamma = result.grid[point].gamma;
-      try {
-        const StrokeClassifier model = StrokeClassifier::train(train[fold], p);
-        right[point][fold] =
-            static_cast<long>(evaluate(model, test[fold]).accuracy() * test[fold].size() + 0.5);
-      } catch (const std::exception& error) {
-        std::lock_guard<std::mutex> lock(failure_lock);
-        failure = error.what();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, params.threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (!failure.empty()) throw ClassifyError("grid search: " + failure);
+      const StrokeClassifier model = StrokeClassifier::train(train[fold], p);
+      right[point][fold] =
+          static_cast<long>(evaluate(model, test[fold]).accuracy() * test[fold].size() + 0.5);
+    });
+  } catch (const std::exception& error) {
+    throw ClassifyError(std::string("grid search: ") + error.what());
+  }
 
   if (result.grid.empty()) throw ClassifyError("grid search over an empty grid");
   result.best = result.grid.front();

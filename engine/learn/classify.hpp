@@ -28,6 +28,10 @@ const std::vector<std::string>& paperClasses();
 /// type (提, 横折, ...).
 std::optional<std::string> paperClassOf(const std::string& type_name);
 
+/// The cnchar primitive a five-class name stands for (horizontal 横, vertical 竖,
+/// left-falling 撇, right-falling 捺, point 点); any other name as it is.
+std::string primitiveOf(const std::string& type_name);
+
 /// Which label set a classifier or data set uses.
 enum class LabelSet { kPaper, kFull };
 const char* labelSetName(LabelSet set);

@@ -1,5 +1,6 @@
 // Label sets and the features a stroke is classified by.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 
@@ -8,22 +9,41 @@
 
 namespace shufa::learn {
 
+namespace {
+
+// The paper's five classes and the cnchar stroke each stands for, in paperClasses() order.
+constexpr std::array<std::pair<const char*, const char*>, 5> kPrimitives = {
+    {{"horizontal", "横"},
+     {"vertical", "竖"},
+     {"left-falling", "撇"},
+     {"right-falling", "捺"},
+     {"point", "点"}}};
+
+}  // namespace
+
 const std::vector<std::string>& paperClasses() {
-  static const std::vector<std::string> classes = {"horizontal", "vertical", "left-falling",
-                                                   "right-falling", "point"};
+  static const std::vector<std::string> classes = [] {
+    std::vector<std::string> names;
+    for (const auto& [five, cnchar] : kPrimitives) names.push_back(five);
+    return names;
+  }();
   return classes;
 }
 
 std::optional<std::string> paperClassOf(const std::string& type_name) {
-  if (type_name == "横") return "horizontal";
-  if (type_name == "竖") return "vertical";
-  if (type_name == "撇") return "left-falling";
-  if (type_name == "捺") return "right-falling";
   // cnchar names a second, slanted dot form 点2; both are the paper's point stroke.
-  if (type_name == "点" || type_name == "点2") return "point";
-  const auto& five = paperClasses();
-  if (std::find(five.begin(), five.end(), type_name) != five.end()) return type_name;
+  if (type_name == "点2") return "point";
+  for (const auto& [five, cnchar] : kPrimitives) {
+    if (type_name == cnchar || type_name == five) return five;
+  }
   return std::nullopt;
+}
+
+std::string primitiveOf(const std::string& type_name) {
+  for (const auto& [five, cnchar] : kPrimitives) {
+    if (type_name == five) return cnchar;
+  }
+  return type_name;
 }
 
 const char* labelSetName(LabelSet set) { return set == LabelSet::kPaper ? "five" : "full"; }

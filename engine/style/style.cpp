@@ -8,6 +8,7 @@
 #include <random>
 
 #include "decompose/steps.hpp"
+#include "learn/classify.hpp"
 
 namespace shufa::style {
 namespace {
@@ -49,15 +50,6 @@ const std::map<std::string, std::vector<std::string>>& composition() {
   return table;
 }
 
-const std::map<std::string, std::string>& paperNames() {
-  static const std::map<std::string, std::string> names = {{"横", "horizontal"},
-                                                           {"竖", "vertical"},
-                                                           {"撇", "left-falling"},
-                                                           {"捺", "right-falling"},
-                                                           {"点", "point"}};
-  return names;
-}
-
 StyleStroke flick(cv::Point2d end) {
   StyleStroke s;
   for (int i = 0; i < kPoints; ++i) s.points.push_back(end * (i / double(kPoints - 1)));
@@ -75,12 +67,11 @@ std::optional<StyleStroke> ownStroke(const Style& style, const std::string& type
       return stroke;
     }
   }
-  if (auto it = paperNames().find(type); it != paperNames().end()) {
-    if (auto own = style.strokes.find(it->second); own != style.strokes.end()) return own->second;
-  }
-  for (const auto& [cnchar, paper] : paperNames()) {
-    if (paper != type) continue;
-    if (auto own = style.strokes.find(cnchar); own != style.strokes.end()) return own->second;
+  // A primitive under its other name: horizontal for 横, 横 for horizontal.
+  if (const auto five = learn::paperClassOf(type)) {
+    for (const std::string& name : {*five, learn::primitiveOf(*five)}) {
+      if (auto own = style.strokes.find(name); own != style.strokes.end()) return own->second;
+    }
   }
   if (type == "hook") return flick({-0.05, -0.05});
   if (type == "hook-up") return flick({0, -0.06});
@@ -123,21 +114,10 @@ std::vector<std::string> halves(const std::string& type) {
 
 const std::vector<std::string>& knownTypes() {
   static const std::vector<std::string> types = [] {
-    std::vector<std::string> all = {"横",
-                                    "竖",
-                                    "撇",
-                                    "捺",
-                                    "点",
-                                    "horizontal",
-                                    "vertical",
-                                    "left-falling",
-                                    "right-falling",
-                                    "point",
-                                    "横撇|横钩",
-                                    "斜钩|卧钩",
-                                    "横折折|横折弯",
-                                    "横折折折钩|横撇弯钩",
-                                    "竖折撇|竖折折"};
+    std::vector<std::string> all = learn::paperClasses();
+    for (const auto& five : learn::paperClasses()) all.push_back(learn::primitiveOf(five));
+    all.insert(all.end(),
+               {"横撇|横钩", "斜钩|卧钩", "横折折|横折弯", "横折折折钩|横撇弯钩", "竖折撇|竖折折"});
     for (const auto& [type, parts] : composition()) all.push_back(type);
     std::sort(all.begin(), all.end());
     all.erase(std::unique(all.begin(), all.end()), all.end());
@@ -149,6 +129,12 @@ const std::vector<std::string>& knownTypes() {
 std::string builtinStylesDir() {
   if (const char* dir = std::getenv("SHUFA_STYLES_BUILTIN"); dir && *dir) return dir;
   return SHUFA_DEFAULT_STYLES_DIR;
+}
+
+std::string userStylesDir(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* dir = std::getenv("SHUFA_STYLES_DIR"); dir && *dir) return dir;
+  return "styles";
 }
 
 std::string findStyleFile(const std::string& name_or_file, const std::string& user_dir) {

@@ -61,6 +61,9 @@ const std::vector<std::string>& knownTypes();
 /// The built-in styles' folder ($SHUFA_STYLES_BUILTIN, else the source tree's assets/styles).
 std::string builtinStylesDir();
 
+/// The user's styles folder: `given` if not empty, else $SHUFA_STYLES_DIR, else ./styles.
+std::string userStylesDir(const std::string& given);
+
 /// Where style NAME lives: user_dir/NAME.json if there, else the built-in NAME.json if there;
 /// anything that is not a plain name, or is found in neither, is taken as a file path.
 std::string findStyleFile(const std::string& name_or_file, const std::string& user_dir);

@@ -63,28 +63,6 @@ constexpr const char* kClassifyUsage =
     "  prints each stroke's type, five-class label and confidence as JSON\n"
     "  --model FILE   classifier (default: the one the build trained)\n";
 
-double positiveNumber(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !(value > 0)) {
-    throw std::invalid_argument(option + " needs a positive number, got '" + text + "'");
-  }
-  return value;
-}
-
-int positiveInt(const std::string& option, const std::string& text) {
-  const std::optional<int> value = parsePositiveInt(text);
-  if (!value) {
-    throw std::invalid_argument(option + " needs a positive whole number, got '" + text + "'");
-  }
-  return *value;
-}
-
 struct TrainOptions {
   std::string out;
   learn::LabelSet labels = learn::LabelSet::kFull;
@@ -127,13 +105,13 @@ TrainOptions parseTrain(const std::vector<std::string>& words) {
     } else if (option == "--labels") {
       options.labels = learn::parseLabelSet(value);
     } else if (option == "--top") {
-      options.top_n = positiveInt(option, value);
+      options.top_n = requirePositiveInt(option, value);
     } else if (option == "--c") {
-      options.svm.c = positiveNumber(option, value);
+      options.svm.c = requirePositiveNumber(option, value);
     } else if (option == "--gamma") {
-      options.svm.gamma = positiveNumber(option, value);
+      options.svm.gamma = requirePositiveNumber(option, value);
     } else if (option == "--threads") {
-      options.threads = positiveInt(option, value);
+      options.threads = requirePositiveInt(option, value);
     } else if (option == "--sources") {
       std::tie(options.medians, options.decomposed) = parseSources(value);
     } else if (option == "--report") {
@@ -149,18 +127,6 @@ TrainOptions parseTrain(const std::vector<std::string>& words) {
     throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
   }
   return options;
-}
-
-/// A five-class name as the cnchar primitive it stands for, so that one stroke set serves
-/// both label sets.
-std::string fullTypeOf(const std::string& type) {
-  static const std::map<std::string, std::string> primitive = {{"horizontal", "横"},
-                                                               {"vertical", "竖"},
-                                                               {"left-falling", "撇"},
-                                                               {"right-falling", "捺"},
-                                                               {"point", "点"}};
-  const auto it = primitive.find(type);
-  return it == primitive.end() ? type : it->second;
 }
 
 nlohmann::json gridJson(const learn::GridSearchResult& result) {
@@ -195,13 +161,11 @@ int runTrainClassifier(const std::vector<std::string>& words) {
   if (options.decomposed)
     strokes.insert(strokes.end(), data.decomposed.begin(), data.decomposed.end());
   for (const std::string& name : options.styles) {
-    const std::string dir =
-        std::getenv("SHUFA_STYLES_DIR") ? std::getenv("SHUFA_STYLES_DIR") : "styles";
-    const style::Style s = style::readStyle(style::findStyleFile(name, dir));
+    const style::Style s = style::readStyle(style::findStyleFile(name, style::userStylesDir("")));
     for (const auto& [type, stroke] : s.strokes) {
       std::vector<cv::Point2d> points;
       for (const auto& p : stroke.points) points.push_back(p * learn::FeatureParams{}.scale_px);
-      strokes.push_back({learn::strokeFeatures(points), fullTypeOf(type), "", "gesture"});
+      strokes.push_back({learn::strokeFeatures(points), learn::primitiveOf(type), "", "gesture"});
     }
   }
   strokes = learn::withLabels(strokes, options.labels);
@@ -254,18 +218,18 @@ int runBenchClassify(int argc, char** argv) {
       const std::string& option = words[i];
       const std::string& value = words[++i];
       if (option == "--top") {
-        top_n = positiveInt(option, value);
+        top_n = requirePositiveInt(option, value);
       } else if (option == "--threads") {
-        threads = positiveInt(option, value);
+        threads = requirePositiveInt(option, value);
       } else if (option == "--input") {
         if (value != "outline" && value != "font") {
           throw std::invalid_argument("--input is outline or font, got '" + value + "'");
         }
         input = value;
       } else if (option == "--c") {
-        options.svm.c = positiveNumber(option, value);
+        options.svm.c = requirePositiveNumber(option, value);
       } else if (option == "--gamma") {
-        options.svm.gamma = positiveNumber(option, value);
+        options.svm.gamma = requirePositiveNumber(option, value);
       } else if (option == "--json") {
         json_path = value;
       } else if (option == "--sources") {

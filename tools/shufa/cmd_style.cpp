@@ -41,12 +41,6 @@ constexpr const char* kGestureUsage =
     "  --extent E  the size of a character in the gesture's units (default: the stroke is\n"
     "              scaled to the size of the same type in kai-mean)\n";
 
-std::string stylesDir(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* dir = std::getenv("SHUFA_STYLES_DIR"); dir && *dir) return dir;
-  return "styles";
-}
-
 double extentOf(const std::vector<cv::Point2d>& points) {
   cv::Point2d low = points.front(), high = points.front();
   for (const auto& p : points) {
@@ -63,9 +57,7 @@ int styleBuild(const std::vector<std::string>& words) {
     if (words[i] == "--out") {
       out = words[i + 1];
     } else if (words[i] == "--top" || words[i] == "--threads") {
-      const auto value = parsePositiveInt(words[i + 1]);
-      if (!value) throw std::invalid_argument(words[i] + " needs a positive whole number");
-      (words[i] == "--top" ? top_n : threads) = *value;
+      (words[i] == "--top" ? top_n : threads) = requirePositiveInt(words[i], words[i + 1]);
     } else {
       throw std::invalid_argument("unknown option '" + words[i] + "'");
     }
@@ -90,7 +82,7 @@ int styleShow(const std::vector<std::string>& words) {
     throw std::invalid_argument("style show takes NAME|FILE [--styles-dir DIR]");
   }
   const fs::path path =
-      style::findStyleFile(words[1], stylesDir(words.size() == 4 ? words[3] : ""));
+      style::findStyleFile(words[1], style::userStylesDir(words.size() == 4 ? words[3] : ""));
   const style::Style s = style::readStyle(path.string());
   std::printf("%s (%s): %s\n", s.name.c_str(), path.c_str(), s.description.c_str());
   for (const auto& [type, stroke] : s.strokes) {
@@ -144,15 +136,7 @@ int runGesture(int argc, char** argv) {
       } else if (words[i - 1] == "--styles-dir") {
         dir = value;
       } else if (words[i - 1] == "--extent") {
-        size_t used = 0;
-        try {
-          extent = std::stod(value, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
-        if (used != value.size() || !(extent > 0) || !std::isfinite(extent)) {
-          throw std::invalid_argument("--extent needs a positive number, got '" + value + "'");
-        }
+        extent = requirePositiveNumber("--extent", value);
       } else {
         throw std::invalid_argument("unknown option '" + words[i - 1] + "'");
       }
@@ -171,7 +155,7 @@ int runGesture(int argc, char** argv) {
     std::cerr << "shufa gesture: " << error.what() << "\n";
     return 2;
   }
-  dir = stylesDir(dir);
+  dir = style::userStylesDir(dir);
   const gesture::Trajectory trajectory = gesture::importFile(file);
   const std::vector<cv::Point2d> path = gesture::planarPath(trajectory);
   if (extent == 0) {

@@ -23,14 +23,6 @@ constexpr const char* kUsage =
     "  --folds K    models split by character, for held-out figures (default 5)\n"
     "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n";
 
-int positive(const std::string& option, const std::string& text) {
-  const std::optional<int> value = parsePositiveInt(text);
-  if (!value) {
-    throw std::invalid_argument(option + " needs a positive whole number, got '" + text + "'");
-  }
-  return *value;
-}
-
 }  // namespace
 
 int runTrain(int argc, char** argv) {
@@ -55,13 +47,13 @@ int runTrain(int argc, char** argv) {
       if (option == "--out") {
         out = value;
       } else if (option == "--top") {
-        top_n = positive(option, value);
+        top_n = requirePositiveInt(option, value);
       } else if (option == "--folds") {
-        params.folds = positive(option, value);
+        params.folds = requirePositiveInt(option, value);
       } else if (option == "--trees") {
-        params.trees = positive(option, value);
+        params.trees = requirePositiveInt(option, value);
       } else if (option == "--depth") {
-        params.tree_depth = positive(option, value);
+        params.tree_depth = requirePositiveInt(option, value);
       } else {
         throw std::invalid_argument("unknown option '" + option + "'");
       }
