@@ -1,5 +1,5 @@
 # One library, a folder per module (decompose, order, gesture, learn, style, control, corpus,
-# eval, math).
+# eval, math, dispatch).
 file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
@@ -9,6 +9,7 @@ file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/learn/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/style/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
 add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
 target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
@@ -22,7 +23,8 @@ target_compile_definitions(shufa_engine PRIVATE
   SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}"
   SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz"
   SHUFA_DEFAULT_CLASSIFIER="${CMAKE_BINARY_DIR}/data/stroke-classifier.model"
-  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles")
+  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles"
+  SHUFA_DEFAULT_ARM="${CMAKE_SOURCE_DIR}/assets/arms/paper-4dof.json")
 add_dependencies(shufa_engine shufa_stroke_types)
 
 # cnchar-order keeps its table inside minified JavaScript: node exports it as TSV.

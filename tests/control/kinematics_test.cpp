@@ -99,5 +99,75 @@ TEST(ControlKinematics, BadArmFilesNameFileAndJoint) {
   EXPECT_THROW(readArm("/no/such/arm.json"), ArmError);
 }
 
+// A 4-joint arm of another shape (offsets, a twisted wrist): only the numeric inverse applies.
+Arm otherArm() {
+  Arm arm;
+  arm.name = "other";
+  const double limits[4][2] = {{-170, 170}, {-100, 100}, {-135, 135}, {-120, 120}};
+  const double a[4] = {50, 300, 250, 80}, alpha[4] = {-90, 0, 0, 90}, d[4] = {120, 0, 20, 0};
+  for (int i = 0; i < 4; ++i) {
+    Joint joint;
+    joint.a_mm = a[i];
+    joint.alpha_rad = alpha[i] * kDeg;
+    joint.d_mm = d[i];
+    joint.min_rad = limits[i][0] * kDeg;
+    joint.max_rad = limits[i][1] * kDeg;
+    joint.max_velocity_rad_s = joint.max_acceleration_rad_s2 = 1;
+    arm.joints.push_back(joint);
+  }
+  return arm;
+}
+
+TEST(ControlKinematics, NumericInverseRoundTripsOnAnotherArm) {
+  const Arm arm = otherArm();
+  EXPECT_FALSE(isPaperShape(arm));
+  EXPECT_THROW(inversePaperArm(arm, {300, 0, 0}), ArmError);
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> unit(-0.9, 0.9);
+  int solved = 0;
+  for (int i = 0; i < 100; ++i) {
+    std::vector<double> pose;
+    for (const auto& joint : arm.joints) pose.push_back(unit(random) * joint.max_rad);
+    const Eigen::Vector3d target = forwardKinematics(arm, pose).translation();
+    const auto q = inverseKinematics(arm, target, Eigen::Vector3d::UnitX());
+    ASSERT_TRUE(q.has_value()) << target.transpose();
+    EXPECT_TRUE(withinLimits(arm, *q));
+    EXPECT_LT((forwardKinematics(arm, *q).translation() - target).norm(), 1e-6);
+    ++solved;
+  }
+  EXPECT_EQ(solved, 100);
+  EXPECT_FALSE(inverseNumeric(arm, {5000, 0, 0}, Eigen::Vector3d::UnitX()).has_value());
+}
+
+TEST(ControlKinematics, NumericInverseAgreesWithTheClosedForm) {
+  // On the paper's arm the spare freedom (the last link's pitch) is spent pointing the last
+  // link along x0, which levels it: the closed form's theta4 = -theta2 - theta3.
+  std::mt19937 random(6);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  int compared = 0;
+  for (int i = 0; i < 200 && compared < 40; ++i) {
+    const Eigen::Vector3d target(900 + 60 * unit(random), 300 * unit(random), 250 * unit(random));
+    const auto closed = inversePaperArm(paperArm(), target);
+    if (!closed) continue;
+    const auto numeric = inverseNumeric(paperArm(), target, Eigen::Vector3d::UnitX(), *closed);
+    ASSERT_TRUE(numeric.has_value()) << target.transpose();
+    EXPECT_LT((forwardKinematics(paperArm(), *numeric).translation() - target).norm(), 1e-6);
+    for (int j = 0; j < 4; ++j) EXPECT_NEAR((*numeric)[j], (*closed)[j], 1e-4) << j;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 40);
+}
+
+TEST(ControlKinematics, PenCurveInterpolatesAndClamps) {
+  Pen pen;
+  pen.width_to_depth_mm = {{1, 0.5}, {5, 2.5}};
+  pen.max_depth_mm = 2;
+  EXPECT_DOUBLE_EQ(depthForWidth(pen, 0.2), 0.5);
+  EXPECT_DOUBLE_EQ(depthForWidth(pen, 3), 1.5);
+  EXPECT_DOUBLE_EQ(depthForWidth(pen, 9), 2);  // past the curve, and capped at max_depth
+  EXPECT_GT(paperArm().pen.lift_mm, 0);
+  EXPECT_EQ(paperArm().pen.width_to_depth_mm.size(), 3u);
+}
+
 }  // namespace
 }  // namespace shufa::control

@@ -1,0 +1,283 @@
+// Joint values, timing, the whole-job check and G-code for a tool path.
+#include "control/plan.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+
+namespace shufa::control {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+constexpr double kMinMove_s = 1e-3;   // No move is planned shorter (controllers' step time).
+constexpr double kLimitSlack = 1e-6;  // Relative slack on the velocity and acceleration checks.
+constexpr double kMaxJump_rad = 10 * kDeg;  // Larger steps between neighbours flip the arm.
+// Moves are planned at this share of the limits, so that the 0.001 deg G-code rounding of a
+// limiting joint's step (at least v_max x 1 ms) never takes it past them.
+constexpr double kPlanningShare = 0.97;
+
+std::string where(const Waypoint& w) {
+  char text[160];
+  if (w.stroke >= 0) {
+    std::snprintf(text, sizeof text, "board (%.1f, %.1f) mm, character %d stroke %d", w.board_mm.x,
+                  w.board_mm.y, w.character + 1, w.stroke + 1);
+  } else {
+    std::snprintf(text, sizeof text, "board (%.1f, %.1f) mm, %.1f mm off the board (travel)",
+                  w.board_mm.x, w.board_mm.y, w.height_mm);
+  }
+  return text;
+}
+
+Preflight failure(const std::vector<Waypoint>& waypoints, size_t index, int joint,
+                  const std::string& what) {
+  const Waypoint& w = waypoints[index];
+  Preflight result;
+  result.ok = false;
+  result.waypoint = static_cast<int>(index);
+  result.board_mm = w.board_mm;
+  result.character = w.character;
+  result.stroke = w.stroke;
+  result.joint = joint;
+  result.message = what + " at " + where(w);
+  return result;
+}
+
+/// The joint furthest beyond its range, or -1.
+int jointBeyondLimits(const Arm& arm, const std::vector<double>& q) {
+  for (size_t j = 0; j < q.size() && j < arm.joints.size(); ++j) {
+    if (!(q[j] >= arm.joints[j].min_rad && q[j] <= arm.joints[j].max_rad)) {
+      return static_cast<int>(j);
+    }
+  }
+  return -1;
+}
+
+std::string jointRange(const Arm& arm, int j, double value_rad) {
+  char text[160];
+  std::snprintf(text, sizeof text, "joint %d at %.3f deg is outside [%.1f, %.1f] deg", j + 1,
+                value_rad / kDeg, arm.joints[j].min_rad / kDeg, arm.joints[j].max_rad / kDeg);
+  return text;
+}
+
+// Time parameterization over moves m (waypoint m to m + 1), each at rate r = 1 / duration.
+struct Moves {
+  std::vector<std::vector<double>> delta_rad;  // Per move, per joint.
+  std::vector<double> rate;                    // 1 / s.
+};
+
+/// Whether the mean joint velocities of moves a and b (b follows a; -1: at rest) differ by
+/// no more than each joint's acceleration over the mean of their durations.
+bool accelerationOk(const Arm& arm, const Moves& moves, int a, int b, double rate_a,
+                    double rate_b) {
+  const double mean_duration = ((a >= 0 ? 1 / rate_a : 0) + (b >= 0 ? 1 / rate_b : 0)) / 2;
+  for (size_t j = 0; j < arm.joints.size(); ++j) {
+    const double va = a >= 0 ? moves.delta_rad[a][j] * rate_a : 0;
+    const double vb = b >= 0 ? moves.delta_rad[b][j] * rate_b : 0;
+    if (std::abs(vb - va) > arm.joints[j].max_acceleration_rad_s2 * mean_duration) return false;
+  }
+  return true;
+}
+
+/// The largest rate no greater than `rate` for which `ok` holds (ok holds as rate -> 0).
+template <typename Check>
+double lowered(double rate, const Check& ok) {
+  if (ok(rate)) return rate;
+  double high = rate, low = rate / 2;
+  for (int i = 0; i < 200 && !ok(low); ++i) {
+    high = low;
+    low /= 2;
+  }
+  for (int i = 0; i < 50; ++i) {
+    const double middle = (low + high) / 2;
+    (ok(middle) ? low : high) = middle;
+  }
+  return low;
+}
+
+Moves movesOf(const Arm& arm, const std::vector<Waypoint>& waypoints) {
+  Moves moves;
+  for (size_t i = 1; i < waypoints.size(); ++i) {
+    std::vector<double> delta(arm.joints.size());
+    double rate = 1 / kMinMove_s;
+    for (size_t j = 0; j < delta.size(); ++j) {
+      delta[j] = waypoints[i].q_rad[j] - waypoints[i - 1].q_rad[j];
+      if (std::abs(delta[j]) > 0) {
+        rate = std::min(rate, arm.joints[j].max_velocity_rad_s / std::abs(delta[j]));
+      }
+    }
+    moves.delta_rad.push_back(std::move(delta));
+    moves.rate.push_back(rate);
+  }
+  return moves;
+}
+
+std::string degrees(double value_rad, const Joint& joint) {
+  // Rounded toward the inside of the range so that printing never leaves it.
+  const double deg = value_rad / kDeg;
+  double rounded = std::round(deg * 1000) / 1000;
+  rounded = std::clamp(rounded, std::ceil(joint.min_rad / kDeg * 1000) / 1000,
+                       std::floor(joint.max_rad / kDeg * 1000) / 1000);
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3f", rounded == 0 ? 0.0 : rounded);
+  return text;
+}
+
+std::string motionLine(const Arm& arm, const std::vector<double>& q, double feed) {
+  static const char* const kAxes[] = {"X", "Y", "Z", "A", "B", "C"};
+  std::string line = "G1";
+  for (size_t j = 0; j < q.size(); ++j)
+    line += std::string(" ") + kAxes[j] + degrees(q[j], arm.joints[j]);
+  char text[40];
+  std::snprintf(text, sizeof text, " F%.3f", feed);
+  return line + text;
+}
+
+}  // namespace
+
+Preflight solveJoints(const Arm& arm, const Board& board, std::vector<Waypoint>& waypoints) {
+  const Eigen::Vector3d approach = board.intoBoard();
+  std::vector<double> previous;
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    Waypoint& w = waypoints[i];
+    w.tip_mm = board.pointAt(w.board_mm, w.height_mm);
+    auto q = inverseKinematics(arm, w.tip_mm, approach, previous);
+    if (!q) return failure(waypoints, i, -1, "out of reach within the joint limits");
+    if (!previous.empty()) {
+      for (size_t j = 0; j < q->size(); ++j) {
+        if (std::abs((*q)[j] - previous[j]) > kMaxJump_rad && w.pen_down) {
+          return failure(waypoints, i, static_cast<int>(j),
+                         "joint " + std::to_string(j + 1) + " would jump (the arm flips)");
+        }
+      }
+    }
+    w.q_rad = *q;
+    previous = *q;
+  }
+  return {};
+}
+
+double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints) {
+  if (waypoints.empty()) return 0;
+  Arm planning = arm;
+  for (auto& joint : planning.joints) {
+    joint.max_velocity_rad_s *= kPlanningShare;
+    joint.max_acceleration_rad_s2 *= kPlanningShare;
+  }
+  Moves moves = movesOf(planning, waypoints);
+  const int count = static_cast<int>(moves.rate.size());
+  auto& rate = moves.rate;
+  for (int m = 0; m < count; ++m) {  // Forward: how fast each move may be entered.
+    rate[m] = lowered(rate[m], [&](double r) {
+      return accelerationOk(planning, moves, m - 1, m, m > 0 ? rate[m - 1] : 0, r);
+    });
+  }
+  for (int m = count - 1; m >= 0; --m) {  // Backward: how fast it may be left.
+    rate[m] = lowered(rate[m], [&](double r) {
+      return accelerationOk(planning, moves, m, m + 1 < count ? m + 1 : -1, r,
+                            m + 1 < count ? rate[m + 1] : 0);
+    });
+  }
+  double total_s = 0;
+  waypoints.front().duration_s = 0;
+  for (int m = 0; m < count; ++m) {
+    waypoints[m + 1].duration_s = 1 / rate[m];
+    total_s += waypoints[m + 1].duration_s;
+  }
+  return total_s;
+}
+
+Preflight preflight(const Arm& arm, const Board& board, const JointProgram& program) {
+  const auto& w = program.waypoints;
+  for (size_t i = 0; i < w.size(); ++i) {
+    if (w[i].q_rad.size() != arm.joints.size()) {
+      return failure(w, i, -1, "no joint values (out of reach)");
+    }
+    if (const int j = jointBeyondLimits(arm, w[i].q_rad); j >= 0) {
+      return failure(w, i, j, jointRange(arm, j, w[i].q_rad[j]));
+    }
+    const Eigen::Vector3d tip = forwardKinematics(arm, w[i].q_rad).translation();
+    if ((tip - board.pointAt(w[i].board_mm, w[i].height_mm)).norm() > 1e-3) {
+      return failure(w, i, -1, "the joint values miss the point");
+    }
+  }
+  Moves moves = movesOf(arm, w);
+  for (size_t m = 0; m < moves.rate.size(); ++m) {
+    const double duration = w[m + 1].duration_s;
+    if (!(duration >= kMinMove_s * (1 - kLimitSlack))) {
+      return failure(w, m + 1, -1, "a move is not timed");
+    }
+    moves.rate[m] = 1 / duration;
+    for (size_t j = 0; j < arm.joints.size(); ++j) {
+      if (std::abs(moves.delta_rad[m][j]) / duration >
+          arm.joints[j].max_velocity_rad_s * (1 + kLimitSlack)) {
+        return failure(w, m + 1, static_cast<int>(j),
+                       "joint " + std::to_string(j + 1) + " would move faster than its limit");
+      }
+    }
+  }
+  Arm slack = arm;
+  for (auto& joint : slack.joints) joint.max_acceleration_rad_s2 *= 1 + kLimitSlack;
+  const int count = static_cast<int>(moves.rate.size());
+  for (int m = 0; m <= count; ++m) {
+    const int a = m - 1, b = m < count ? m : -1;
+    if (!accelerationOk(slack, moves, a, b, a >= 0 ? moves.rate[a] : 0,
+                        b >= 0 ? moves.rate[b] : 0)) {
+      return failure(w, static_cast<size_t>(m), -1, "a joint would accelerate beyond its limit");
+    }
+  }
+  return {};
+}
+
+JobPlan planJob(const std::vector<CharacterInput>& characters, const style::Style& style,
+                const Arm& arm, const PlanParams& params) {
+  JobPlan plan;
+  plan.strokes = boardStrokes(characters, style, arm.pen, params);
+  if (plan.strokes.empty()) throw PlanError("nothing to write: no strokes");
+  plan.program.arm_name = arm.name;
+  plan.program.waypoints = toolPath(plan.strokes, arm.pen, params);
+  plan.preflight = solveJoints(arm, params.board, plan.program.waypoints);
+  if (!plan.preflight.ok) return plan;
+  plan.program.duration_s = timeParameterize(arm, plan.program.waypoints);
+  double slowest_deg_s = std::numeric_limits<double>::infinity();
+  for (const auto& joint : arm.joints) {
+    slowest_deg_s = std::min(slowest_deg_s, joint.max_velocity_rad_s / kDeg);
+  }
+  plan.program.first_move_feed_deg_min = slowest_deg_s * 60 * params.first_move_velocity_ratio;
+  plan.preflight = preflight(arm, params.board, plan.program);
+  return plan;
+}
+
+std::vector<std::string> toGcode(const Arm& arm, const JointProgram& program) {
+  if (program.waypoints.empty()) throw PlanError("the program is empty");
+  if (arm.joints.size() > 6) throw PlanError("G-code carries at most 6 joints");
+  for (size_t i = 0; i < program.waypoints.size(); ++i) {
+    const auto& q = program.waypoints[i].q_rad;
+    if (q.size() != arm.joints.size()) throw PlanError("waypoint without joint values");
+    if (const int j = jointBeyondLimits(arm, q); j >= 0) {
+      throw PlanError("refusing to write " + jointRange(arm, j, q[j]));
+    }
+    if (i > 0 && !(program.waypoints[i].duration_s > 0)) throw PlanError("untimed move");
+  }
+  std::vector<std::string> lines = {"G21 G90 G94"};
+  lines.push_back(
+      motionLine(arm, program.waypoints.front().q_rad, program.first_move_feed_deg_min));
+  lines.push_back("G93");
+  int stroke = -1, character = -1;
+  for (size_t i = 1; i < program.waypoints.size(); ++i) {
+    const Waypoint& w = program.waypoints[i];
+    if (w.stroke >= 0 && (w.stroke != stroke || w.character != character)) {
+      lines.push_back("; character " + std::to_string(w.character + 1) + " stroke " +
+                      std::to_string(w.stroke + 1));
+    }
+    stroke = w.stroke;
+    character = w.character;
+    lines.push_back(motionLine(arm, w.q_rad, 60 / w.duration_s));
+  }
+  lines.push_back("G94");
+  lines.push_back("M2");
+  return lines;
+}
+
+}  // namespace shufa::control
