@@ -58,8 +58,15 @@ struct Layout {
   bool column = false;        ///< Top to bottom instead of left to right.
 };
 
+/// The fastest the tip may move (the joints' limits may make it slower).
+struct TipSpeeds {
+  double write_mm_s = 100;   ///< While the pen touches the board: a brush needs time to ink.
+  double travel_mm_s = 400;  ///< Lifted.
+};
+
 /// How strokes are made, sampled and timed.
 struct PlanParams {
+  TipSpeeds tip_speeds;
   Board board;
   Layout layout;
   double gamma = 1, phi = 1;     ///< Eq. 6: style scale across (x) and down (y).
@@ -142,11 +149,13 @@ std::vector<Waypoint> toolPath(const std::vector<BoardStroke>& strokes, const Pe
 /// preflight of the solve: the first point out of reach or beyond a limit.
 Preflight solveJoints(const Arm& arm, const Board& board, std::vector<Waypoint>& waypoints);
 
-/// Sets each move's duration, the shortest under 97% of every joint's velocity limit
+/// Sets each move's duration, the shortest under the tip speeds and 97% of every joint's velocity
+/// limit
 /// (|dq| / t <= v_max) and its acceleration limit between neighbouring moves (change of mean
 /// velocity over the mean of their durations <= a_max), starting and ending at rest.
 /// Returns the total.
-double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints);
+double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints,
+                        const TipSpeeds& tip = {});
 
 /// Checks a solved, timed program whole: every value within its joint's range, every
 /// move within the velocity and acceleration limits, every tip where the waypoint says.

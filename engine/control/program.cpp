@@ -17,6 +17,7 @@ constexpr double kMaxJump_rad = 10 * kDeg;  // Larger steps between neighbours f
 // Moves are planned at this share of the limits, so that the 0.001 deg G-code rounding of a
 // limiting joint's step (at least v_max x 1 ms) never takes it past them.
 constexpr double kPlanningShare = 0.97;
+constexpr double kAlongShare = 0.6, kTurnShare = 0.35;
 
 std::string where(const Waypoint& w) {
   char text[160];
@@ -67,33 +68,20 @@ struct Moves {
   std::vector<double> rate;                    // 1 / s.
 };
 
-/// Whether the mean joint velocities of moves a and b (b follows a; -1: at rest) differ by
-/// no more than each joint's acceleration over the mean of their durations.
-bool accelerationOk(const Arm& arm, const Moves& moves, int a, int b, double rate_a,
-                    double rate_b) {
+/// How far the mean joint velocities of moves a and b (b follows a; -1: at rest) differ,
+/// as a multiple of what each joint's acceleration allows over the mean of their durations
+/// (<= 1: within limits).
+double accelerationExcess(const Arm& arm, const Moves& moves, int a, int b, double rate_a,
+                          double rate_b) {
   const double mean_duration = ((a >= 0 ? 1 / rate_a : 0) + (b >= 0 ? 1 / rate_b : 0)) / 2;
+  double excess = 0;
   for (size_t j = 0; j < arm.joints.size(); ++j) {
     const double va = a >= 0 ? moves.delta_rad[a][j] * rate_a : 0;
     const double vb = b >= 0 ? moves.delta_rad[b][j] * rate_b : 0;
-    if (std::abs(vb - va) > arm.joints[j].max_acceleration_rad_s2 * mean_duration) return false;
+    excess = std::max(excess,
+                      std::abs(vb - va) / (arm.joints[j].max_acceleration_rad_s2 * mean_duration));
   }
-  return true;
-}
-
-/// The largest rate no greater than `rate` for which `ok` holds (ok holds as rate -> 0).
-template <typename Check>
-double lowered(double rate, const Check& ok) {
-  if (ok(rate)) return rate;
-  double high = rate, low = rate / 2;
-  for (int i = 0; i < 200 && !ok(low); ++i) {
-    high = low;
-    low /= 2;
-  }
-  for (int i = 0; i < 50; ++i) {
-    const double middle = (low + high) / 2;
-    (ok(middle) ? low : high) = middle;
-  }
-  return low;
+  return excess;
 }
 
 Moves movesOf(const Arm& arm, const std::vector<Waypoint>& waypoints) {
@@ -111,6 +99,98 @@ Moves movesOf(const Arm& arm, const std::vector<Waypoint>& waypoints) {
     moves.rate.push_back(rate);
   }
   return moves;
+}
+
+// Tip speed along the path (mm/s): each move m runs the tip length_mm[m] with the joints at
+// gradient[m] (rad per mm) times the speed.
+struct PathSpeeds {
+  std::vector<double> length_mm;
+  std::vector<std::vector<double>> gradient;
+  std::vector<double> top_speed;         // mm/s: the first joint to reach its velocity limit.
+  std::vector<double> top_acceleration;  // mm/s^2: the first to reach its acceleration limit.
+};
+
+PathSpeeds pathSpeeds(const Arm& arm, const std::vector<Waypoint>& waypoints,
+                      const TipSpeeds& tip) {
+  PathSpeeds path;
+  for (size_t i = 1; i < waypoints.size(); ++i) {
+    const double length = std::max((waypoints[i].tip_mm - waypoints[i - 1].tip_mm).norm(), 1e-6);
+    std::vector<double> gradient(arm.joints.size());
+    const bool writing = waypoints[i].pen_down || waypoints[i - 1].pen_down;
+    double speed = writing ? tip.write_mm_s : tip.travel_mm_s, acceleration = 1e9;
+    for (size_t j = 0; j < gradient.size(); ++j) {
+      gradient[j] = (waypoints[i].q_rad[j] - waypoints[i - 1].q_rad[j]) / length;
+      if (std::abs(gradient[j]) > 0) {
+        speed = std::min(speed, arm.joints[j].max_velocity_rad_s / std::abs(gradient[j]));
+        acceleration =
+            std::min(acceleration, arm.joints[j].max_acceleration_rad_s2 / std::abs(gradient[j]));
+      }
+    }
+    path.length_mm.push_back(length);
+    path.gradient.push_back(std::move(gradient));
+    path.top_speed.push_back(speed);
+    path.top_acceleration.push_back(acceleration);
+  }
+  return path;
+}
+
+/// Tip speed at every junction (0 at both ends): capped where the joint velocities change
+/// direction (the change spread over the two moves' lengths at that speed may not exceed a
+/// joint's acceleration), then reachable by accelerating forward and decelerating backward.
+std::vector<double> junctionSpeeds(const Arm& arm, const PathSpeeds& path) {
+  const size_t moves = path.length_mm.size();
+  std::vector<double> speed(moves + 1, 0);
+  for (size_t k = 1; k < moves; ++k) {
+    double cap = std::min(path.top_speed[k - 1], path.top_speed[k]);
+    for (size_t j = 0; j < arm.joints.size(); ++j) {
+      const double turn = std::abs(path.gradient[k][j] - path.gradient[k - 1][j]);
+      if (turn > 0) {
+        cap = std::min(cap, std::sqrt(arm.joints[j].max_acceleration_rad_s2 *
+                                      (path.length_mm[k - 1] + path.length_mm[k]) / (2 * turn)));
+      }
+    }
+    speed[k] = cap;
+  }
+  for (size_t k = 1; k < moves; ++k) {
+    speed[k] =
+        std::min(speed[k], std::sqrt(speed[k - 1] * speed[k - 1] +
+                                     2 * path.top_acceleration[k - 1] * path.length_mm[k - 1]));
+  }
+  for (size_t k = moves - 1; k >= 1; --k) {
+    speed[k] = std::min(speed[k], std::sqrt(speed[k + 1] * speed[k + 1] +
+                                            2 * path.top_acceleration[k] * path.length_mm[k]));
+  }
+  return speed;
+}
+
+/// Time to run `length` from speed `entry` to `exit` under `top` speed and `acceleration`.
+double trapezoidDuration(double length, double entry, double exit, double top,
+                         double acceleration) {
+  const double peak = std::sqrt((2 * acceleration * length + entry * entry + exit * exit) / 2);
+  if (peak <= top) return (2 * peak - entry - exit) / acceleration;
+  const double ramps = (2 * top * top - entry * entry - exit * exit) / (2 * acceleration);
+  return (2 * top - entry - exit) / acceleration + (length - ramps) / top;
+}
+
+/// Slows pairs of neighbouring moves until every joint's change of mean velocity between them
+/// stays within its acceleration over their mean duration (the check preflight makes).
+void settleAccelerations(const Arm& arm, Moves& moves) {
+  const int count = static_cast<int>(moves.rate.size());
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    bool settled = true;
+    for (int m = 0; m <= count; ++m) {
+      const int a = m - 1, b = m < count ? m : -1;
+      const double rate_a = a >= 0 ? moves.rate[a] : 0, rate_b = b >= 0 ? moves.rate[b] : 0;
+      const double excess = accelerationExcess(arm, moves, a, b, rate_a, rate_b);
+      if (excess <= 1) continue;
+      settled = false;
+      // Slowing both by s divides the velocity change by s and multiplies the time by s.
+      const double slow = std::sqrt(excess) * 1.001;
+      if (a >= 0) moves.rate[a] /= slow;
+      if (b >= 0) moves.rate[b] /= slow;
+    }
+    if (settled) return;
+  }
 }
 
 std::string degrees(double value_rad, const Joint& joint) {
@@ -158,31 +238,37 @@ Preflight solveJoints(const Arm& arm, const Board& board, std::vector<Waypoint>&
   return {};
 }
 
-double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints) {
+double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints, const TipSpeeds& tip) {
+  if (!(tip.write_mm_s > 0) || !(tip.travel_mm_s > 0)) {
+    throw PlanError("tip speeds must be positive");
+  }
   if (waypoints.empty()) return 0;
+  waypoints.front().duration_s = 0;
+  if (waypoints.size() == 1) return 0;
   Arm planning = arm;
   for (auto& joint : planning.joints) {
     joint.max_velocity_rad_s *= kPlanningShare;
     joint.max_acceleration_rad_s2 *= kPlanningShare;
   }
+  // A joint's velocity changes both by speeding up along the path and by the path turning;
+  // the profile gives each a share of the acceleration, so that together they stay within
+  // it and the mean-velocity check below rarely has to slow moves (each slowing ripples).
+  Arm along = planning, turning = planning;
+  for (auto& joint : along.joints) joint.max_acceleration_rad_s2 *= kAlongShare;
+  for (auto& joint : turning.joints) joint.max_acceleration_rad_s2 *= kTurnShare;
+  const PathSpeeds path = pathSpeeds(along, waypoints, tip);
+  const std::vector<double> junction = junctionSpeeds(turning, path);
   Moves moves = movesOf(planning, waypoints);
-  const int count = static_cast<int>(moves.rate.size());
-  auto& rate = moves.rate;
-  for (int m = 0; m < count; ++m) {  // Forward: how fast each move may be entered.
-    rate[m] = lowered(rate[m], [&](double r) {
-      return accelerationOk(planning, moves, m - 1, m, m > 0 ? rate[m - 1] : 0, r);
-    });
+  for (size_t m = 0; m < moves.rate.size(); ++m) {
+    const double duration = trapezoidDuration(path.length_mm[m], junction[m], junction[m + 1],
+                                              path.top_speed[m], path.top_acceleration[m]);
+    moves.rate[m] = 1 / std::max(duration, kMinMove_s);
   }
-  for (int m = count - 1; m >= 0; --m) {  // Backward: how fast it may be left.
-    rate[m] = lowered(rate[m], [&](double r) {
-      return accelerationOk(planning, moves, m, m + 1 < count ? m + 1 : -1, r,
-                            m + 1 < count ? rate[m + 1] : 0);
-    });
-  }
+  settleAccelerations(planning, moves);
   double total_s = 0;
   waypoints.front().duration_s = 0;
-  for (int m = 0; m < count; ++m) {
-    waypoints[m + 1].duration_s = 1 / rate[m];
+  for (size_t m = 0; m < moves.rate.size(); ++m) {
+    waypoints[m + 1].duration_s = 1 / moves.rate[m];
     total_s += waypoints[m + 1].duration_s;
   }
   return total_s;
@@ -222,8 +308,8 @@ Preflight preflight(const Arm& arm, const Board& board, const JointProgram& prog
   const int count = static_cast<int>(moves.rate.size());
   for (int m = 0; m <= count; ++m) {
     const int a = m - 1, b = m < count ? m : -1;
-    if (!accelerationOk(slack, moves, a, b, a >= 0 ? moves.rate[a] : 0,
-                        b >= 0 ? moves.rate[b] : 0)) {
+    if (accelerationExcess(slack, moves, a, b, a >= 0 ? moves.rate[a] : 0,
+                           b >= 0 ? moves.rate[b] : 0) > 1) {
       return failure(w, static_cast<size_t>(m), -1, "a joint would accelerate beyond its limit");
     }
   }
@@ -239,7 +325,7 @@ JobPlan planJob(const std::vector<CharacterInput>& characters, const style::Styl
   plan.program.waypoints = toolPath(plan.strokes, arm.pen, params);
   plan.preflight = solveJoints(arm, params.board, plan.program.waypoints);
   if (!plan.preflight.ok) return plan;
-  plan.program.duration_s = timeParameterize(arm, plan.program.waypoints);
+  plan.program.duration_s = timeParameterize(arm, plan.program.waypoints, params.tip_speeds);
   double slowest_deg_s = std::numeric_limits<double>::infinity();
   for (const auto& joint : arm.joints) {
     slowest_deg_s = std::min(slowest_deg_s, joint.max_velocity_rad_s / kDeg);
