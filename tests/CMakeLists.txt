@@ -2,10 +2,12 @@
 file(GLOB_RECURSE SHUFA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(shufa_tests ${SHUFA_TEST_SOURCES})
 target_include_directories(shufa_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(shufa_tests PRIVATE shufa_engine GTest::gtest GTest::gtest_main)
+target_link_libraries(shufa_tests PRIVATE shufa_engine shufa_armsim GTest::gtest GTest::gtest_main)
 target_compile_definitions(shufa_tests PRIVATE
   SHUFA_BINARY="$<TARGET_FILE:shufa>"
-  SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SHUFA_ARMSIM_BINARY="$<TARGET_FILE:shufa-armsim>")
 add_dependencies(shufa_tests shufa shufa_default_classifier)
+add_dependencies(shufa_tests shufa-armsim)
 include(GoogleTest)
 gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

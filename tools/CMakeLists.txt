@@ -20,3 +20,4 @@ add_custom_command(
   VERBATIM)
 add_custom_target(shufa_default_classifier ALL
                   DEPENDS ${CMAKE_BINARY_DIR}/data/stroke-classifier.model)
+add_subdirectory(armsim)

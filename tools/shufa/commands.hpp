@@ -15,7 +15,7 @@ int runTrainClassifier(const std::vector<std::string>& words);  ///< words[0] ==
 int runClassify(int argc, char** argv);
 int runBenchClassify(int argc, char** argv);  ///< argv[0] == "classify"
 int runStyle(int argc, char** argv);          ///< shufa style build|show
-int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE ///<
-                                        ///< shufa classify IMAGE [--model FILE]
+int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE
+int runWrite(int argc, char** argv);    ///< shufa write IMAGE [--dispatch URL | --gcode FILE]
 
 }  // namespace shufa::cli

@@ -19,6 +19,7 @@ void printUsage(std::ostream& out) {
          "  classify IMAGE              name each stroke of a character image\n"
          "  style build|show            make the shipped styles, or list what a style holds\n"
          "  gesture import FILE         store a recorded gesture as a stroke of a style\n"
+         "  write IMAGE                 plan the robot's writing; stream it or write G-code\n"
          "run 'shufa <command> --help' for a command's options\n";
 }
 
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
     if (command == "classify") return shufa::cli::runClassify(argc - 1, argv + 1);
     if (command == "style") return shufa::cli::runStyle(argc - 1, argv + 1);
     if (command == "gesture") return shufa::cli::runGesture(argc - 1, argv + 1);
+    if (command == "write") return shufa::cli::runWrite(argc - 1, argv + 1);
   } catch (const std::exception& error) {
     std::cerr << "shufa " << command << ": " << error.what() << "\n";
     return 1;

@@ -1,0 +1,159 @@
+// shufa write end to end: the real binary plans the bundled 永 and streams it over TCP to the
+// arm simulator, or writes G-code that replays in the simulator to the same joint log.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "armsim/simulator.hpp"
+#include "cli/cli_run.hpp"
+#include "control/kinematics.hpp"
+#include "dispatch/dispatch.hpp"
+
+namespace shufa {
+namespace {
+
+namespace fs = std::filesystem;
+using test::shufa;
+
+const std::string kYong = std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png";
+
+armsim::SimulatorOptions fastSimulator() {
+  armsim::SimulatorOptions options;
+  options.time_scale = 0;
+  options.rx_buffer_bytes = 128;
+  return options;
+}
+
+std::vector<std::string> readLines(const fs::path& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+int lineCount(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+}
+
+TEST(WriteCli, GcodeFileReplaysInArmsimToTheSameJointLog) {
+  const fs::path gcode = fs::temp_directory_path() / "shufa-write-test.gcode";
+  const auto written = shufa("write " + kYong + " --gcode " + gcode.string());
+  ASSERT_EQ(written.exit_code, 0) << written.error;
+  const std::vector<std::string> lines = readLines(gcode);
+  ASSERT_GT(lines.size(), 100u);
+
+  armsim::Simulator streamed(fastSimulator());
+  streamed.start();
+  const auto run =
+      shufa("write " + kYong + " --dispatch tcp://127.0.0.1:" + std::to_string(streamed.port()));
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  EXPECT_NE(run.output.find("done"), std::string::npos) << run.output;
+
+  armsim::Simulator replayed(fastSimulator());
+  replayed.start();
+  dispatch::Streamer streamer(
+      dispatch::openTransport("tcp://127.0.0.1:" + std::to_string(replayed.port())));
+  streamer.connect();
+  const dispatch::StreamResult result = streamer.stream(lines);
+  ASSERT_EQ(result.outcome, dispatch::Outcome::Done) << result.error;
+  EXPECT_LE(result.max_unacked_bytes, 127);
+
+  const auto a = streamed.log(), b = replayed.log();
+  size_t motions = 0;
+  for (const auto& line : lines) motions += line.rfind("G1 ", 0) == 0;
+  ASSERT_EQ(a.size(), motions);
+  ASSERT_EQ(b.size(), a.size());
+  const control::Arm arm = control::readArm(control::defaultArmPath());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].line, b[i].line);
+    for (int j = 0; j < 4; ++j) {
+      EXPECT_EQ(a[i].joints_deg[j], b[i].joints_deg[j]) << "move " << i << " joint " << j;
+      EXPECT_GE(a[i].joints_deg[j], arm.joints[j].min_rad * 180 / std::numbers::pi - 1e-9);
+      EXPECT_LE(a[i].joints_deg[j], arm.joints[j].max_rad * 180 / std::numbers::pi + 1e-9);
+    }
+  }
+  fs::remove(gcode);
+}
+
+TEST(WriteCli, PreflightFailureSendsNothing) {
+  armsim::Simulator simulator(fastSimulator());
+  simulator.start();
+  // 1 m cells put the strokes far outside the arm's reach.
+  const auto run = shufa("write " + kYong + " --cell-mm 1000 --dispatch tcp://127.0.0.1:" +
+                         std::to_string(simulator.port()));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(lineCount(run.error), 1) << run.error;
+  EXPECT_NE(run.error.find("preflight failed"), std::string::npos) << run.error;
+  EXPECT_NE(run.error.find(" mm"), std::string::npos) << run.error;
+  EXPECT_TRUE(simulator.log().empty());
+}
+
+TEST(WriteCli, PlanOnlyReportsTheJob) {
+  const auto run = shufa("write " + kYong + " --style kai-bold --cell-mm 60 --at 20,10");
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  EXPECT_NE(run.output.find("5 strokes"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("preflight passed"), std::string::npos) << run.output;
+}
+
+TEST(WriteCli, BadUsageIsOneLineAndExitTwo) {
+  for (const std::string& arguments : std::vector<std::string>{
+           "write", "write " + kYong + " --gcode a --dispatch tcp://127.0.0.1:1",
+           "write " + kYong + " --dispatch ftp://x", "write " + kYong + " --width wide",
+           "write " + kYong + " --cell-mm -3", "write " + kYong + " --at 3", "write a b"}) {
+    const auto run = shufa(arguments);
+    EXPECT_EQ(run.exit_code, 2) << arguments;
+    EXPECT_EQ(lineCount(run.error), 1) << arguments << ": " << run.error;
+  }
+}
+
+TEST(WriteCli, UnreachableControllerFailsWithOneLine) {
+  const auto run = shufa("write " + kYong + " --dispatch tcp://127.0.0.1:1 --timeout 2");
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(lineCount(run.error), 1) << run.error;
+  const auto missing = shufa("write /no/such.png --gcode /tmp/x.gcode");
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_EQ(lineCount(missing.error), 1) << missing.error;
+}
+
+TEST(WriteCli, InterruptStopsTheArm) {
+  armsim::SimulatorOptions options = fastSimulator();
+  options.time_scale = 0.3;  // the job takes seconds
+  armsim::Simulator simulator(options);
+  simulator.start();
+  const fs::path err = fs::temp_directory_path() / "shufa-write-interrupt.err";
+  const std::string url = "tcp://127.0.0.1:" + std::to_string(simulator.port());
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    std::freopen(err.c_str(), "w", stderr);
+    std::freopen("/dev/null", "w", stdout);
+    ::execl(SHUFA_BINARY, SHUFA_BINARY, "write", kYong.c_str(), "--dispatch", url.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Wait until the arm moves, then interrupt as Ctrl-C does.
+  for (int i = 0; i < 200 && simulator.log().size() < 5; ++i) ::usleep(50'000);
+  ASSERT_GE(simulator.log().size(), 5u);
+  ::kill(child, SIGINT);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  std::ifstream in(err);
+  const std::string error((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(error.find("ancel"), std::string::npos) << error;
+  const size_t executed = simulator.log().size();
+  ::usleep(300'000);
+  EXPECT_EQ(simulator.log().size(), executed);  // nothing moves after the stop
+  EXPECT_LT(executed, 300u);                    // of about 400 moves
+  fs::remove(err);
+}
+
+}  // namespace
+}  // namespace shufa

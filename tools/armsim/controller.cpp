@@ -1,0 +1,600 @@
+#include "controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace shufa::armsim {
+namespace {
+
+constexpr unsigned char kStatusQuery = '?';
+constexpr unsigned char kFeedHold = '!';
+constexpr unsigned char kCycleStart = '~';
+constexpr unsigned char kSoftReset = 0x18;
+constexpr unsigned char kJogCancel = 0x85;
+
+constexpr double kForever = std::numeric_limits<double>::infinity();
+constexpr double kLimitTolerance_deg = 1e-6;
+constexpr double kLongestDeceleration_s = 2;
+constexpr double kLongestWait_s = 3600;
+// A client that reads nothing stalls the controller here, as a full TX buffer stalls GRBL.
+constexpr size_t kOutputLimitBytes = 64 * 1024;
+
+// GRBL's LINE_BUFFER_SIZE (80) and grblHAL's (257), less the terminator.
+size_t maxLineChars(Flavor flavor) { return flavor == Flavor::kGrbl ? 79 : 256; }
+
+std::string fixed(double value, int decimals) {
+  char text[512];  // any double in %.3f fits
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
+bool isRealtime(unsigned char byte) {
+  // GRBL's serial ISR takes these and every extended-ASCII byte out of the stream.
+  return byte >= 0x80 || byte == kStatusQuery || byte == kFeedHold || byte == kCycleStart ||
+         byte == kSoftReset;
+}
+
+}  // namespace
+
+Controller::Controller(ControllerConfig config, MoveListener on_move)
+    : config_(config), on_move_(std::move(on_move)), last_advance_(Clock::now()) {}
+
+// ---- the serial side -------------------------------------------------------------------------
+
+void Controller::connect() {
+  discard_output_ = false;
+  emit(banner());
+  if (alarm_) emit(needs_reset_ ? "[MSG:Reset to continue]" : "[MSG:'$H'|'$X' to unlock]");
+}
+
+void Controller::disconnect() {
+  // The connection's receive buffer goes with it; what was already taken out keeps running.
+  rx_.clear();
+  line_.clear();
+  line_overflow_ = in_parentheses_ = in_semicolon_ = last_was_cr_ = false;
+  output_.clear();
+  discard_output_ = true;
+}
+
+void Controller::receive(unsigned char byte) {
+  if (isRealtime(byte)) {
+    handleRealtime(byte);
+    return;
+  }
+  // The main loop empties RX far faster than a wire fills it, so it takes each line as soon as
+  // it is complete: only a blocked loop (planner full, dwell, sync) lets RX overflow, and then
+  // the byte is lost as in GRBL's ISR.
+  if (pushRx(static_cast<char>(byte))) {
+    if (byte == '\n' || byte == '\r') service();
+    return;
+  }
+  service();
+  pushRx(static_cast<char>(byte));
+}
+
+void Controller::handleRealtime(unsigned char byte) {
+  advanceToNow();
+  switch (byte) {
+    case kStatusQuery:
+      if (!outputFull()) reportStatus();
+      break;
+    case kFeedHold:
+      feedHold();
+      break;
+    case kCycleStart:
+      cycleStart();
+      break;
+    case kSoftReset:
+      softReset();
+      break;
+    case kJogCancel:
+      if (jogging()) jogCancel();
+      break;
+    default:  // overrides and the rest: not modelled, never buffered
+      break;
+  }
+}
+
+bool Controller::pushRx(char byte) {
+  if (static_cast<int>(rx_.size()) >= rxCapacity()) return false;
+  rx_.push_back(byte);
+  return true;
+}
+
+/// GRBL's protocol_main_loop line assembly: spaces, control bytes, block delete and comments
+/// dropped, lower case raised, an overlong line flagged; `\r\n` counts as one line end.
+bool Controller::takeLine(std::string& line, bool& overflow) {
+  while (!rx_.empty()) {
+    const char c = rx_.front();
+    rx_.pop_front();
+    const bool crlf = c == '\n' && last_was_cr_;
+    last_was_cr_ = c == '\r';
+    if (crlf) continue;
+    if (c == '\n' || c == '\r') {
+      line.swap(line_);
+      overflow = line_overflow_;
+      line_.clear();
+      line_overflow_ = in_parentheses_ = in_semicolon_ = false;
+      return true;
+    }
+    if (in_parentheses_) {
+      in_parentheses_ = c != ')';
+    } else if (in_semicolon_ || c <= ' ' || c == '/') {
+      continue;
+    } else if (c == '(') {
+      in_parentheses_ = true;
+    } else if (c == ';') {
+      in_semicolon_ = true;
+    } else if (line_.size() >= maxLineChars(config_.flavor)) {
+      line_overflow_ = true;
+    } else {
+      line_.push_back(c >= 'a' && c <= 'z' ? static_cast<char>(c - 'a' + 'A') : c);
+    }
+  }
+  return false;
+}
+
+void Controller::service() {
+  do {
+    advanceToNow();
+  } while (runProtocol());
+}
+
+bool Controller::runProtocol() {
+  bool progressed = false;
+  while (!outputFull()) {
+    if (pending_) {
+      if (!advancePending()) break;
+      progressed = true;
+      continue;
+    }
+    std::string line;
+    bool overflow = false;
+    if (!takeLine(line, overflow)) break;
+    handleLine(line, overflow);
+    progressed = true;
+  }
+  return progressed;
+}
+
+void Controller::handleLine(const std::string& line, bool overflow) {
+  const long number = ++lines_taken_;
+  if (const auto injected = injected_errors_.find(number); injected != injected_errors_.end()) {
+    const int code = injected->second;
+    injected_errors_.erase(injected);
+    reply(code);
+  } else if (overflow) {
+    reply(status::kOverflow);
+  } else if (needs_reset_) {
+    reply(status::kSystemGcLock);
+  } else if (line.empty()) {
+    reply(status::kOk);  // empty and comment lines: ok, for syncing, as GRBL does
+  } else if (line.rfind("$J=", 0) == 0) {
+    startJog(number, line.substr(3));
+  } else if (line[0] == '$') {
+    reply(systemCommand(line));
+  } else if (alarm_ || jogging()) {
+    reply(status::kSystemGcLock);
+  } else {
+    handleGcode(number, line);
+  }
+}
+
+void Controller::handleGcode(long number, const std::string& line) {
+  const ParseOutcome outcome = parseGcode(line, config_.flavor, modal_, parser_position_deg_);
+  if (outcome.error) {
+    reply(outcome.error);
+    return;
+  }
+  // GRBL checks soft limits when the line is parsed (mc_line), before it waits for room in
+  // the planner; the alarm aborts the line, which gets no ok.
+  if (outcome.line.target_deg && !withinLimits(*outcome.line.target_deg)) {
+    raiseSoftLimitAlarm();
+    return;
+  }
+  modal_ = outcome.line.modal;
+  PendingLine pending;
+  pending.number = number;
+  pending.parsed = outcome.line;
+  pending.stage = outcome.line.dwell_s ? PendingLine::Stage::kSync : PendingLine::Stage::kPlan;
+  pending_ = pending;
+}
+
+void Controller::startJog(long number, const std::string& words) {
+  const bool may_jog =
+      (planner_.empty() && hold_ == Hold::kNone && !alarm_) || (jogging() && hold_ == Hold::kNone);
+  if (!may_jog) {
+    reply(status::kIdleError);
+    return;
+  }
+  const JogOutcome jog = parseJog(words, config_.flavor, modal_, parser_position_deg_);
+  if (jog.error || !withinLimits(jog.target_deg)) {
+    reply(jog.error ? jog.error : status::kTravelExceeded);
+    return;
+  }
+  PendingLine pending;
+  pending.number = number;
+  pending.jog = true;
+  pending.parsed.target_deg = jog.target_deg;
+  pending.parsed.feed = jog.feed_deg_min;
+  pending_ = pending;
+}
+
+/// Runs the pending line as far as the machine lets it: a dwell waits for the planner to
+/// empty, a motion for a free planner block, a program stop for the motion to end. The ok
+/// goes out when the line is done, so a motion's ok means its block is in the planner.
+bool Controller::advancePending() {
+  using Stage = PendingLine::Stage;
+  PendingLine& pending = *pending_;
+  if (pending.stage == Stage::kSync) {
+    if (!planner_.empty()) return false;
+    pending.stage = Stage::kDwell;
+    pending.dwell_left_s = *pending.parsed.dwell_s;
+  }
+  if (pending.stage == Stage::kDwell) {
+    if (pending.dwell_left_s > 0) return false;
+    pending.stage = Stage::kPlan;
+  }
+  if (pending.stage == Stage::kPlan) {
+    if (const auto& target = pending.parsed.target_deg) {
+      if (static_cast<int>(planner_.size()) >= config_.planner_blocks) return false;
+      const double duration_s = blockDuration(parser_position_deg_, *target, pending.parsed.rapid,
+                                              pending.parsed.inverse_time, pending.parsed.feed);
+      plan(*target, duration_s, pending.number, pending.jog);
+    }
+    pending.stage = Stage::kFlow;
+  }
+  if (pending.parsed.flow != ProgramFlow::kNone) {
+    if (!planner_.empty()) return false;
+    if (pending.parsed.flow == ProgramFlow::kPause)
+      hold_ = Hold::kHeld;
+    else
+      endProgram();
+  }
+  pending_.reset();
+  reply(status::kOk);
+  return true;
+}
+
+void Controller::reply(int error) { emit(error ? "error:" + std::to_string(error) : "ok"); }
+
+void Controller::emit(const std::string& line) {
+  if (discard_output_) return;
+  output_ += line;
+  output_ += "\r\n";  // GRBL ends every line it sends with \r\n
+}
+
+bool Controller::outputFull() const { return output_.size() >= kOutputLimitBytes; }
+
+// ---- $ commands ------------------------------------------------------------------------------
+
+int Controller::systemCommand(const std::string& line) {
+  const std::string command = line.substr(1);
+  if (command.empty() || (command == "HELP" && config_.flavor == Flavor::kGrblHal)) {
+    emit("[HLP:$$ $# $G $I $N $x=val $Nx=line $J=line $SLP $C $X $H ~ ! ? ctrl-x]");
+    return status::kOk;
+  }
+  if (command == "G") {
+    reportModes();
+    return status::kOk;
+  }
+  if (command == "$") {
+    if (!planner_.empty() || hold_ != Hold::kNone) return status::kIdleError;
+    reportSettings();
+    return status::kOk;
+  }
+  // The rest needs Idle or Alarm, as in GRBL.
+  if (!planner_.empty() || hold_ != Hold::kNone) return status::kIdleError;
+  if (command == "I") {
+    reportBuildInfo();
+  } else if (command == "#") {
+    reportParameters();
+  } else if (command == "N") {
+    emit("$N0=");
+    emit("$N1=");
+  } else if (command == "X") {
+    if (alarm_) emit("[MSG:Caution: Unlocked]");
+    alarm_ = false;
+  } else if (command == "H") {
+    return status::kSettingDisabled;  // no homing switches: $22=0
+  } else {
+    return status::kInvalidStatement;  // settings are read-only: they come from the arm file
+  }
+  return status::kOk;
+}
+
+void Controller::reportBuildInfo() {
+  const std::string buffers =
+      std::to_string(config_.planner_blocks) + "," + std::to_string(config_.rx_buffer_bytes);
+  if (config_.flavor == Flavor::kGrbl) {
+    emit("[VER:1.1h.20190830:]");
+    emit("[OPT:V," + buffers + "]");
+    return;
+  }
+  emit("[VER:1.1f.20240101:]");
+  emit("[OPT:VNML+," + buffers + ",4,0]");
+  emit("[AXS:4:XYZA]");
+  emit("[FIRMWARE:shufa-armsim]");
+}
+
+void Controller::reportSettings() {
+  const bool hal = config_.flavor == Flavor::kGrblHal;
+  for (const char* fixed_setting :
+       {"$0=10",       "$1=25",     "$2=0",      "$3=0",
+        "$4=0",        "$5=0",      "$6=0",      hal ? "$10=511" : "$10=3",
+        "$11=0.010",   "$12=0.002", "$13=0",     "$20=1",
+        "$21=0",       "$22=0",     "$23=0",     "$24=25.000",
+        "$25=500.000", "$26=250",   "$27=1.000", "$30=1000",
+        "$31=0",       "$32=0"})
+    emit(fixed_setting);
+  auto per_axis = [&](int first, auto value_of) {
+    for (int axis = 0; axis < axes(); ++axis)
+      emit("$" + std::to_string(first + axis) + "=" + fixed(value_of(axis), 3));
+  };
+  per_axis(100, [](int) { return 250.0; });  // steps per degree: not modelled
+  per_axis(110, [&](int axis) { return config_.max_rate_deg_s[axis] * 60; });
+  per_axis(120, [&](int axis) { return config_.max_accel_deg_s2[axis]; });
+  per_axis(130, [&](int axis) { return config_.max_deg[axis] - config_.min_deg[axis]; });
+}
+
+void Controller::reportModes() {
+  const bool hal = config_.flavor == Flavor::kGrblHal;
+  const char* motion = modal_.motion == MotionMode::kRapid    ? "G0"
+                       : modal_.motion == MotionMode::kLinear ? "G1"
+                                                              : "G80";
+  emit(std::string("[GC:") + motion + " G54 G17 G21 " + (modal_.relative ? "G91" : "G90") + " " +
+       (modal_.inverse_time ? "G93" : "G94") + (hal ? " G40 G49 G98 G50" : "") + " M5 M9 T0 F" +
+       fixed(modal_.feed, 0) + (hal ? " S0.]" : " S0]"));
+}
+
+void Controller::reportParameters() {
+  const std::string zeros = formatJoints(Joints{});
+  for (const char* name : {"G54", "G55", "G56", "G57", "G58", "G59", "G28", "G30", "G92"})
+    emit(std::string("[") + name + ":" + zeros + "]");
+  emit("[TLO:0.000]");
+  emit("[PRB:" + zeros + ":0]");
+}
+
+void Controller::reportStatus() {
+  const int free_blocks = config_.planner_blocks - static_cast<int>(planner_.size());
+  const int free_rx = rxCapacity() - static_cast<int>(rx_.size());
+  emit("<" + stateName() + "|MPos:" + formatJoints(position_deg()) +
+       "|Bf:" + std::to_string(free_blocks) + "," + std::to_string(free_rx) +
+       "|FS:" + fixed(speedNow_deg_min(), 0) + ",0>");
+}
+
+std::string Controller::stateName() const {
+  if (alarm_) return "Alarm";
+  if (hold_ == Hold::kDecelerating) return "Hold:1";
+  if (hold_ == Hold::kHeld) return "Hold:0";
+  if (jogging()) return "Jog";
+  return planner_.empty() ? "Idle" : "Run";
+}
+
+std::string Controller::banner() const {
+  return config_.flavor == Flavor::kGrbl ? "Grbl 1.1h ['$' for help]"
+                                         : "GrblHAL 1.1f ['$' or '$HELP' for help]";
+}
+
+std::string Controller::formatJoints(const Joints& joints_deg) const {
+  std::string text;
+  for (int axis = 0; axis < axes(); ++axis) {
+    if (axis) text += ",";
+    text += fixed(joints_deg[axis], 3);
+  }
+  return text;
+}
+
+// ---- motion ----------------------------------------------------------------------------------
+
+void Controller::advanceToNow() {
+  const Clock::time_point now = Clock::now();
+  const double wall_s = std::chrono::duration<double>(now - last_advance_).count();
+  last_advance_ = now;
+  advance(config_.time_scale > 0 ? wall_s / config_.time_scale : kForever);
+}
+
+void Controller::advance(double dt_s) {
+  if (pending_ && pending_->stage == PendingLine::Stage::kDwell) pending_->dwell_left_s -= dt_s;
+  advanceMotion(dt_s);
+}
+
+/// A feed hold slows the motion linearly to rest over decel_total_s_; block time then runs
+/// at (1 - t/T) of the clock, which integrates to t - t^2/2T.
+void Controller::advanceMotion(double dt_s) {
+  while (dt_s > 0 && !planner_.empty() && hold_ != Hold::kHeld) {
+    if (hold_ != Hold::kDecelerating) {
+      advanceBlocks(dt_s);
+      break;
+    }
+    const double step_s = std::min(dt_s, decel_total_s_ - decel_elapsed_s_);
+    const double t0 = decel_elapsed_s_, t1 = t0 + step_s;
+    advanceBlocks(step_s - (t1 * t1 - t0 * t0) / (2 * decel_total_s_));
+    decel_elapsed_s_ = t1;
+    dt_s -= step_s;
+    if (decel_elapsed_s_ >= decel_total_s_) hold_ = Hold::kHeld;
+  }
+  if (planner_.empty() && hold_ == Hold::kDecelerating) hold_ = Hold::kHeld;
+}
+
+void Controller::advanceBlocks(double block_time_s) {
+  while (!planner_.empty()) {
+    const double left_s = planner_.front().duration_s - block_elapsed_s_;
+    if (block_time_s < left_s) {
+      block_elapsed_s_ += block_time_s;
+      return;
+    }
+    block_time_s -= left_s;
+    completeFrontBlock();
+  }
+}
+
+void Controller::completeFrontBlock() {
+  const Block block = planner_.front();
+  planner_.pop_front();
+  block_start_deg_ = block.target_deg;
+  block_elapsed_s_ = 0;
+  if (on_move_) on_move_(block.line, block.target_deg, block.duration_s);
+}
+
+void Controller::plan(const Joints& target_deg, double duration_s, long line, bool jog) {
+  const bool empty_move = target_deg == parser_position_deg_;
+  parser_position_deg_ = target_deg;
+  if (empty_move) return;  // GRBL's planner drops zero-length blocks
+  planner_.push_back({target_deg, duration_s, line, jog});
+}
+
+/// Constant speed over the block: G0 as fast as the slowest axis allows; G1 at F along the
+/// X Y Z A vector (G94) or in 60/F seconds (G93), clamped by every axis's max rate as GRBL
+/// clamps the block's rate.
+double Controller::blockDuration(const Joints& from_deg, const Joints& to_deg, bool rapid,
+                                 bool inverse_time, double feed) const {
+  double length_sq = 0, slowest_axis_s = 0;
+  for (int axis = 0; axis < kAxes; ++axis) {
+    const double distance_deg = std::abs(to_deg[axis] - from_deg[axis]);
+    length_sq += distance_deg * distance_deg;
+    if (config_.max_rate_deg_s[axis] > 0)
+      slowest_axis_s = std::max(slowest_axis_s, distance_deg / config_.max_rate_deg_s[axis]);
+  }
+  if (rapid) return slowest_axis_s;
+  const double nominal_s = inverse_time ? 60 / feed : std::sqrt(length_sq) / (feed / 60);
+  return std::max(nominal_s, slowest_axis_s);
+}
+
+bool Controller::withinLimits(const Joints& target_deg) const {
+  for (int axis = 0; axis < axes(); ++axis) {
+    if (target_deg[axis] < config_.min_deg[axis] - kLimitTolerance_deg ||
+        target_deg[axis] > config_.max_deg[axis] + kLimitTolerance_deg)
+      return false;
+  }
+  return true;
+}
+
+Joints Controller::position_deg() const {
+  if (planner_.empty()) return block_start_deg_;
+  const Block& block = planner_.front();
+  const double fraction =
+      block.duration_s > 0 ? std::clamp(block_elapsed_s_ / block.duration_s, 0.0, 1.0) : 1.0;
+  Joints position = block_start_deg_;
+  for (int axis = 0; axis < kAxes; ++axis)
+    position[axis] += (block.target_deg[axis] - block_start_deg_[axis]) * fraction;
+  return position;
+}
+
+double Controller::speedNow_deg_min() const {
+  if (!moving() || planner_.front().duration_s <= 0) return 0;
+  const Block& block = planner_.front();
+  double length_sq = 0;
+  for (int axis = 0; axis < kAxes; ++axis) {
+    const double distance_deg = block.target_deg[axis] - block_start_deg_[axis];
+    length_sq += distance_deg * distance_deg;
+  }
+  double speed = std::sqrt(length_sq) / block.duration_s * 60;
+  if (hold_ == Hold::kDecelerating) speed *= 1 - decel_elapsed_s_ / decel_total_s_;
+  return speed;
+}
+
+double Controller::decelerationTime_s() const {
+  const Block& block = planner_.front();
+  if (block.duration_s <= 0) return 0;
+  double longest_s = 0;
+  for (int axis = 0; axis < kAxes; ++axis) {
+    if (config_.max_accel_deg_s2[axis] <= 0) continue;
+    const double speed_deg_s =
+        std::abs(block.target_deg[axis] - block_start_deg_[axis]) / block.duration_s;
+    longest_s = std::max(longest_s, speed_deg_s / config_.max_accel_deg_s2[axis]);
+  }
+  return std::min(longest_s, kLongestDeceleration_s);
+}
+
+std::optional<Controller::Clock::duration> Controller::untilNextEvent() const {
+  std::optional<double> next_s;
+  // A finished dwell is no event: the protocol takes it up at once, unless it is frozen.
+  if (pending_ && pending_->stage == PendingLine::Stage::kDwell && pending_->dwell_left_s > 0)
+    next_s = pending_->dwell_left_s;
+  if (moving()) {
+    double block_left_s = planner_.front().duration_s - block_elapsed_s_;
+    if (hold_ == Hold::kDecelerating)
+      block_left_s = std::min(block_left_s, decel_total_s_ - decel_elapsed_s_);
+    next_s = std::min(next_s.value_or(kForever), std::max(0.0, block_left_s));
+  }
+  if (!next_s) return std::nullopt;
+  // Capped: a block of 1e30 s (F0.000001) must not overflow the clock's nanoseconds.
+  const double wall_s =
+      config_.time_scale > 0 ? std::min(*next_s * config_.time_scale, kLongestWait_s) : 0;
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_s));
+}
+
+void Controller::stopMotionNow() {
+  block_start_deg_ = position_deg();
+  planner_.clear();
+  block_elapsed_s_ = 0;
+  parser_position_deg_ = block_start_deg_;
+  hold_ = Hold::kNone;
+  decel_total_s_ = decel_elapsed_s_ = 0;
+}
+
+void Controller::feedHold() {
+  if (alarm_) return;
+  if (jogging()) {
+    jogCancel();  // GRBL cancels a jog on a feed hold
+    return;
+  }
+  if (hold_ != Hold::kNone) return;
+  decel_total_s_ = planner_.empty() ? 0 : decelerationTime_s();
+  decel_elapsed_s_ = 0;
+  hold_ = decel_total_s_ > 0 ? Hold::kDecelerating : Hold::kHeld;
+}
+
+void Controller::cycleStart() {
+  // GRBL resumes only a completed hold: a `~` during Hold:1 is ignored.
+  if (hold_ == Hold::kHeld) hold_ = Hold::kNone;
+}
+
+void Controller::jogCancel() {
+  stopMotionNow();
+  if (pending_ && pending_->jog) {  // a jog line waiting for room is accepted and dropped
+    pending_.reset();
+    reply(status::kOk);
+  }
+}
+
+void Controller::softReset() {
+  const bool was_moving = moving();
+  stopMotionNow();
+  if (was_moving) {
+    emit("ALARM:3");  // reset while in motion: position kept, but GRBL insists on $X
+    alarm_ = true;
+  }
+  needs_reset_ = false;
+  pending_.reset();
+  rx_.clear();
+  line_.clear();
+  line_overflow_ = in_parentheses_ = in_semicolon_ = last_was_cr_ = false;
+  modal_ = ModalState{};
+  lines_taken_ = 0;
+  emit("");
+  emit(banner());
+  if (alarm_) emit("[MSG:'$H'|'$X' to unlock]");
+}
+
+void Controller::raiseSoftLimitAlarm() {
+  stopMotionNow();
+  pending_.reset();
+  alarm_ = needs_reset_ = true;
+  emit("ALARM:2");
+  emit("[MSG:Reset to continue]");
+}
+
+void Controller::endProgram() {
+  // M2/M30 as GRBL: G1 G90 G94 again; a G93 feed means nothing in G94.
+  if (modal_.inverse_time) modal_.feed = 0;
+  modal_.motion = MotionMode::kLinear;
+  modal_.relative = false;
+  modal_.inverse_time = false;
+  emit("[MSG:Pgm End]");
+}
+
+}  // namespace shufa::armsim

@@ -1,0 +1,153 @@
+// The simulated GRBL 1.1 controller without any socket: bytes in, response bytes out, motion in
+// simulated time. Not thread-safe: the Simulator calls it under its one mutex.
+//
+// Its parts follow GRBL's: the serial ISR (receive: realtime bytes picked out, the rest into a
+// bounded RX ring, dropped when it is full), the protocol main loop (runProtocol: one line out
+// of RX at a time into the line assembler, executed, blocked while the planner is full), the
+// planner (a queue of blocks) and the stepper (advance: blocks run one after the other).
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "gcode.hpp"
+
+namespace shufa::armsim {
+
+struct ControllerConfig {
+  Flavor flavor = Flavor::kGrblHal;
+  int rx_buffer_bytes = 1024;  // the ring holds one byte less, as GRBL's does
+  int planner_blocks = 100;
+  double time_scale = 1;  // wall seconds per simulated second; 0: instantly
+  Joints min_deg{}, max_deg{};
+  Joints max_rate_deg_s{};    // <= 0: unlimited
+  Joints max_accel_deg_s2{};  // for the feed hold's deceleration; <= 0: stops at once
+};
+
+/// One executed motion block, reported when it completes.
+using MoveListener = std::function<void(long line, const Joints& end_deg, double duration_s)>;
+
+class Controller {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  Controller(ControllerConfig config, MoveListener on_move);
+
+  /// A client connected: the banner (and the unlock hint in Alarm).
+  void connect();
+  /// The client went away: its unread input and unsent output are gone; motion goes on.
+  void disconnect();
+  /// One byte off the wire.
+  void receive(unsigned char byte);
+  /// Moves simulated time up to now and runs the protocol loop as far as it can.
+  void service();
+  /// Moves simulated time up to now (motion only: a stalled controller still moves).
+  void advanceToNow();
+
+  /// Wall time until something the protocol waits for happens (a block ends, a dwell ends);
+  /// nullopt when nothing is due.
+  std::optional<Clock::duration> untilNextEvent() const;
+
+  std::string& output() { return output_; }
+  Joints position_deg() const;
+  void injectError(long line, int code) { injected_errors_[line] = code; }
+
+ private:
+  enum class Hold { kNone, kDecelerating, kHeld };
+  struct Block {
+    Joints target_deg;
+    double duration_s;
+    long line;
+    bool jog;
+  };
+  struct PendingLine {
+    enum class Stage { kSync, kDwell, kPlan, kFlow };
+    long number = 0;
+    ParsedLine parsed;
+    Stage stage = Stage::kPlan;
+    double dwell_left_s = 0;
+    bool jog = false;
+  };
+
+  // The serial side.
+  void handleRealtime(unsigned char byte);
+  bool pushRx(char byte);
+  bool takeLine(std::string& line, bool& overflow);
+  bool runProtocol();
+  void handleLine(const std::string& line, bool overflow);
+  void handleGcode(long number, const std::string& line);
+  bool advancePending();
+  void reply(int error);
+  void emit(const std::string& line);
+
+  // $ commands.
+  int systemCommand(const std::string& line);
+  void startJog(long number, const std::string& words);
+  void reportBuildInfo();
+  void reportSettings();
+  void reportModes();
+  void reportParameters();
+  void reportStatus();
+
+  // Motion.
+  void advance(double dt_s);
+  void advanceMotion(double dt_s);
+  void advanceBlocks(double block_time_s);
+  void completeFrontBlock();
+  void plan(const Joints& target_deg, double duration_s, long line, bool jog);
+  double blockDuration(const Joints& from_deg, const Joints& to_deg, bool rapid, bool inverse_time,
+                       double feed) const;
+  bool withinLimits(const Joints& target_deg) const;
+  void stopMotionNow();
+  void feedHold();
+  void cycleStart();
+  void jogCancel();
+  void softReset();
+  void raiseSoftLimitAlarm();
+  void endProgram();
+  double speedNow_deg_min() const;
+  double decelerationTime_s() const;
+
+  bool moving() const { return !planner_.empty() && hold_ != Hold::kHeld; }
+  bool jogging() const { return !planner_.empty() && planner_.front().jog; }
+  bool idle() const { return !alarm_ && planner_.empty() && hold_ == Hold::kNone; }
+  bool outputFull() const;
+  int rxCapacity() const { return config_.rx_buffer_bytes - 1; }
+  int axes() const { return axisCount(config_.flavor); }
+  std::string banner() const;
+  std::string stateName() const;
+  std::string formatJoints(const Joints& joints_deg) const;
+
+  ControllerConfig config_;
+  MoveListener on_move_;
+  Clock::time_point last_advance_;
+
+  // Receive side.
+  std::deque<char> rx_;
+  std::string line_;
+  bool line_overflow_ = false, in_parentheses_ = false, in_semicolon_ = false;
+  bool last_was_cr_ = false;
+  bool discard_output_ = true;  // no client: responses go nowhere
+  long lines_taken_ = 0;        // since start or soft reset
+  std::map<long, int> injected_errors_;
+  std::optional<PendingLine> pending_;
+
+  // Machine.
+  bool alarm_ = false;
+  bool needs_reset_ = false;  // a critical alarm (soft limit): nothing but a reset helps
+  Hold hold_ = Hold::kNone;
+  double decel_total_s_ = 0, decel_elapsed_s_ = 0;
+  std::deque<Block> planner_;
+  double block_elapsed_s_ = 0;
+  Joints block_start_deg_{};  // where the front block began; the position when idle
+  ModalState modal_;
+  Joints parser_position_deg_{};
+
+  std::string output_;
+};
+
+}  // namespace shufa::armsim

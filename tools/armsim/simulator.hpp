@@ -1,0 +1,65 @@
+// shufa-armsim: a GRBL 1.1 controller for a 4-axis arm (joints 1-4 as axes X Y Z A, in
+// degrees), served over TCP to one client at a time. The default controller of the shufa
+// server and the peer of the dispatch tests. docs/armsim.md describes what it models.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "control/kinematics.hpp"
+
+namespace shufa::armsim {
+
+struct SimulatorOptions {
+  std::string host = "127.0.0.1";
+  int port = 0;           // 0: any free port
+  control::Arm arm;       // soft limits (deg = rad*180/pi) and max rates per axis X Y Z A = joints
+                          // 1-4; empty: the arm file of control::defaultArmPath()
+  double time_scale = 1;  // wall seconds per simulated second: 1 real time, 0.1 ten times
+                          // faster, 0 = instantly
+  int rx_buffer_bytes = 1024;
+  int planner_blocks = 100;
+  std::string flavor = "grblhal";  // or "grbl"
+  std::string log_path;            // optional: joint log file (CSV)
+};
+
+/// One executed motion block: the number of its line (1-based count of the lines the
+/// controller took from its receive buffer since start or soft reset: every line, whatever its
+/// answer, so line N is the one the N-th ok/error answered) and its end position and
+/// simulated duration (time in motion, feed holds not counted).
+struct LoggedMove {
+  long line = 0;
+  std::array<double, 4> joints_deg{};
+  double duration_s = 0;
+};
+
+class Simulator {
+ public:
+  /// Throws std::invalid_argument for options out of range or an arm without 4 joints.
+  explicit Simulator(SimulatorOptions options);
+  ~Simulator();  // stops
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  /// Binds and listens, then serves in its own thread; throws std::runtime_error naming the
+  /// address when it cannot bind or the log file cannot be opened.
+  void start();
+  int port() const;  // the bound port
+  void stop();
+
+  std::vector<LoggedMove> log() const;         // thread-safe copy of the moves executed so far
+  std::array<double, 4> position_deg() const;  // machine position now
+
+  void dropClient();                      // tests: close the current connection abruptly
+  void setStalled(bool stalled);          // tests: stop reading and answering, socket kept open
+  void injectError(long line, int code);  // tests: answer error:code instead of executing
+                                          // the line with that number
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shufa::armsim

@@ -1,0 +1,275 @@
+// shufa write IMAGE: decompose, classify, plan, preflight, then stream to a controller or
+// write a G-code file.
+#include <pthread.h>
+#include <unistd.h>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "control/input.hpp"
+#include "control/plan.hpp"
+#include "decompose/decompose.hpp"
+#include "dispatch/dispatch.hpp"
+#include "learn/classify.hpp"
+#include "order/order.hpp"
+#include "style/style.hpp"
+
+namespace shufa::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kUsage =
+    "usage: shufa write IMAGE [--style NAME] [--styles-dir DIR] [--arm FILE]\n"
+    "                         [--dispatch URL | --gcode FILE] [--classifier FILE]\n"
+    "                         [--cell-mm MM] [--at U,V] [--column] [--gamma G] [--phi P]\n"
+    "                         [--width input|style] [--rx-buffer BYTES] [--timeout S]\n"
+    "  Decomposes every character of IMAGE, names its strokes, maps them onto the style's\n"
+    "  strokes (default kai-mean), lays them out on the board (cells of --cell-mm, default\n"
+    "  80, from board point --at U,V mm, default 0,0; a row, or a --column), solves the\n"
+    "  arm's joints (default the shipped paper-4dof arm) and checks the whole job. Then:\n"
+    "    --dispatch URL  streams it (tcp://HOST:PORT or serial:///dev/ttyUSB0?baud=115200)\n"
+    "                    with GRBL character counting; Ctrl-C stops the arm (soft reset)\n"
+    "    --gcode FILE    writes it as G-code for another sender\n"
+    "  and without either prints the plan. Exit 0 only when every line was acknowledged,\n"
+    "  or the file written; 1 when the job fails preflight or streaming; 2 for bad usage.\n";
+
+struct WriteOptions {
+  std::string image, style = "kai-mean", styles_dir, arm = control::defaultArmPath();
+  std::string dispatch_url, gcode_path, classifier = learn::defaultClassifierPath();
+  control::PlanParams plan;
+  int rx_buffer_bytes = 0;
+  double timeout_s = 5;
+};
+
+cv::Point2d parsePoint(const std::string& option, const std::string& text) {
+  const size_t comma = text.find(',');
+  if (comma == std::string::npos) {
+    throw std::invalid_argument(option + " needs U,V in millimetres, got '" + text + "'");
+  }
+  size_t used_u = 0, used_v = 0;
+  double u = 0, v = 0;
+  try {
+    u = std::stod(text.substr(0, comma), &used_u);
+    v = std::stod(text.substr(comma + 1), &used_v);
+  } catch (const std::exception&) {
+    used_u = 0;
+  }
+  if (used_u != comma || used_v != text.size() - comma - 1 || !std::isfinite(u) ||
+      !std::isfinite(v)) {
+    throw std::invalid_argument(option + " needs U,V in millimetres, got '" + text + "'");
+  }
+  return {u, v};
+}
+
+/// Parses the command line; std::invalid_argument for anything wrong.
+WriteOptions parseOptions(int argc, char** argv) {
+  WriteOptions options;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const bool has_value = i + 1 < argc;
+    const auto value = [&]() -> std::string {
+      if (!has_value) throw std::invalid_argument(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--style") {
+      options.style = value();
+    } else if (arg == "--styles-dir") {
+      options.styles_dir = value();
+    } else if (arg == "--arm") {
+      options.arm = value();
+    } else if (arg == "--dispatch") {
+      options.dispatch_url = value();
+    } else if (arg == "--gcode") {
+      options.gcode_path = value();
+    } else if (arg == "--classifier") {
+      options.classifier = value();
+    } else if (arg == "--cell-mm") {
+      options.plan.layout.cell_mm = requirePositiveNumber(arg, value());
+    } else if (arg == "--at") {
+      options.plan.layout.first_cell_mm = parsePoint(arg, value());
+    } else if (arg == "--column") {
+      options.plan.layout.column = true;
+    } else if (arg == "--gamma") {
+      options.plan.gamma = requirePositiveNumber(arg, value());
+    } else if (arg == "--phi") {
+      options.plan.phi = requirePositiveNumber(arg, value());
+    } else if (arg == "--width") {
+      const std::string from = value();
+      if (from != "input" && from != "style") {
+        throw std::invalid_argument("--width must be input or style, got '" + from + "'");
+      }
+      options.plan.width_from_input = from == "input";
+    } else if (arg == "--rx-buffer") {
+      options.rx_buffer_bytes = requirePositiveInt(arg, value());
+    } else if (arg == "--timeout") {
+      options.timeout_s = requirePositiveNumber(arg, value());
+    } else if (!arg.empty() && arg[0] == '-') {
+      throw std::invalid_argument("unknown option '" + arg + "'");
+    } else if (options.image.empty()) {
+      options.image = arg;
+    } else {
+      throw std::invalid_argument("more than one IMAGE given ('" + arg + "')");
+    }
+  }
+  if (options.image.empty()) throw std::invalid_argument("IMAGE is required (see --help)");
+  if (!options.dispatch_url.empty() && !options.gcode_path.empty()) {
+    throw std::invalid_argument("--dispatch and --gcode exclude each other");
+  }
+  if (options.rx_buffer_bytes == 1) throw std::invalid_argument("--rx-buffer must be >= 2");
+  return options;
+}
+
+/// Image -> ordered, classified characters.
+std::vector<control::CharacterInput> readCharacters(const WriteOptions& options) {
+  decompose::DecomposeParams params;
+  decompose::PageDecomposition page =
+      decompose::decomposePage(decompose::loadImage(options.image, params), params);
+  const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
+  const auto classifier = learn::StrokeClassifier::load(options.classifier);
+  std::vector<std::vector<learn::Prediction>> predictions;
+  for (auto& character : page.characters) {
+    order::orderStrokes(character, &order_model);
+    predictions.push_back(learn::classifyStrokes(character, classifier));
+  }
+  return control::charactersOf(page, predictions);
+}
+
+void printPlan(const control::JobPlan& plan, size_t characters, size_t lines) {
+  std::printf(
+      "shufa write: %zu character(s), %zu strokes, %zu moves, %zu G-code lines, %.1f s of "
+      "writing planned; preflight passed\n",
+      characters, plan.strokes.size(), plan.program.waypoints.size(), lines,
+      plan.program.duration_s);
+}
+
+/// A progress bar on stderr when it is a terminal.
+dispatch::ProgressCallback progressBar() {
+  if (!isatty(STDERR_FILENO)) return {};
+  return [](const dispatch::Progress& progress) {
+    const double share =
+        progress.lines_total > 0 ? double(progress.lines_acked) / progress.lines_total : 0;
+    const int filled = static_cast<int>(share * 30);
+    std::fprintf(stderr, "\r[%-30s] %3.0f%% %ld/%ld lines %s", std::string(filled, '#').c_str(),
+                 share * 100, progress.lines_acked, progress.lines_total,
+                 std::string(dispatch::toString(progress.state)).c_str());
+    std::fflush(stderr);
+  };
+}
+
+/// Ctrl-C and SIGTERM: blocked in every thread (OpenCV starts its own) and taken by one
+/// watcher, since a signal handler may not call into the streamer. Before streaming starts a
+/// signal ends the process (nothing was sent); while streaming it stops the arm.
+class StopSignals {
+ public:
+  StopSignals() {
+    sigemptyset(&signals_);
+    for (int signal : {SIGINT, SIGTERM, SIGUSR1}) sigaddset(&signals_, signal);
+    pthread_sigmask(SIG_BLOCK, &signals_, nullptr);
+    watcher_ = std::thread([this] { watch(); });
+  }
+  ~StopSignals() {
+    pthread_kill(watcher_.native_handle(), SIGUSR1);
+    watcher_.join();
+    pthread_sigmask(SIG_UNBLOCK, &signals_, nullptr);
+  }
+  void attach(dispatch::Streamer* streamer) {
+    std::lock_guard lock(mutex_);
+    streamer_ = streamer;
+  }
+
+ private:
+  void watch() {
+    int signal = 0;
+    sigwait(&signals_, &signal);
+    if (signal == SIGUSR1) return;
+    std::lock_guard lock(mutex_);
+    if (!streamer_) std::_Exit(130);
+    streamer_->stop();
+  }
+  sigset_t signals_;
+  std::mutex mutex_;
+  dispatch::Streamer* streamer_ = nullptr;
+  std::thread watcher_;
+};
+
+/// Streams the job; a stop signal stops the arm (soft reset).
+int streamJob(const WriteOptions& options, const std::vector<std::string>& lines,
+              StopSignals& stop_signals) {
+  dispatch::StreamerParams params;
+  params.rx_buffer_bytes = options.rx_buffer_bytes;
+  params.timeout_s = options.timeout_s;
+  dispatch::Streamer streamer(dispatch::openTransport(options.dispatch_url, options.timeout_s),
+                              params);
+  const dispatch::ControllerInfo info = streamer.connect();
+  stop_signals.attach(&streamer);
+  std::fprintf(stderr, "shufa write: streaming %zu lines to %s (receive buffer %d bytes)\n",
+               lines.size(), options.dispatch_url.c_str(), info.rx_buffer_bytes);
+  const dispatch::StreamResult result = streamer.stream(lines, progressBar());
+  stop_signals.attach(nullptr);
+  if (isatty(STDERR_FILENO)) std::fputc('\n', stderr);
+  if (result.outcome == dispatch::Outcome::Done) {
+    std::printf("shufa write: done, %ld lines acknowledged in %.1f s\n", result.last_acked_line + 1,
+                result.elapsed_s);
+    return 0;
+  }
+  std::string position;
+  for (double value : result.position)
+    position += (position.empty() ? "" : ", ") + std::to_string(value);
+  std::fprintf(stderr, "shufa write: %s: %s; last acknowledged line %ld of %zu, position [%s]\n",
+               std::string(dispatch::toString(result.outcome)).c_str(), result.error.c_str(),
+               result.last_acked_line + 1, lines.size(), position.c_str());
+  return 1;
+}
+
+}  // namespace
+
+int runWrite(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "--help" || std::string(argv[i]) == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+  }
+  WriteOptions options;
+  try {
+    options = parseOptions(argc, argv);
+    if (!options.dispatch_url.empty()) dispatch::parseTransportUrl(options.dispatch_url);
+  } catch (const std::exception& error) {
+    std::cerr << "shufa write: " << error.what() << "\n";
+    return 2;
+  }
+  StopSignals stop_signals;
+  try {
+    const control::Arm arm = control::readArm(options.arm);
+    const style::Style style = style::readStyle(
+        style::findStyleFile(options.style, style::userStylesDir(options.styles_dir)));
+    const auto characters = readCharacters(options);
+    const control::JobPlan plan = control::planJob(characters, style, arm, options.plan);
+    if (!plan.preflight.ok) {
+      std::cerr << "shufa write: preflight failed: " << plan.preflight.message << "\n";
+      return 1;
+    }
+    const std::vector<std::string> lines = control::toGcode(arm, plan.program);
+    printPlan(plan, characters.size(), lines.size());
+    if (!options.gcode_path.empty()) {
+      dispatch::writeGcodeFile(lines, options.gcode_path);
+      std::printf("shufa write: wrote %s\n", options.gcode_path.c_str());
+      return 0;
+    }
+    if (!options.dispatch_url.empty()) return streamJob(options, lines, stop_signals);
+    return 0;
+  } catch (const std::exception& error) {
+    std::cerr << "shufa write: " << error.what() << "\n";
+  }
+  return 1;
+}
+
+}  // namespace shufa::cli
