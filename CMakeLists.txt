@@ -26,6 +26,7 @@ set(SHUFA_KAI_FONT "/usr/share/fonts/truetype/arphic-gkai00mp/gkai00mp.ttf" CACH
 
 add_subdirectory(engine)
 add_subdirectory(tools)
+add_subdirectory(server)
 add_subdirectory(bench)
 
 enable_testing()

@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
 #include "learn/classify.hpp"
+#include "learn/result_json.hpp"
 #include "order/order.hpp"
 
 namespace shufa::cli {
@@ -39,58 +40,7 @@ constexpr const char* kUsage =
 
 double rounded(double value) { return std::round(value * 100) / 100; }
 
-json roundedList(const std::vector<double>& values) {
-  json list = json::array();
-  for (double v : values) list.push_back(rounded(v));
-  return list;
-}
-
-json pointsJson(const std::vector<cv::Point2d>& points) {
-  json list = json::array();
-  for (const auto& p : points) list.push_back({rounded(p.x), rounded(p.y)});
-  return list;
-}
-
-json workingPointJson(cv::Point p, const FrameTransform& transform) {
-  const cv::Point2d q = transform.toInput(cv::Point2d(p.x, p.y));
-  return {rounded(q.x), rounded(q.y)};
-}
-
-json stagesJson(const DecompositionResult& result) {
-  const auto& t = result.transform;
-  json contours = json::array();
-  for (const auto& contour : result.contours) {
-    json points = json::array();
-    for (const auto& p : contour.points) points.push_back(workingPointJson(p, t));
-    contours.push_back({{"hole", contour.is_hole}, {"points", points}});
-  }
-  json candidates = json::array();
-  for (const auto& c : result.candidates) {
-    candidates.push_back({{"point", workingPointJson(c.position, t)},
-                          {"cross_corner", c.is_cross_corner},
-                          {"tangent_ends",
-                           {pointsJson({t.toInput(c.tangent_end_previous)}).front(),
-                            pointsJson({t.toInput(c.tangent_end_following)}).front()}}});
-  }
-  json corners = json::array();
-  for (const auto& at : result.cross_corners) {
-    corners.push_back(workingPointJson(result.contours[at.contour].points[at.index], t));
-  }
-  json links = json::array();
-  for (const auto& link : result.links) {
-    links.push_back({{"from", link.from}, {"to", link.to}, {"rule", link.rule}});
-  }
-  return {{"binary", "binary.png"},
-          {"working_frame",
-           {{"size", result.binary_working.cols},
-            {"scale", t.scale},
-            {"offset", {t.offset.x, t.offset.y}}}},
-          {"contours", contours},
-          {"holes", result.hole_count},
-          {"candidates", candidates},
-          {"cross_corners", corners},
-          {"links", links}};
-}
+std::string fileName(const std::string& name) { return name; }
 
 void writePng(const fs::path& path, const cv::Mat& image) {
   if (!cv::imwrite(path.string(), image)) {
@@ -106,41 +56,6 @@ void writeJsonAtomically(const fs::path& path, const json& value) {
     if (!out) throw std::runtime_error(temporary.string() + ": cannot be written");
   }
   fs::rename(temporary, path);
-}
-
-/// Writes the masks as PREFIXstroke_NNN.png and returns the strokes' JSON.
-json strokesJson(const DecompositionResult& result, const std::string& prefix,
-                 const fs::path& out_dir, const learn::StrokeClassifier* classifier) {
-  const std::vector<learn::Prediction> predictions =
-      classifier ? learn::classifyStrokes(result, *classifier) : std::vector<learn::Prediction>{};
-  json strokes = json::array();
-  for (size_t s = 0; s < result.strokes.size(); ++s) {
-    const auto& stroke = result.strokes[s];
-    char name[32];
-    std::snprintf(name, sizeof name, "stroke_%03zu.png", s);
-    writePng(out_dir / (prefix + name), stroke.mask_input);
-    json contour = json::array();
-    for (const auto& p : stroke.contour_working) {
-      contour.push_back(workingPointJson(p, result.transform));
-    }
-    strokes.push_back({{"index", s},
-                       {"mask", prefix + name},
-                       {"contour", contour},
-                       {"skeleton", pointsJson(stroke.skeleton_input)},
-                       {"width", roundedList(stroke.width_input)},
-                       {"points", pointsJson(stroke.points_input)},
-                       {"representation", pointsJson(stroke.representation)},
-                       {"label", nullptr},
-                       {"type", nullptr},
-                       {"confidence", nullptr}});
-    if (s < predictions.size()) {
-      const auto label = learn::paperClassOf(predictions[s].type);
-      strokes.back()["label"] = label ? json(*label) : json();
-      strokes.back()["type"] = predictions[s].type;
-      strokes.back()["confidence"] = std::round(predictions[s].confidence * 1000) / 1000;
-    }
-  }
-  return strokes;
 }
 
 }  // namespace
@@ -206,31 +121,21 @@ int runDecompose(int argc, char** argv) {
     }
 
     fs::create_directories(out_dir);
-    json characters = json::array();
+    std::vector<std::vector<learn::Prediction>> predictions;
     for (size_t c = 0; c < page.characters.size(); ++c) {
       const DecompositionResult& character = page.characters[c];
-      // The first character keeps the single-character names of the contract.
-      const std::string prefix = c == 0 ? "" : "char_" + std::to_string(c) + "_";
-      const cv::Rect box = page.boxes[c];
-      characters.push_back({{"index", c},
-                            {"box", {box.x, box.y, box.width, box.height}},
-                            {"strokes", strokesJson(character, prefix, out_dir,
-                                                    classifier ? &*classifier : nullptr)}});
+      if (classifier) predictions.push_back(learn::classifyStrokes(character, *classifier));
+      for (size_t s = 0; s < character.strokes.size(); ++s) {
+        writePng(fs::path(out_dir) / learn::maskFileName(learn::characterPrefix(c), s),
+                 character.strokes[s].mask_input);
+      }
     }
     const DecompositionResult& result = page.characters.front();
     writePng(fs::path(out_dir) / "binary.png", page.page.ink);
     writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, page.characters));
-    const json document = {
-        {"input", {{"width", result.input_size.width}, {"height", result.input_size.height}}},
-        {"method", method},
-        {"order", order_by},
-        {"overlay", "overlay.png"},
-        {"strokes", characters.front().at("strokes")},
-        {"characters", characters},
-        {"page",
-         {{"stroke_width", rounded(page.page.stroke_width_px)},
-          {"grid_lines_removed", page.page.grid_lines}}},
-        {"stages", stagesJson(result)}};
+    json document = learn::pageJson(page, predictions, fileName);
+    document["method"] = method;
+    document["order"] = order_by;
     writeJsonAtomically(fs::path(out_dir) / "result.json", document);
     std::cout << "shufa decompose: " << page.characters.size() << " character(s), "
               << result.strokes.size() << " strokes in the first; wrote "

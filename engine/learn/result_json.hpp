@@ -1,0 +1,45 @@
+// result.json (README, docs/cli.md): the stages and labeled strokes of a decomposed
+// character as JSON, shared by `shufa decompose` and the server.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "decompose/decompose.hpp"
+#include "learn/classify.hpp"
+
+namespace shufa::learn {
+
+/// Turns a file name ("binary.png", "stroke_000.png") into what the JSON refers to: the name
+/// itself for files beside result.json, a URL for the server.
+using FileReference = std::function<std::string(const std::string& file_name)>;
+
+/// PREFIXstroke_NNN.png, the mask file of a stroke.
+std::string maskFileName(const std::string& prefix, size_t stroke);
+
+/// The "strokes" list: index, mask, contour, skeleton, width, points, representation, and
+/// label/type/confidence from `predictions` (null where there is none). Input pixels.
+nlohmann::json strokesJson(const decompose::DecompositionResult& result,
+                           const std::vector<Prediction>& predictions, const std::string& prefix,
+                           const FileReference& reference);
+
+/// The "stages" object: binary image, working frame, contours, candidates, cross-corners,
+/// links, holes.
+nlohmann::json stagesJson(const decompose::DecompositionResult& result,
+                          const FileReference& reference);
+
+/// The prefix of character c's mask files: "" for the first (the single-character names of
+/// the contract), "char_C_" for the others.
+std::string characterPrefix(size_t character);
+
+/// result.json without "method" and "order": "input", "overlay" (overlay.png), the first
+/// character's "strokes" and "stages", every character's box and strokes in "characters", and
+/// "page" facts. `predictions` holds one list per character (may be shorter).
+nlohmann::json pageJson(const decompose::PageDecomposition& page,
+                        const std::vector<std::vector<Prediction>>& predictions,
+                        const FileReference& reference);
+
+}  // namespace shufa::learn

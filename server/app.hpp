@@ -1,0 +1,51 @@
+// shufa-server: HTTP (cpp-httplib) to engine calls, with storage (SQLite, files) and the
+// job runner. Holds no algorithm: decomposition, classification, planning and streaming are
+// the engine's. Routes: docs/api.md.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+
+namespace shufa::server {
+
+struct ServerOptions {
+  std::string host = "127.0.0.1";
+  int port = 8080;  ///< 0: any free port.
+  std::filesystem::path data_dir = "shufa-data";
+  bool no_auth = false;                     ///< Allowed only on loopback.
+  std::string controller_url;               ///< Empty: the built-in arm simulator.
+  double armsim_time_scale = 1;             ///< Built-in simulator: wall s per simulated s.
+  std::filesystem::path web_dir;            ///< Static files; empty: the source tree's web/.
+  std::size_t max_upload_bytes = 20 << 20;  ///< Larger bodies are refused (413).
+};
+
+/// Whether a host name or address is the loopback interface.
+bool isLoopback(const std::string& host);
+
+class App {
+ public:
+  /// Opens the data directory, loads the default model, style list and arms, starts the
+  /// built-in arm simulator when no controller is given. Throws std::runtime_error with a
+  /// clear message (unwritable data directory, --no-auth off loopback, ...).
+  explicit App(ServerOptions options);
+  ~App();
+  App(const App&) = delete;
+  App& operator=(const App&) = delete;
+
+  /// Binds; returns the bound port. Throws when the address cannot be bound.
+  int bind();
+  /// Serves until stop() (blocks).
+  void listen();
+  void stop();
+  /// The token mutating routes need, and whether this start created it.
+  const std::string& token() const;
+  bool tokenCreated() const;
+  const std::string& controllerUrl() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shufa::server

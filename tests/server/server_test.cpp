@@ -1,0 +1,279 @@
+// shufa-server over real HTTP on loopback: a real SQLite data directory in a temp folder and
+// the built-in arm simulator as the controller.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "app.hpp"
+
+#include <httplib.h>  // last: its <resolv.h> breaks Eigen (see server/app.cpp)
+
+namespace shufa::server {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+const std::string kYongPng = readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png");
+
+/// A server on a free port in its own thread, with its data directory.
+class RunningServer {
+ public:
+  explicit RunningServer(const fs::path& data_dir, double time_scale = 0) {
+    ServerOptions options;
+    options.port = 0;
+    options.data_dir = data_dir;
+    options.armsim_time_scale = time_scale;
+    app_ = std::make_unique<App>(options);
+    port_ = app_->bind();
+    thread_ = std::thread([this] { app_->listen(); });
+    client_ = std::make_unique<httplib::Client>("127.0.0.1", port_);
+    client_->set_read_timeout(60, 0);
+    headers_ = {{"Authorization", "Bearer " + app_->token()}};
+  }
+  ~RunningServer() {
+    app_->stop();
+    thread_.join();
+  }
+  httplib::Client& client() { return *client_; }
+  const httplib::Headers& auth() const { return headers_; }
+  json post(const std::string& path, const json& body, int expected) {
+    auto result = client_->Post(path.c_str(), headers_, body.dump(), "application/json");
+    EXPECT_TRUE(result) << path;
+    if (!result) return {};
+    EXPECT_EQ(result->status, expected) << path << ": " << result->body;
+    return json::parse(result->body);
+  }
+  json get(const std::string& path, int expected = 200) {
+    auto result = client_->Get(path.c_str());
+    EXPECT_TRUE(result) << path;
+    if (!result) return {};
+    EXPECT_EQ(result->status, expected) << path << ": " << result->body;
+    return json::parse(result->body);
+  }
+  json upload(const std::string& bytes, int expected = 201) {
+    httplib::MultipartFormDataItems items = {{"image", bytes, "yong.png", "image/png"}};
+    auto result = client_->Post("/api/characters", headers_, items);
+    EXPECT_TRUE(result);
+    if (!result) return {};
+    EXPECT_EQ(result->status, expected) << result->body;
+    return json::parse(result->body);
+  }
+  json waitForJob(const std::string& id, const std::string& state, double seconds = 30) {
+    json job;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < deadline) {
+      job = get("/api/jobs/" + id);
+      if (job.value("state", "") == state) return job;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return job;
+  }
+
+ private:
+  std::unique_ptr<App> app_;
+  int port_ = 0;
+  std::thread thread_;
+  std::unique_ptr<httplib::Client> client_;
+  httplib::Headers headers_;
+};
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    data_dir_ = fs::temp_directory_path() /
+                ("shufa-server-test-" + std::to_string(::getpid()) + "-" +
+                 ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(data_dir_);
+  }
+  void TearDown() override { fs::remove_all(data_dir_); }
+  fs::path data_dir_;
+};
+
+TEST_F(ServerTest, HealthAndErrorsAreJson) {
+  RunningServer server(data_dir_);
+  const json health = server.get("/api/health");
+  EXPECT_EQ(health["ok"], true);
+  EXPECT_TRUE(health["version"].is_string());
+  EXPECT_TRUE(server.get("/api/nope", 404).contains("error"));
+  EXPECT_TRUE(server.get("/api/characters/0123456789abcdef", 404).contains("error"));
+  EXPECT_TRUE(server.get("/api/jobs/0123456789abcdef", 404).contains("error"));
+  // Path traversal never reaches outside the static folder.
+  auto traversal = server.client().Get("/../CMakeLists.txt");
+  ASSERT_TRUE(traversal);
+  EXPECT_GE(traversal->status, 400);
+  EXPECT_EQ(traversal->body.find("cmake_minimum_required"), std::string::npos);
+}
+
+TEST_F(ServerTest, MutatingRoutesNeedTheToken) {
+  RunningServer server(data_dir_);
+  auto result = server.client().Post("/api/characters", kYongPng, "image/png");
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 401);
+  EXPECT_TRUE(json::parse(result->body).contains("error"));
+  httplib::Headers wrong = {{"Authorization", "Bearer not-the-token"}};
+  result = server.client().Post("/api/stop", wrong, "", "application/json");
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 401);
+  EXPECT_EQ(fs::status(data_dir_ / "token").permissions() & fs::perms::others_read,
+            fs::perms::none);
+}
+
+TEST_F(ServerTest, UploadDecomposesAndServesEveryFile) {
+  RunningServer server(data_dir_);
+  const json character = server.upload(kYongPng);
+  ASSERT_TRUE(character["id"].is_string());
+  const std::string id = character["id"];
+  ASSERT_EQ(character["strokes"].size(), 5u);  // 永: 点 横折钩 横撇 撇 捺 (golden test)
+  // The PNG header's own width (IHDR, bytes 16-19, big-endian).
+  const int png_width =
+      (static_cast<unsigned char>(kYongPng[18]) << 8) | static_cast<unsigned char>(kYongPng[19]);
+  EXPECT_EQ(character["input"]["width"], png_width);
+  for (const auto& stroke : character["strokes"]) {
+    EXPECT_TRUE(stroke["type"].is_string());
+    auto mask = server.client().Get(stroke["mask"].get<std::string>().c_str());
+    ASSERT_TRUE(mask);
+    EXPECT_EQ(mask->status, 200);
+    EXPECT_EQ(mask->body.substr(1, 3), "PNG");
+  }
+  auto image = server.client().Get(character["image"].get<std::string>().c_str());
+  ASSERT_TRUE(image);
+  EXPECT_EQ(image->body, kYongPng);
+  auto overlay = server.client().Get(character["overlay"].get<std::string>().c_str());
+  ASSERT_TRUE(overlay);
+  EXPECT_EQ(overlay->status, 200);
+  // The raw body works as well; both are listed, newest first, and read back whole.
+  auto raw = server.client().Post("/api/characters", server.auth(), kYongPng, "image/png");
+  ASSERT_TRUE(raw);
+  EXPECT_EQ(raw->status, 201);
+  const json list = server.get("/api/characters");
+  ASSERT_EQ(list["characters"].size(), 2u);
+  EXPECT_EQ(list["characters"][1]["id"], id);
+  const json again = server.get("/api/characters/" + id);
+  EXPECT_EQ(again["strokes"], character["strokes"]);
+  EXPECT_TRUE(again["stages"]["contours"].is_array());
+}
+
+TEST_F(ServerTest, BadUploadsAreRefusedClearly) {
+  RunningServer server(data_dir_);
+  EXPECT_EQ(server.upload("not an image at all", 400)["error"].is_string(), true);
+  auto empty = server.client().Post("/api/characters", server.auth(), "", "image/png");
+  ASSERT_TRUE(empty);
+  EXPECT_EQ(empty->status, 400);
+  const std::string truncated = kYongPng.substr(0, kYongPng.size() / 2);
+  auto cut = server.client().Post("/api/characters", server.auth(), truncated, "image/png");
+  ASSERT_TRUE(cut);
+  EXPECT_GE(cut->status, 400);
+  EXPECT_LT(cut->status, 500);
+  const std::string huge(21 << 20, 'x');
+  auto large = server.client().Post("/api/characters", server.auth(), huge, "image/png");
+  if (large) EXPECT_EQ(large->status, 413);  // or the connection is closed: both refuse it
+  EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
+  EXPECT_EQ(server.get("/api/health")["ok"], true);  // still serving
+}
+
+TEST_F(ServerTest, JobIsPlannedDispatchedAndDone) {
+  RunningServer server(data_dir_);
+  const std::string id = server.upload(kYongPng)["id"];
+  EXPECT_TRUE(server.post("/api/jobs", json::parse("{\"character\": 3}"), 400).contains("error"));
+  auto malformed = server.client().Post("/api/jobs", server.auth(), "{", "application/json");
+  ASSERT_TRUE(malformed);
+  EXPECT_EQ(malformed->status, 400);
+  server.post("/api/jobs", {{"character", "0123456789abcdef"}}, 404);
+  server.post("/api/jobs", {{"character", id}, {"style", "no-such-style"}}, 404);
+  server.post("/api/jobs", {{"character", id}, {"style", "../../etc/passwd"}}, 400);
+
+  const json job = server.post("/api/jobs", {{"character", id}}, 201);
+  ASSERT_EQ(job["state"], "planned");
+  ASSERT_EQ(job["preflight"]["ok"], true) << job["preflight"];
+  EXPECT_GT(job["lines"].get<int>(), 100);
+  EXPECT_EQ(job["board"]["strokes"].size(), 5u);
+  EXPECT_FALSE(job.contains("gcode"));
+  const std::string job_id = job["id"];
+  const json running = server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 202);
+  EXPECT_EQ(running["state"], "running");
+  const json done = server.waitForJob(job_id, "done");
+  ASSERT_EQ(done["state"], "done") << done;
+  EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
+  EXPECT_EQ(done["last_acked_line"].get<long>() + 1, job["lines"].get<long>());
+  server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 409);  // not planned
+}
+
+TEST_F(ServerTest, PreflightFailureCannotBeDispatched) {
+  RunningServer server(data_dir_);
+  const std::string id = server.upload(kYongPng)["id"];
+  const json job =
+      server.post("/api/jobs", {{"character", id}, {"layout", {{"cell_mm", 1000}}}}, 201);
+  EXPECT_EQ(job["preflight"]["ok"], false);
+  EXPECT_TRUE(job["preflight"]["board_mm"].is_array());
+  const json refused =
+      server.post("/api/jobs/" + job["id"].get<std::string>() + "/dispatch", json::object(), 409);
+  EXPECT_NE(refused["error"].get<std::string>().find("preflight"), std::string::npos);
+}
+
+TEST_F(ServerTest, StopCancelsARunningJob) {
+  RunningServer server(data_dir_, 1);  // real time: the job runs for seconds
+  const std::string id = server.upload(kYongPng)["id"];
+  const std::string job_id = server.post("/api/jobs", {{"character", id}}, 201)["id"];
+  server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 202);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const json other = server.post("/api/jobs", {{"character", id}}, 201);
+  server.post("/api/jobs/" + other["id"].get<std::string>() + "/dispatch", json::object(), 409);
+  EXPECT_EQ(server.post("/api/stop", json::object(), 200)["stopped"], 1);
+  const json stopped = server.waitForJob(job_id, "cancelled", 10);
+  EXPECT_EQ(stopped["state"], "cancelled") << stopped;
+  EXPECT_LT(stopped["progress"].get<double>(), 1.0);
+}
+
+TEST_F(ServerTest, TeacherLabelsAndEverythingElseSurviveARestart) {
+  std::string id, job_id;
+  {
+    RunningServer server(data_dir_);
+    id = server.upload(kYongPng)["id"];
+    auto bad = server.client().Put(("/api/characters/" + id + "/strokes/1/label").c_str(),
+                                   server.auth(), R"({"type": "no-such"})", "application/json");
+    ASSERT_TRUE(bad);
+    EXPECT_EQ(bad->status, 400);
+    auto missing = server.client().Put(("/api/characters/" + id + "/strokes/99/label").c_str(),
+                                       server.auth(), R"({"type": "横"})", "application/json");
+    ASSERT_TRUE(missing);
+    EXPECT_EQ(missing->status, 404);
+    auto put =
+        server.client().Put(("/api/characters/" + id + "/strokes/1/label").c_str(), server.auth(),
+                            R"({"type": "横折钩", "teacher": "Ms Li"})", "application/json");
+    ASSERT_TRUE(put);
+    ASSERT_EQ(put->status, 200) << put->body;
+    EXPECT_EQ(json::parse(put->body)["teacher"]["type"], "横折钩");
+    job_id = server.post("/api/jobs", {{"character", id}}, 201)["id"];
+  }
+  RunningServer restarted(data_dir_);
+  const json character = restarted.get("/api/characters/" + id);
+  EXPECT_EQ(character["strokes"][1]["teacher"]["teacher"], "Ms Li");
+  EXPECT_EQ(character["strokes"][1]["teacher"]["type"], "横折钩");
+  EXPECT_TRUE(character["strokes"][0]["teacher"].is_null());
+  EXPECT_EQ(restarted.get("/api/jobs/" + job_id)["state"], "planned");
+}
+
+TEST(ServerOptionsTest, NoAuthOnlyOnLoopback) {
+  EXPECT_TRUE(isLoopback("127.0.0.1"));
+  EXPECT_TRUE(isLoopback("localhost"));
+  EXPECT_FALSE(isLoopback("0.0.0.0"));
+  ServerOptions options;
+  options.host = "0.0.0.0";
+  options.no_auth = true;
+  options.data_dir = fs::temp_directory_path() / "shufa-server-noauth";
+  EXPECT_THROW(App app(options), std::runtime_error);
+  fs::remove_all(options.data_dir);
+}
+
+}  // namespace
+}  // namespace shufa::server
