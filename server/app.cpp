@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <numbers>
 #include <optional>
 #include <regex>
 #include <set>
@@ -119,6 +120,7 @@ bool constantTimeEqual(const std::string& a, const std::string& b) {
 json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   json plan = row.plan_json.empty() ? json::object() : json::parse(row.plan_json);
   plan.erase("gcode");
+  plan.erase("first_q_deg");
   plan["id"] = row.id;
   plan["character"] = row.character_id;
   plan["style"] = row.style;
@@ -376,6 +378,10 @@ json App::Impl::planJob(const json& body) {
     const auto lines = control::toGcode(arm, plan.program);
     stored["lines"] = lines.size();
     stored["gcode"] = lines;
+    json first_q = json::array();
+    for (double q : plan.program.waypoints.front().q_rad)
+      first_q.push_back(q * 180 / std::numbers::pi);
+    stored["first_q_deg"] = first_q;
   } else {
     stored["lines"] = 0;
   }
@@ -525,7 +531,20 @@ void App::Impl::routes() {
             if (row->state != "planned")
               throw HttpError(409, "the job is " + row->state + ", not planned");
             std::string why;
-            if (!runner->start(id, plan["gcode"].get<std::vector<std::string>>(), &why)) {
+            const control::Arm arm =
+                control::readArm((fs::path(SHUFA_ARMS_DIR) / (row->arm + ".json")).string());
+            control::JointProgram first;
+            first.waypoints.resize(1);
+            for (double deg : plan.at("first_q_deg")) {
+              first.waypoints[0].q_rad.push_back(deg * std::numbers::pi / 180);
+            }
+            const auto check = [arm, first](const std::vector<double>& position_deg) {
+              std::vector<double> position_rad;
+              for (double deg : position_deg) position_rad.push_back(deg * std::numbers::pi / 180);
+              const auto result = control::checkFirstMove(arm, first, position_rad);
+              return result.ok ? std::string() : result.message;
+            };
+            if (!runner->start(id, plan["gcode"].get<std::vector<std::string>>(), check, &why)) {
               throw HttpError(409, why);
             }
             store.updateJob(id, "running", 0, "", -1);

@@ -16,7 +16,8 @@ JobRunner::~JobRunner() {
   if (thread_.joinable()) thread_.join();
 }
 
-bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines, std::string* why) {
+bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
+                      FirstMoveCheck first_move, std::string* why) {
   std::lock_guard lock(mutex_);
   if (running_) {
     if (why) *why = "the controller is busy with job " + job_id_;
@@ -28,7 +29,7 @@ bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
   job_id_ = job_id;
   status_ = JobStatus{};
   status_.state = "running";
-  thread_ = std::thread(&JobRunner::run, this, job_id, std::move(lines));
+  thread_ = std::thread(&JobRunner::run, this, job_id, std::move(lines), std::move(first_move));
   return true;
 }
 
@@ -44,7 +45,7 @@ void JobRunner::update(const std::function<void(JobStatus&)>& change, bool notif
   if (notify && on_change_) on_change_(id, copy);
 }
 
-void JobRunner::run(std::string job_id, std::vector<std::string> lines) {
+void JobRunner::run(std::string job_id, std::vector<std::string> lines, FirstMoveCheck first_move) {
   update([](JobStatus&) {}, true);
   dispatch::StreamResult result;
   // Owned here so that the pointer others stop through is cleared before it is destroyed.
@@ -82,9 +83,14 @@ void JobRunner::run(std::string job_id, std::vector<std::string> lines) {
       std::lock_guard lock(mutex_);
       stopped_early = stop_requested_;
     }
+    const std::string first_move_problem =
+        first_move ? first_move(streamer->info().status.machine_pos) : std::string();
     if (stopped_early) {
       result.outcome = dispatch::Outcome::Cancelled;
       result.error = "cancelled before the first line was sent";
+    } else if (!first_move_problem.empty()) {
+      result.outcome = dispatch::Outcome::Failed;
+      result.error = "nothing sent: " + first_move_problem;
     } else {
       result = streamer->stream(lines, on_progress);
     }

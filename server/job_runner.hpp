@@ -33,9 +33,13 @@ class JobRunner {
   JobRunner(const JobRunner&) = delete;
   JobRunner& operator=(const JobRunner&) = delete;
 
-  /// Starts streaming `lines` for job_id; false (with `why`) when another job holds the
-  /// controller.
-  bool start(const std::string& job_id, std::vector<std::string> lines, std::string* why);
+  /// Given the arm's position (degrees, as the controller reports it on connect), what is
+  /// wrong with the job's first move; empty when nothing is.
+  using FirstMoveCheck = std::function<std::string(const std::vector<double>& position_deg)>;
+  /// Starts streaming `lines` for job_id once `first_move` passes; false (with `why`) when
+  /// another job holds the controller.
+  bool start(const std::string& job_id, std::vector<std::string> lines, FirstMoveCheck first_move,
+             std::string* why);
   /// The job's live status, when it is the current or last job run.
   std::optional<JobStatus> status(const std::string& job_id) const;
   bool pause(const std::string& job_id);
@@ -50,7 +54,7 @@ class JobRunner {
   bool busy() const;
 
  private:
-  void run(std::string job_id, std::vector<std::string> lines);
+  void run(std::string job_id, std::vector<std::string> lines, FirstMoveCheck first_move);
   void update(const std::function<void(JobStatus&)>& change, bool notify);
 
   std::string controller_url_;

@@ -108,6 +108,20 @@ Arm readArm(const std::string& path) {
     arm.joints.push_back(joint);
   }
   if (json.contains("pen")) arm.pen = readPen(json["pen"], path + ": pen");
+  arm.home_rad.assign(arm.joints.size(), 0);
+  if (json.contains("home_deg")) {
+    const auto& home = json["home_deg"];
+    if (!home.is_array() || home.size() != arm.joints.size()) {
+      throw ArmError(path + ": home_deg needs one value per joint");
+    }
+    for (size_t i = 0; i < home.size(); ++i) {
+      if (!home[i].is_number()) throw ArmError(path + ": home_deg values are numbers");
+      arm.home_rad[i] = home[i].get<double>() * kDeg;
+    }
+    if (!withinLimits(arm, arm.home_rad)) {
+      throw ArmError(path + ": home_deg is outside the joint ranges");
+    }
+  }
   return arm;
 }
 

@@ -134,6 +134,7 @@ struct Preflight {
 
 struct JointProgram {
   std::string arm_name;
+  Board board;                         ///< Where the waypoints' board points are.
   std::vector<Waypoint> waypoints;     ///< The first is the approach point, reached by a G94 move.
   double first_move_feed_deg_min = 0;  ///< Feed of that first move (degrees per minute).
   double duration_s = 0;               ///< Sum of the planned moves after the first.
@@ -158,7 +159,9 @@ double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints,
                         const TipSpeeds& tip = {});
 
 /// Checks a solved, timed program whole: every value within its joint's range, every
-/// move within the velocity and acceleration limits, every tip where the waypoint says.
+/// move within the velocity and acceleration limits (the change of mean joint velocity
+/// between neighbouring moves at most a_max times the mean of their durations and at most
+/// 2 a_max times the shorter), every tip within 0.05 mm of where the waypoint says.
 Preflight preflight(const Arm& arm, const Board& board, const JointProgram& program);
 
 /// The whole plan: strokes -> tool path -> joints -> timing -> preflight.
@@ -170,10 +173,21 @@ struct JobPlan {
 JobPlan planJob(const std::vector<CharacterInput>& characters, const style::Style& style,
                 const Arm& arm, const PlanParams& params = {});
 
-/// G-code for a program that passed preflight (throws PlanError otherwise, and for any value
-/// beyond a limit): G21 G90, a G94 first move, then G93 inverse-time moves (F = 60 / seconds)
-/// as G1 X Y Z A in degrees (3 decimals), G94 and M2 at the end. Comments (;) carry the
-/// stroke being written.
+/// Checks the first move, from where the arm is (`from_rad`, as its controller reports it)
+/// in a straight joint-space line to the program's first waypoint: a known position within
+/// the ranges, and the tip at least 1 mm off the board all the way (the controller plans
+/// this move itself, so it is checked before the job is sent).
+Preflight checkFirstMove(const Arm& arm, const JointProgram& program,
+                         const std::vector<double>& from_rad);
+
+/// Joint values moved onto the 0.001 degree grid G-code prints, inside every range, so that
+/// timing and preflight see exactly what is sent (planJob does this before timing).
+void quantizeJoints(const Arm& arm, std::vector<Waypoint>& waypoints);
+
+/// G-code for a program that passes preflight (run again here; throws PlanError otherwise,
+/// and for any value beyond a limit): G21 G90, a G94 first move, then G93 inverse-time moves (F =
+/// 60 / seconds) as G1 X Y Z A in degrees (3 decimals), G94 and M2 at the end. Comments (;) carry
+/// the stroke being written.
 std::vector<std::string> toGcode(const Arm& arm, const JointProgram& program);
 
 }  // namespace shufa::control

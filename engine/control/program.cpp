@@ -18,6 +18,9 @@ constexpr double kMaxJump_rad = 10 * kDeg;  // Larger steps between neighbours f
 // limiting joint's step (at least v_max x 1 ms) never takes it past them.
 constexpr double kPlanningShare = 0.97;
 constexpr double kAlongShare = 0.6, kTurnShare = 0.35;
+// Joint values sit on G-code's 0.001 degree grid: up to 0.0005 deg per joint, about 0.01 mm
+// at a metre's reach each.
+constexpr double kTipTolerance_mm = 0.05;
 
 std::string where(const Waypoint& w) {
   char text[160];
@@ -73,13 +76,19 @@ struct Moves {
 /// (<= 1: within limits).
 double accelerationExcess(const Arm& arm, const Moves& moves, int a, int b, double rate_a,
                           double rate_b) {
-  const double mean_duration = ((a >= 0 ? 1 / rate_a : 0) + (b >= 0 ? 1 / rate_b : 0)) / 2;
+  const double duration_a = a >= 0 ? 1 / rate_a : 0, duration_b = b >= 0 ? 1 / rate_b : 0;
+  const double mean_duration = (duration_a + duration_b) / 2;
+  // A short move between long ones would meet the mean rule alone while the joint cannot
+  // change its velocity within it: the shorter move bounds the change as well.
+  const double shorter =
+      a >= 0 && b >= 0 ? std::min(duration_a, duration_b) : std::max(duration_a, duration_b);
   double excess = 0;
   for (size_t j = 0; j < arm.joints.size(); ++j) {
     const double va = a >= 0 ? moves.delta_rad[a][j] * rate_a : 0;
     const double vb = b >= 0 ? moves.delta_rad[b][j] * rate_b : 0;
-    excess = std::max(excess,
-                      std::abs(vb - va) / (arm.joints[j].max_acceleration_rad_s2 * mean_duration));
+    const double limit = arm.joints[j].max_acceleration_rad_s2;
+    excess = std::max({excess, std::abs(vb - va) / (limit * mean_duration),
+                       std::abs(vb - va) / (2 * limit * shorter)});
   }
   return excess;
 }
@@ -284,7 +293,7 @@ Preflight preflight(const Arm& arm, const Board& board, const JointProgram& prog
       return failure(w, i, j, jointRange(arm, j, w[i].q_rad[j]));
     }
     const Eigen::Vector3d tip = forwardKinematics(arm, w[i].q_rad).translation();
-    if ((tip - board.pointAt(w[i].board_mm, w[i].height_mm)).norm() > 1e-3) {
+    if ((tip - board.pointAt(w[i].board_mm, w[i].height_mm)).norm() > kTipTolerance_mm) {
       return failure(w, i, -1, "the joint values miss the point");
     }
   }
@@ -316,15 +325,66 @@ Preflight preflight(const Arm& arm, const Board& board, const JointProgram& prog
   return {};
 }
 
+Preflight checkFirstMove(const Arm& arm, const JointProgram& program,
+                         const std::vector<double>& from_rad) {
+  Preflight result;
+  result.ok = false;
+  if (program.waypoints.empty()) {
+    result.message = "the program is empty";
+    return result;
+  }
+  if (from_rad.size() != arm.joints.size()) {
+    result.message = "the arm's position is unknown (the controller reported " +
+                     std::to_string(from_rad.size()) + " axes): its first move cannot be checked";
+    return result;
+  }
+  if (const int j = jointBeyondLimits(arm, from_rad); j >= 0) {
+    result.joint = j;
+    result.message = "the arm is outside its ranges: " + jointRange(arm, j, from_rad[j]);
+    return result;
+  }
+  const Board& board = program.board;
+  const std::vector<double>& to = program.waypoints.front().q_rad;
+  constexpr int kSteps = 200;
+  for (int k = 0; k <= kSteps; ++k) {
+    std::vector<double> q(from_rad.size());
+    for (size_t j = 0; j < q.size(); ++j) q[j] = from_rad[j] + (to[j] - from_rad[j]) * k / kSteps;
+    const Eigen::Vector3d offset = forwardKinematics(arm, q).translation() - board.origin_mm;
+    const double height_mm = -offset.dot(board.intoBoard());
+    if (height_mm < 1) {
+      result.board_mm = {offset.dot(board.right.normalized()), offset.dot(board.down.normalized())};
+      char text[200];
+      std::snprintf(text, sizeof text,
+                    "the first move, from where the arm is, would bring the tip %.1f mm %s the "
+                    "board at board (%.1f, %.1f) mm: move the arm clear of the board first",
+                    std::abs(height_mm), height_mm < 0 ? "through" : "near", result.board_mm.x,
+                    result.board_mm.y);
+      result.message = text;
+      return result;
+    }
+  }
+  return {};
+}
+
+void quantizeJoints(const Arm& arm, std::vector<Waypoint>& waypoints) {
+  for (auto& w : waypoints) {
+    for (size_t j = 0; j < w.q_rad.size() && j < arm.joints.size(); ++j) {
+      w.q_rad[j] = std::stod(degrees(w.q_rad[j], arm.joints[j])) * kDeg;
+    }
+  }
+}
+
 JobPlan planJob(const std::vector<CharacterInput>& characters, const style::Style& style,
                 const Arm& arm, const PlanParams& params) {
   JobPlan plan;
   plan.strokes = boardStrokes(characters, style, arm.pen, params);
   if (plan.strokes.empty()) throw PlanError("nothing to write: no strokes");
   plan.program.arm_name = arm.name;
+  plan.program.board = params.board;
   plan.program.waypoints = toolPath(plan.strokes, arm.pen, params);
   plan.preflight = solveJoints(arm, params.board, plan.program.waypoints);
   if (!plan.preflight.ok) return plan;
+  quantizeJoints(arm, plan.program.waypoints);
   plan.program.duration_s = timeParameterize(arm, plan.program.waypoints, params.tip_speeds);
   double slowest_deg_s = std::numeric_limits<double>::infinity();
   for (const auto& joint : arm.joints) {
@@ -345,6 +405,12 @@ std::vector<std::string> toGcode(const Arm& arm, const JointProgram& program) {
       throw PlanError("refusing to write " + jointRange(arm, j, q[j]));
     }
     if (i > 0 && !(program.waypoints[i].duration_s > 0)) throw PlanError("untimed move");
+  }
+  if (!(program.first_move_feed_deg_min > 0) || !std::isfinite(program.first_move_feed_deg_min)) {
+    throw PlanError("the first move has no feed rate");
+  }
+  if (const Preflight check = preflight(arm, program.board, program); !check.ok) {
+    throw PlanError("refusing to write a job that fails preflight: " + check.message);
   }
   std::vector<std::string> lines = {"G21 G90 G94"};
   lines.push_back(

@@ -154,7 +154,7 @@ Waypoint waypointAt(const cv::Point2d& board_mm, double height_mm, int character
 }
 
 /// Appends the straight move from the last waypoint to (to, height), `step` apart.
-void appendLine(std::vector<Waypoint>& path, const cv::Point2d& to, double height_mm, double step,
+void appendLine(std::vector<Waypoint>& path, cv::Point2d to, double height_mm, double step,
                 int character, int stroke) {
   const Waypoint from = path.back();
   const double lateral = cv::norm(to - from.board_mm);

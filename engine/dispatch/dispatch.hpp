@@ -160,7 +160,8 @@ inline constexpr char kSoftReset = '\x18';
 struct StreamerParams {
   double timeout_s = 5;            ///< Fail when no byte at all arrives for this long.
   double status_interval_s = 0.2;  ///< `?` period; progress reports at most this often.
-  int rx_buffer_bytes = 0;         ///< Controller receive buffer; 0: `$I`'s, else 128.
+  int rx_buffer_bytes = 0;         ///< Controller receive buffer; 0: `$I`'s, else 128. A
+                                   ///< larger value than `$I` reports is cut to it.
   bool reset_on_connect = false;   ///< Soft reset on connect (clears a previous sender's
                                    ///< queue; loses position if the arm was moving).
   bool unlock_alarm = false;       ///< `$X` when stream() finds the controller in Alarm,
@@ -230,7 +231,8 @@ class Streamer {
   /// Feed hold (`!`) / resume (`~`) now; false when not connected.
   bool hold();
   bool resume();
-  /// Ends the running job, cancelled: feed hold, then a soft reset. No effect when no job runs.
+  /// Ends the running job, cancelled: feed hold, then a soft reset. Called before stream(),
+  /// the next stream() sends nothing and returns Cancelled.
   void stop();
 
   /// What connect() found; read it on the thread that calls connect().

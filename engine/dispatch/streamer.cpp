@@ -146,6 +146,7 @@ struct Streamer::Impl {
   std::vector<double> work_offset;
   std::atomic<bool> streaming{false};
   std::atomic<bool> stop_requested{false};
+  bool stop_pending = false;  // stop() before stream(): the next stream() sends nothing.
 
   struct Job;
   ControllerInfo wake();
@@ -190,7 +191,11 @@ struct Streamer::Impl {
   // The first stop() of a job: feed hold now (the job thread resets), then the request.
   void requestStop() noexcept {
     std::lock_guard lock(mutex);
-    if (!streaming || stop_requested) return;
+    if (!streaming) {
+      stop_pending = true;
+      return;
+    }
+    if (stop_requested) return;
     stop_requested = true;
     try {
       if (transport->isOpen()) transport->write(std::string(1, kFeedHold), params.timeout_s);
@@ -543,8 +548,13 @@ ControllerInfo Streamer::Impl::wake() {
   info.status = awaitStatus(params.timeout_s, &info.banner);
   info.build = parseBuildInfo(command("$I").lines);
   const int reported = info.build.rx_buffer_bytes.value_or(0);
+  // An override may shrink the bound, never raise it past what the controller reports: an
+  // overflowing receive buffer drops bytes and can splice two lines into a valid third.
+  const int known = reported >= 2 ? reported : 128;
   info.rx_buffer_bytes =
-      params.rx_buffer_bytes > 0 ? params.rx_buffer_bytes : (reported >= 2 ? reported : 128);
+      params.rx_buffer_bytes > 0
+          ? (reported >= 2 ? std::min(params.rx_buffer_bytes, reported) : params.rx_buffer_bytes)
+          : known;
   info.rx_bound_bytes = info.rx_buffer_bytes - 1;
   woken = true;
   return info;
@@ -609,8 +619,19 @@ StreamResult Streamer::stream(const std::vector<std::string>& lines,
   checkLines(prepared, s.info, s.params.check_axes);
   s.requireIdle();
 
-  s.stop_requested = false;
-  s.streaming = true;
+  {
+    // Under the mutex stop() takes: a stop that came before this point cancels the job.
+    std::lock_guard lock(s.mutex);
+    if (s.stop_pending) {
+      s.stop_pending = false;
+      StreamResult result;
+      result.outcome = Outcome::Cancelled;
+      result.error = "stopped before the job started: nothing was sent";
+      return result;
+    }
+    s.stop_requested = false;
+    s.streaming = true;
+  }
   FlagGuard guard{s.streaming};
   s.last_byte = Clock::now();
   Impl::Job job(s, prepared, progress);

@@ -31,7 +31,10 @@ const std::string kGrblBanner = "Grbl 1.1h ['$' for help]";
 
 SimulatorOptions optionsWith(double time_scale) {
   SimulatorOptions options;
-  options.time_scale = time_scale;  // the arm: the shipped paper-4dof (control::defaultArmPath)
+  options.time_scale = time_scale;
+  // The shipped paper-4dof arm, powered on at 0 so that positions read as the moves sent.
+  options.arm = control::readArm(control::defaultArmPath());
+  options.arm.home_rad.assign(4, 0);
   return options;
 }
 
@@ -648,6 +651,17 @@ TEST(ArmsimLog, FileHasEveryExecutedMove) {
   EXPECT_FALSE(std::getline(in, extra));
   simulator->stop();
   std::filesystem::remove(path);
+}
+
+TEST(ArmsimLifecycle, PowersOnAtTheArmFilesHome) {
+  SimulatorOptions options;
+  options.time_scale = 0;
+  Simulator simulator(options);
+  simulator.start();
+  const control::Arm arm = control::readArm(control::defaultArmPath());
+  const auto position = simulator.position_deg();
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(position[j], arm.home_rad[j] * 180 / M_PI, 1e-9) << j;
+  EXPECT_NE(position[2], 0);  // the shipped home folds the elbow: not the zero pose
 }
 
 TEST(ArmsimLifecycle, BindFailureThrowsAndBadOptionsAreRefused) {

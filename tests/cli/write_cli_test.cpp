@@ -121,6 +121,37 @@ TEST(WriteCli, UnreachableControllerFailsWithOneLine) {
   EXPECT_EQ(lineCount(missing.error), 1) << missing.error;
 }
 
+TEST(WriteCli, FirstMoveThroughTheBoardIsRefused) {
+  // Powered on stretched out (all joints 0) the tip sits 134 mm beyond the board plane: the
+  // controller's own first move would drag the pen through the board.
+  armsim::SimulatorOptions options = fastSimulator();
+  options.arm = control::readArm(control::defaultArmPath());
+  options.arm.home_rad.assign(4, 0);
+  armsim::Simulator simulator(options);
+  simulator.start();
+  const auto run =
+      shufa("write " + kYong + " --dispatch tcp://127.0.0.1:" + std::to_string(simulator.port()));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_EQ(lineCount(run.error), 1) << run.error;
+  EXPECT_NE(run.error.find("nothing sent"), std::string::npos) << run.error;
+  EXPECT_NE(run.error.find("through the board"), std::string::npos) << run.error;
+  EXPECT_TRUE(simulator.log().empty());
+}
+
+TEST(WriteCli, StopBeforeStreamingSendsNothing) {
+  // A stop that lands before streaming starts (Ctrl-C while connecting) cancels the job.
+  armsim::Simulator simulator(fastSimulator());
+  simulator.start();
+  dispatch::Streamer streamer(
+      dispatch::openTransport("tcp://127.0.0.1:" + std::to_string(simulator.port())));
+  streamer.connect();
+  streamer.stop();
+  const auto result = streamer.stream({"G21 G90 G94", "G1 X1 Y1 Z1 A1 F600"});
+  EXPECT_EQ(result.outcome, dispatch::Outcome::Cancelled);
+  EXPECT_EQ(result.lines_sent, 0);
+  EXPECT_TRUE(simulator.log().empty());
+}
+
 TEST(WriteCli, InterruptStopsTheArm) {
   armsim::SimulatorOptions options = fastSimulator();
   options.time_scale = 0.3;  // the job takes seconds

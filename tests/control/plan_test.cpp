@@ -3,7 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <sstream>
 
@@ -236,6 +238,52 @@ TEST(ControlPlan, PreflightCatchesValuesBeyondLimitsAndTooFastMoves) {
   EXPECT_FALSE(preflight(paperArm(), Board{}, tampered).ok);
 }
 
+TEST(ControlPlan, PreflightCatchesAShortMoveBetweenLongOnes) {
+  JobPlan plan = planJob({cross()}, kaiMean(), paperArm());
+  ASSERT_TRUE(plan.preflight.ok);
+  auto& w = plan.program.waypoints;
+  // The fastest duration the velocity limits allow for one move in the middle of a stroke,
+  // with its neighbours slowed right down: velocity-legal, acceleration-impossible.
+  size_t m = 0;
+  for (size_t i = 2; i + 2 < w.size() && !m; ++i) {
+    if (w[i].pen_down && w[i - 1].pen_down && w[i + 1].pen_down) m = i;
+  }
+  ASSERT_GT(m, 0u);
+  double fastest = 0;
+  for (size_t j = 0; j < 4; ++j) {
+    fastest = std::max(fastest, std::abs(w[m].q_rad[j] - w[m - 1].q_rad[j]) /
+                                    paperArm().joints[j].max_velocity_rad_s);
+  }
+  w[m].duration_s = fastest * 1.01;
+  w[m - 1].duration_s = w[m + 1].duration_s = 0.6;
+  const Preflight result = preflight(paperArm(), Board{}, plan.program);
+  EXPECT_FALSE(result.ok);
+  EXPECT_NE(result.message.find("accelerate"), std::string::npos) << result.message;
+  EXPECT_THROW(toGcode(paperArm(), plan.program), PlanError);
+}
+
+TEST(ControlPlan, LiftsGoStraightUpFromWhereTheStrokeEnds) {
+  PlanParams params;
+  const auto strokes = boardStrokes({cross(), cross(), cross()}, kaiMean(), paperArm().pen, params);
+  const auto path = toolPath(strokes, paperArm().pen, params);
+  int lifts = 0;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    const bool last_pressed = path[i].pen_down && !path[i + 1].pen_down;
+    if (!last_pressed) continue;
+    // From the stroke's last pressed point up to the lift height, the pen stays over it.
+    size_t k = i + 1;
+    for (; k < path.size() && path[k].stroke == path[i].stroke &&
+           path[k].character == path[i].character;
+         ++k) {
+      EXPECT_EQ(path[k].board_mm, path[i].board_mm) << k;
+    }
+    EXPECT_NEAR(path[k - 1].height_mm, paperArm().pen.lift_mm, 1e-9);
+    ++lifts;
+  }
+  EXPECT_EQ(lifts, 6);
+  EXPECT_EQ(path.back().board_mm, strokes.back().points_mm.back());
+}
+
 TEST(ControlPlan, GcodeIsInverseTimeWithinLimits) {
   const JobPlan plan = planJob({cross()}, kaiMean(), paperArm());
   ASSERT_TRUE(plan.preflight.ok);
@@ -267,6 +315,36 @@ TEST(ControlPlan, GcodeIsInverseTimeWithinLimits) {
   }
   EXPECT_EQ(motions, plan.program.waypoints.size() - 1);
   EXPECT_NEAR(planned_s, plan.program.duration_s, plan.program.duration_s * 1e-3);
+  // What is printed, not what was planned, must keep the limits: velocities from the printed
+  // degrees and feeds, and the change of mean velocity between moves (preflight's rule).
+  std::vector<std::array<double, 4>> q;
+  std::vector<double> t;
+  for (size_t i = 1; i + 2 < lines.size(); ++i) {
+    if (lines[i].rfind("G1 ", 0) != 0) continue;
+    std::array<double, 4> values{};
+    double feed = 0;
+    std::sscanf(lines[i].c_str(), "G1 X%lf Y%lf Z%lf A%lf F%lf", &values[0], &values[1], &values[2],
+                &values[3], &feed);
+    q.push_back(values);
+    t.push_back(60 / feed);
+  }
+  std::vector<std::array<double, 4>> v;
+  for (size_t i = 1; i < q.size(); ++i) {
+    std::array<double, 4> velocity{};
+    for (int j = 0; j < 4; ++j) {
+      velocity[j] = (q[i][j] - q[i - 1][j]) * kDeg / t[i];
+      EXPECT_LE(std::abs(velocity[j]), paperArm().joints[j].max_velocity_rad_s * 1.001) << i;
+    }
+    v.push_back(velocity);
+  }
+  for (size_t i = 1; i < v.size(); ++i) {
+    for (int j = 0; j < 4; ++j) {
+      const double change = std::abs(v[i][j] - v[i - 1][j]);
+      const double a = paperArm().joints[j].max_acceleration_rad_s2;
+      EXPECT_LE(change, a * (t[i] + t[i + 1]) / 2 * 1.001) << i << " " << j;
+      EXPECT_LE(change, 2 * a * std::min(t[i], t[i + 1]) * 1.001) << i << " " << j;
+    }
+  }
 }
 
 }  // namespace

@@ -39,7 +39,11 @@ bool isRealtime(unsigned char byte) {
 }  // namespace
 
 Controller::Controller(ControllerConfig config, MoveListener on_move)
-    : config_(config), on_move_(std::move(on_move)), last_advance_(Clock::now()) {}
+    : config_(config),
+      on_move_(std::move(on_move)),
+      last_advance_(Clock::now()),
+      block_start_deg_(config.start_deg),
+      parser_position_deg_(config.start_deg) {}
 
 // ---- the serial side -------------------------------------------------------------------------
 

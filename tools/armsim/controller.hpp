@@ -26,6 +26,7 @@ struct ControllerConfig {
   Joints min_deg{}, max_deg{};
   Joints max_rate_deg_s{};    // <= 0: unlimited
   Joints max_accel_deg_s2{};  // for the feed hold's deceleration; <= 0: stops at once
+  Joints start_deg{};         // where the arm is at power-on (the arm file's home)
 };
 
 /// One executed motion block, reported when it completes.

@@ -66,6 +66,8 @@ ControllerConfig configFor(const SimulatorOptions& options) {
     config.max_deg[axis] = degrees(joint.max_rad);
     config.max_rate_deg_s[axis] = degrees(joint.max_velocity_rad_s);
     config.max_accel_deg_s2[axis] = degrees(joint.max_acceleration_rad_s2);
+    if (axis < static_cast<int>(arm.home_rad.size()))
+      config.start_deg[axis] = degrees(arm.home_rad[axis]);
   }
   return config;
 }

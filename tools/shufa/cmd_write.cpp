@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <mutex>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <thread>
@@ -187,12 +188,16 @@ class StopSignals {
 
  private:
   void watch() {
-    int signal = 0;
-    sigwait(&signals_, &signal);
-    if (signal == SIGUSR1) return;
-    std::lock_guard lock(mutex_);
-    if (!streamer_) std::_Exit(130);
-    streamer_->stop();
+    for (;;) {
+      int signal = 0;
+      sigwait(&signals_, &signal);
+      if (signal == SIGUSR1) return;
+      std::lock_guard lock(mutex_);
+      if (!streamer_) std::_Exit(130);
+      // Every signal stops again: exiting instead would close the connection and leave the
+      // controller running what it holds.
+      streamer_->stop();
+    }
   }
   sigset_t signals_;
   std::mutex mutex_;
@@ -201,19 +206,31 @@ class StopSignals {
 };
 
 /// Streams the job; a stop signal stops the arm (soft reset).
-int streamJob(const WriteOptions& options, const std::vector<std::string>& lines,
+int streamJob(const WriteOptions& options, const control::Arm& arm,
+              const control::JointProgram& program, const std::vector<std::string>& lines,
               StopSignals& stop_signals) {
   dispatch::StreamerParams params;
   params.rx_buffer_bytes = options.rx_buffer_bytes;
   params.timeout_s = options.timeout_s;
   dispatch::Streamer streamer(dispatch::openTransport(options.dispatch_url, options.timeout_s),
                               params);
-  const dispatch::ControllerInfo info = streamer.connect();
+  // From here a signal cancels the job (latched until streaming starts); detached before the
+  // streamer goes, however this function ends.
+  struct Attached {
+    StopSignals& signals;
+    ~Attached() { signals.attach(nullptr); }
+  } attached{stop_signals};
   stop_signals.attach(&streamer);
+  const dispatch::ControllerInfo info = streamer.connect();
+  std::vector<double> position_rad;
+  for (double deg : info.status.machine_pos) position_rad.push_back(deg * std::numbers::pi / 180);
+  if (const auto first = control::checkFirstMove(arm, program, position_rad); !first.ok) {
+    std::fprintf(stderr, "shufa write: nothing sent: %s\n", first.message.c_str());
+    return 1;
+  }
   std::fprintf(stderr, "shufa write: streaming %zu lines to %s (receive buffer %d bytes)\n",
                lines.size(), options.dispatch_url.c_str(), info.rx_buffer_bytes);
   const dispatch::StreamResult result = streamer.stream(lines, progressBar());
-  stop_signals.attach(nullptr);
   if (isatty(STDERR_FILENO)) std::fputc('\n', stderr);
   if (result.outcome == dispatch::Outcome::Done) {
     std::printf("shufa write: done, %ld lines acknowledged in %.1f s\n", result.last_acked_line + 1,
@@ -264,7 +281,9 @@ int runWrite(int argc, char** argv) {
       std::printf("shufa write: wrote %s\n", options.gcode_path.c_str());
       return 0;
     }
-    if (!options.dispatch_url.empty()) return streamJob(options, lines, stop_signals);
+    if (!options.dispatch_url.empty()) {
+      return streamJob(options, arm, plan.program, lines, stop_signals);
+    }
     return 0;
   } catch (const std::exception& error) {
     std::cerr << "shufa write: " << error.what() << "\n";
