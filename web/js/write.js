@@ -1,0 +1,302 @@
+// The Write page: plan a job for the current character (style, arm, cell), show its preflight,
+// duration, lines and the board, dispatch it, follow it every 300 ms, pause/resume/cancel.
+import { h, clear, byTestId } from './dom.js';
+import { get, post, isId } from './api.js';
+import { settings } from './settings.js';
+import { showError, clearError, say } from './notify.js';
+import { current, loadCharacter, onCharacter, strokesOf } from './state.js';
+import { Board } from './board.js';
+
+const POLL_MS = 300;
+const LIVE = ['running', 'paused'];
+const STATE_TEXT = {
+  planned: 'Planned', running: 'Writing', paused: 'Paused', done: 'Done', failed: 'Failed', cancelled: 'Cancelled',
+};
+
+export function initWrite() {
+  const el = (id) => byTestId(id);
+  const charBox = el('write-character');
+  const form = el('plan-form');
+  const styleSelect = el('style-select');
+  const styleDesc = el('style-description');
+  const armSelect = el('arm-select');
+  const armDesc = el('arm-description');
+  const cellInput = el('cell-input');
+  const atU = el('at-u');
+  const atV = el('at-v');
+  const planButton = el('plan-button');
+  const preflight = el('preflight');
+  const duration = el('plan-duration');
+  const lines = el('plan-lines');
+  const boardHost = el('board-view');
+  const dispatchButton = el('dispatch-button');
+  const pauseButton = el('pause-button');
+  const resumeButton = el('resume-button');
+  const cancelButton = el('cancel-button');
+  const stateEl = el('job-state');
+  const progress = el('job-progress');
+  const progressText = el('job-progress-text');
+  const position = el('job-position');
+  const jobError = el('job-error');
+  const jobId = el('job-id');
+
+  const board = new Board(boardHost);
+  let job = null;
+  let catalogs = null;
+  let pollTimer = 0;
+  let pollGen = 0;
+  let busy = false;
+  let active = false;
+  let shownBoard = null;
+
+  const opts = settings.getJSON('writeOptions', {});
+  cellInput.value = opts.cell_mm ?? 80;
+  atU.value = opts.at ? opts.at[0] : 0;
+  atV.value = opts.at ? opts.at[1] : 0;
+  const layouts = settings.getJSON('jobLayouts', {});
+
+  // ---- styles and arms
+  async function loadCatalogs() {
+    if (catalogs) return;
+    const [styles, arms] = await Promise.allSettled([get('/api/styles'), get('/api/arms')]);
+    catalogs = { styles: [], arms: [] };
+    if (styles.status === 'fulfilled') catalogs.styles = styles.value.styles || [];
+    else showError(styles.reason, 'Styles');
+    if (arms.status === 'fulfilled') catalogs.arms = arms.value.arms || [];
+    else showError(arms.reason, 'Arms');
+    fill(styleSelect, catalogs.styles, opts.style, (x) => x.name);
+    fill(armSelect, catalogs.arms, opts.arm, (x) => `${x.name}${x.joints ? ` (${x.joints} joints)` : ''}`);
+    describe();
+    if (styles.status !== 'fulfilled' || arms.status !== 'fulfilled') catalogs = null; // retry next time
+  }
+  function fill(select, items, want, text) {
+    clear(select);
+    if (!items.length) select.append(h('option', { value: '' }, 'server default'));
+    for (const it of items) select.append(h('option', { value: it.name, selected: it.name === want }, text(it)));
+  }
+  function describe() {
+    const st = catalogs && catalogs.styles.find((x) => x.name === styleSelect.value);
+    styleDesc.textContent = st ? st.description || '' : '';
+    const arm = catalogs && catalogs.arms.find((x) => x.name === armSelect.value);
+    armDesc.textContent = arm ? arm.description || '' : '';
+  }
+  styleSelect.addEventListener('change', describe);
+  armSelect.addEventListener('change', describe);
+
+  // ---- the character being written
+  function renderCharacter() {
+    clear(charBox);
+    const c = current.character;
+    if (!c) {
+      charBox.append(h('p', {}, 'No character yet. ', h('a', { href: '#/decompose' }, 'Decompose a photo first'), '.'));
+      return;
+    }
+    const img = h('img', { src: c.image, alt: 'The character to write', width: 96, height: 96 });
+    img.addEventListener('error', () => img.classList.add('broken'));
+    const n = (c.characters && c.characters.length) || 1;
+    charBox.append(img, h('div', {},
+      h('p', {}, n > 1 ? `${n} characters, ${c.characters.reduce((t, x) => t + (x.strokes || []).length, 0)} strokes` : `${strokesOf(c).length} strokes`),
+      h('p', { class: 'muted' }, h('code', {}, c.id)),
+      h('p', {}, h('a', { href: `#/decompose/${c.id}` }, 'Back to its strokes'))));
+  }
+  onCharacter(() => { if (active) { renderCharacter(); renderJob(); } });
+
+  // ---- planning
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    const c = current.character;
+    if (!c) { showError('Decompose or open a character first.', 'Plan'); return; }
+    const cell = +cellInput.value; const u = +atU.value; const v = +atV.value;
+    if (!Number.isFinite(cell) || cell < 10 || cell > 1000) { showError('The cell size must be between 10 and 1000 mm.', 'Plan'); cellInput.focus(); return; }
+    if (!Number.isFinite(u) || !Number.isFinite(v)) { showError('The cell position must be two numbers (mm).', 'Plan'); return; }
+    const layout = { cell_mm: cell, at: [u, v], column: false };
+    const body = { character: c.id, layout };
+    if (styleSelect.value) body.style = styleSelect.value;
+    if (armSelect.value) body.arm = armSelect.value;
+    settings.setJSON('writeOptions', { style: styleSelect.value, arm: armSelect.value, cell_mm: cell, at: [u, v] });
+    busy = true; renderButtons();
+    planButton.textContent = 'Planning…';
+    try {
+      const j = await post('/api/jobs', { json: body });
+      clearError();
+      layouts[j.id] = layout;
+      const keep = Object.keys(layouts).slice(-50);
+      settings.setJSON('jobLayouts', Object.fromEntries(keep.map((k) => [k, layouts[k]])));
+      setJob(j);
+      if (location.hash !== `#/write/${j.id}`) location.hash = `#/write/${j.id}`;
+      say(j.preflight && j.preflight.ok ? 'Planned; preflight passed.' : 'Planned, but the preflight failed.');
+    } catch (e) {
+      showError(e, 'Plan');
+    } finally {
+      busy = false; planButton.textContent = 'Plan'; renderButtons();
+    }
+  });
+
+  function setJob(j) {
+    stopPoll();
+    job = j; shownBoard = null;
+    renderJob();
+    if (job && LIVE.includes(job.state)) startPoll();
+  }
+  function merge(j) {
+    if (!job || !j || j.id && j.id !== job.id) return;
+    const board0 = job.board; const pre0 = job.preflight;
+    job = { ...job, ...j };
+    if (!j.board) job.board = board0;
+    if (!j.preflight) job.preflight = pre0;
+  }
+
+  // ---- the robot
+  dispatchButton.addEventListener('click', () => act('dispatch', 'Write'));
+  pauseButton.addEventListener('click', () => act('pause', 'Pause'));
+  resumeButton.addEventListener('click', () => act('resume', 'Resume'));
+  cancelButton.addEventListener('click', () => act('cancel', 'Cancel'));
+  async function act(what, name) {
+    if (!job) return;
+    const id = job.id;
+    busy = true; renderButtons();
+    try {
+      const r = await post(`/api/jobs/${id}/${what}`);
+      clearError();
+      if (job && job.id === id) { merge(r); renderJob(); }
+      if (what === 'dispatch') say('Writing started.');
+    } catch (e) {
+      showError(e, name);
+      refresh();
+    } finally {
+      busy = false; renderButtons();
+      if (job && job.id === id && LIVE.includes(job.state)) startPoll();
+    }
+  }
+
+  // ---- polling
+  function startPoll() {
+    stopPoll();
+    const gen = ++pollGen;
+    const tick = async () => {
+      if (gen !== pollGen || !job || !active) return;
+      let wait = POLL_MS;
+      try {
+        const j = await get(`/api/jobs/${job.id}`);
+        if (gen !== pollGen) return;
+        merge(j); renderJob();
+      } catch (e) {
+        if (gen !== pollGen) return;
+        showError(e, 'Job status');
+        wait = 1000;
+      }
+      if (gen === pollGen && job && LIVE.includes(job.state) && active) pollTimer = setTimeout(tick, wait);
+    };
+    pollTimer = setTimeout(tick, POLL_MS);
+  }
+  function stopPoll() { pollGen++; clearTimeout(pollTimer); }
+
+  /** Fetch the job now (after STOP, or an error), then keep polling if it is live. */
+  async function refresh() {
+    if (!job) return;
+    try {
+      const j = await get(`/api/jobs/${job.id}`);
+      merge(j); renderJob();
+      if (LIVE.includes(job.state)) startPoll();
+    } catch (e) { showError(e, 'Job status'); }
+  }
+
+  // ---- rendering
+  function renderButtons() {
+    const st = job ? job.state : null;
+    planButton.disabled = busy || !current.character;
+    dispatchButton.disabled = busy || !job || st !== 'planned' || !(job.preflight && job.preflight.ok);
+    pauseButton.disabled = busy || st !== 'running';
+    resumeButton.disabled = busy || st !== 'paused';
+    cancelButton.disabled = busy || !LIVE.includes(st);
+  }
+
+  function renderJob() {
+    renderButtons();
+    jobId.textContent = job ? job.id : '—';
+    clear(preflight);
+    if (!job) {
+      preflight.dataset.state = 'none';
+      preflight.append(h('p', { class: 'muted' }, current.character ? 'Choose a style, an arm and a cell, then Plan.' : 'Nothing planned.'));
+      duration.textContent = '—'; lines.textContent = '—';
+    } else {
+      const pf = job.preflight || {};
+      if (pf.ok) {
+        preflight.dataset.state = 'ok';
+        preflight.append(h('p', {}, h('span', { class: 'icon', 'aria-hidden': 'true' }, '✓'), ' Preflight passed: the arm can write this.'));
+      } else {
+        preflight.dataset.state = 'fail';
+        const bad = pf.board_mm || job.board_mm;
+        preflight.append(
+          h('p', {}, h('span', { class: 'icon', 'aria-hidden': 'true' }, '✗'), ' Preflight failed; this job cannot be written.'),
+          h('p', { 'data-testid': 'preflight-message', class: 'message' }, pf.message || 'no reason given'),
+          Array.isArray(bad) ? h('p', { class: 'muted' }, `The first offending point, (${bad.map((x) => Math.round(x * 10) / 10).join(', ')}) mm, is marked on the board. Try a smaller cell or another position.`) : null);
+      }
+      duration.textContent = Number.isFinite(+job.duration_s) ? fmtDuration(+job.duration_s) : '—';
+      lines.textContent = Number.isFinite(+job.lines) ? String(job.lines) : '—';
+    }
+    // Board: redraw only when the plan changes.
+    const b = job ? job.board : null;
+    if (b !== shownBoard || !job) {
+      shownBoard = b;
+      board.show(job, job ? layouts[job.id] || null : null);
+    }
+    const st = job ? job.state : null;
+    stateEl.textContent = st ? STATE_TEXT[st] || st : '—';
+    stateEl.dataset.state = st || 'none';
+    const p = job && Number.isFinite(+job.progress) ? Math.max(0, Math.min(1, +job.progress)) : 0;
+    progress.value = p;
+    progress.setAttribute('aria-valuetext', `${Math.round(p * 100)}%`);
+    const acked = job && Number.isFinite(+job.last_acked_line) ? +job.last_acked_line : null;
+    progressText.textContent = job ? `${Math.round(p * 100)}%${acked !== null && job.lines ? ` · line ${acked} of ${job.lines}` : ''}` : '';
+    board.setProgress(p, !!st && st !== 'planned');
+    clear(position);
+    const pos = job && Array.isArray(job.position_deg) ? job.position_deg : [];
+    position.append(h('caption', {}, 'Joint positions'));
+    if (pos.length) {
+      position.append(h('tr', {}, pos.map((_, i) => h('th', { scope: 'col' }, `J${i + 1}`))),
+        h('tr', {}, pos.map((d, i) => h('td', { 'data-testid': `joint-${i + 1}` }, Number.isFinite(+d) ? `${(+d).toFixed(1)}°` : '?'))));
+    } else {
+      position.append(h('tr', {}, h('td', { class: 'muted' }, 'not known yet')));
+    }
+    const err = job && job.error;
+    jobError.textContent = err ? `Controller: ${err}` : '';
+    jobError.hidden = !err;
+  }
+
+  async function enter(id) {
+    active = true;
+    renderCharacter();
+    renderJob();
+    loadCatalogs().catch((e) => showError(e, 'Styles and arms'));
+    if (id) {
+      if (!isId(id)) { showError(`"${id}" is not a job id.`); return; }
+      if (!job || job.id !== id) {
+        try {
+          const j = await get(`/api/jobs/${id}`);
+          setJob(j);
+        } catch (e) { showError(e, 'Open job'); setJob(null); return; }
+      } else if (LIVE.includes(job.state)) startPoll();
+      if (job && isId(job.character) && (!current.character || current.character.id !== job.character)) {
+        try { await loadCharacter(job.character); } catch (e) { showError(e, 'The job\'s character'); }
+      }
+    } else {
+      if (job && current.character && job.character !== current.character.id) setJob(null);
+      if (!current.character && settings.characterId) {
+        try { await loadCharacter(settings.characterId); } catch (e) { if (e.status === 404) settings.characterId = ''; showError(e, 'Open character'); }
+      }
+      if (job && LIVE.includes(job.state)) startPoll();
+    }
+    renderCharacter();
+    renderJob();
+  }
+  function leave() { active = false; stopPoll(); }
+
+  return { enter, leave, refresh, get job() { return job; } };
+}
+
+function fmtDuration(s) {
+  if (s < 60) return `${s.toFixed(1)} s`;
+  const m = Math.floor(s / 60);
+  return `${m} min ${Math.round(s - 60 * m)} s`;
+}
