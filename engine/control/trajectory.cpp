@@ -8,6 +8,9 @@ namespace shufa::control {
 namespace {
 
 constexpr double kTiny = 1e-9;
+// No board is larger, no job longer: beyond these a plan is refused before it is sampled.
+constexpr double kMaxBoard_mm = 5000;
+constexpr size_t kMaxWaypoints = 2'000'000;
 
 /// Cumulative arc length of a polyline, as fractions of its length (0 .. 1).
 std::vector<double> arcFractions(const std::vector<cv::Point2d>& points) {
@@ -127,6 +130,8 @@ std::vector<cv::Point2d> catmullRom(const std::vector<cv::Point2d>& points, int 
 std::vector<double> resampleFractions(const std::vector<cv::Point2d>& polyline, double step) {
   double length = 0;
   for (size_t i = 1; i < polyline.size(); ++i) length += cv::norm(polyline[i] - polyline[i - 1]);
+  if (!(length / step < kMaxWaypoints))
+    throw PlanError("a stroke would need more than 2 million moves");
   const int count = std::max(1, static_cast<int>(std::ceil(length / step)));
   std::vector<double> fractions;
   for (int k = 0; k <= count; ++k) fractions.push_back(static_cast<double>(k) / count);
@@ -159,6 +164,9 @@ void appendLine(std::vector<Waypoint>& path, cv::Point2d to, double height_mm, d
   const Waypoint from = path.back();
   const double lateral = cv::norm(to - from.board_mm);
   const double distance = std::hypot(lateral, height_mm - from.height_mm);
+  if (!(distance / step < kMaxWaypoints) || path.size() + distance / step > kMaxWaypoints) {
+    throw PlanError("the job would need more than 2 million moves");
+  }
   const int count = static_cast<int>(std::ceil(distance / step));
   for (int k = 1; k <= count; ++k) {
     const double t = static_cast<double>(k) / count;
@@ -231,6 +239,12 @@ std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& charact
                                        cell.toBoard(input.skeleton_px.back()), cell.character_mm,
                                        params.gamma, params.phi);
         style_width = written->width;
+      }
+      for (const auto& p : out.points_mm) {
+        if (!(std::abs(p.x) <= kMaxBoard_mm && std::abs(p.y) <= kMaxBoard_mm)) {
+          throw PlanError(name + " lands outside any board (" + std::to_string(p.x) + ", " +
+                          std::to_string(p.y) + ") mm: check the layout, gamma and phi");
+        }
       }
       for (double width :
            widthsMm(input, style_width, out.points_mm, cell, params.width_from_input)) {

@@ -124,6 +124,15 @@ TEST(ControlTrajectory, PenDepthFollowsTheWidth) {
   for (double depth : fixed[0].depth_mm) EXPECT_DOUBLE_EQ(depth, paperArm().pen.depth_mm);
 }
 
+TEST(ControlTrajectory, AbsurdScalesAreRefusedBeforeSampling) {
+  PlanParams params;
+  params.gamma = 1e6;  // a stroke a kilometre wide
+  EXPECT_THROW(planJob({cross()}, kaiMean(), paperArm(), params), PlanError);
+  params.gamma = 1;
+  params.layout.cell_mm = 1e7;
+  EXPECT_THROW(planJob({cross()}, kaiMean(), paperArm(), params), PlanError);
+}
+
 TEST(ControlTrajectory, UnknownTypeNamesTheStroke) {
   CharacterInput character = cross();
   character.strokes[1].type = "no-such-type";
