@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numbers>
 
+#include "armsim/grbl_client.hpp"
 #include "armsim/simulator.hpp"
 #include "cli/cli_run.hpp"
 #include "control/kinematics.hpp"
@@ -136,6 +137,41 @@ TEST(WriteCli, FirstMoveThroughTheBoardIsRefused) {
   EXPECT_NE(run.error.find("nothing sent"), std::string::npos) << run.error;
   EXPECT_NE(run.error.find("through the board"), std::string::npos) << run.error;
   EXPECT_TRUE(simulator.log().empty());
+}
+
+TEST(WriteCli, ArmsimKilledMidJobFailsCleanly) {
+  // The real shufa-armsim process, killed with SIGKILL while the job runs.
+  const fs::path log = fs::temp_directory_path() / "shufa-write-killed.csv";
+  fs::remove(log);
+  test::Child armsim = test::Child::spawn({SHUFA_ARMSIM_BINARY, "--listen", "127.0.0.1:0",
+                                           "--time-scale", "0.3", "--log", log.string()});
+  const std::string banner = armsim.readLine(10);
+  const size_t at = banner.find("tcp://");
+  ASSERT_NE(at, std::string::npos) << banner;
+  const fs::path err = fs::temp_directory_path() / "shufa-write-killed.err";
+  const std::string url = banner.substr(at);
+  const pid_t writer = ::fork();
+  ASSERT_GE(writer, 0);
+  if (writer == 0) {
+    std::freopen(err.c_str(), "w", stderr);
+    std::freopen("/dev/null", "w", stdout);
+    ::execl(SHUFA_BINARY, SHUFA_BINARY, "write", kYong.c_str(), "--dispatch", url.c_str(),
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  for (int i = 0; i < 200 && readLines(log).size() < 5; ++i) ::usleep(50'000);
+  ASSERT_GE(readLines(log).size(), 5u);
+  armsim.stop(SIGKILL);
+  int status = 0;
+  ::waitpid(writer, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  std::ifstream in(err);
+  const std::string error((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(error.find("last acknowledged line"), std::string::npos) << error;
+  EXPECT_NE(error.find("failed"), std::string::npos) << error;
+  fs::remove(log);
+  fs::remove(err);
 }
 
 TEST(WriteCli, StopBeforeStreamingSendsNothing) {
