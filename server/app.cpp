@@ -135,6 +135,20 @@ json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   return plan;
 }
 
+/// Each character's cell on the board: [u, v, side] in millimetres.
+json cellsJson(const control::Layout& layout, const std::vector<control::BoardStroke>& strokes) {
+  int characters = 0;
+  for (const auto& stroke : strokes) characters = std::max(characters, stroke.character + 1);
+  json cells = json::array();
+  const double pitch = layout.cell_mm + layout.gap_mm;
+  for (int c = 0; c < characters; ++c) {
+    const double u = layout.first_cell_mm.x + (layout.column ? 0 : c * pitch);
+    const double v = layout.first_cell_mm.y + (layout.column ? c * pitch : 0);
+    cells.push_back({u, v, layout.cell_mm});
+  }
+  return cells;
+}
+
 }  // namespace
 
 bool isLoopback(const std::string& host) {
@@ -373,7 +387,10 @@ json App::Impl::planJob(const json& body) {
   }
   json stored = {{"preflight", preflight},
                  {"duration_s", plan.program.duration_s},
-                 {"board", {{"strokes", strokes}, {"cell_mm", params.layout.cell_mm}}}};
+                 {"board",
+                  {{"strokes", strokes},
+                   {"cell_mm", params.layout.cell_mm},
+                   {"cells", cellsJson(params.layout, plan.strokes)}}}};
   if (plan.preflight.ok) {
     const auto lines = control::toGcode(arm, plan.program);
     stored["lines"] = lines.size();
@@ -587,9 +604,17 @@ void App::Impl::routes() {
       if (entry.path().extension() != ".json") continue;
       try {
         const control::Arm arm = control::readArm(entry.path().string());
+        json curve = json::array();
+        for (const auto& [width, depth] : arm.pen.width_to_depth_mm)
+          curve.push_back({width, depth});
         list.push_back({{"name", entry.path().stem().string()},
                         {"description", arm.description},
-                        {"joints", arm.joints.size()}});
+                        {"joints", arm.joints.size()},
+                        {"pen",
+                         {{"lift_mm", arm.pen.lift_mm},
+                          {"depth_mm", arm.pen.depth_mm},
+                          {"max_depth_mm", arm.pen.max_depth_mm},
+                          {"width_to_depth_mm", curve}}}});
       } catch (const std::exception&) {
         continue;
       }

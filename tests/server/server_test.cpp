@@ -197,6 +197,11 @@ TEST_F(ServerTest, JobIsPlannedDispatchedAndDone) {
   ASSERT_EQ(job["preflight"]["ok"], true) << job["preflight"];
   EXPECT_GT(job["lines"].get<int>(), 100);
   EXPECT_EQ(job["board"]["strokes"].size(), 5u);
+  ASSERT_EQ(job["board"]["cells"].size(), 1u);
+  EXPECT_EQ(job["board"]["cells"][0], json::parse("[0.0, 0.0, 80.0]"));
+  const json arms = server.get("/api/arms");
+  ASSERT_EQ(arms["arms"].size(), 1u);
+  EXPECT_GT(arms["arms"][0]["pen"]["lift_mm"].get<double>(), 0);
   EXPECT_FALSE(job.contains("gcode"));
   const std::string job_id = job["id"];
   const json running = server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 202);
