@@ -12,3 +12,9 @@ add_dependencies(shufa_tests shufa shufa_default_classifier)
 add_dependencies(shufa_tests shufa-armsim)
 include(GoogleTest)
 gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# The web UI in a real browser (Debian's chromium via playwright-core from npm; tests/web).
+add_test(NAME WebUi COMMAND node ${CMAKE_SOURCE_DIR}/tests/web/ui_test.mjs
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(WebUi PROPERTIES TIMEOUT 240
+                     ENVIRONMENT "SHUFA_SERVER=$<TARGET_FILE:shufa-server>")

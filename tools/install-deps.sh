@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything shufa needs on Debian 12 (run as root): the C++ toolchain
-# and libraries from Debian, the Kai fonts, and the npm ground-truth packages
-# pinned by package-lock.json.
+# and libraries from Debian, the Kai fonts, chromium (the web UI test), and the npm
+# packages pinned by package-lock.json (ground truth, and playwright-core for the UI test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -11,6 +11,7 @@ packages=(
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   libsqlite3-dev libgtest-dev libgmock-dev libfreetype-dev
   fonts-arphic-gkai00mp fonts-arphic-ukai
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do
@@ -25,6 +26,6 @@ if ((${#missing[@]})); then
   apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-if [[ ! -d node_modules/hanzi-writer-data ]] || [[ package-lock.json -nt node_modules/.package-lock.json ]]; then
+if [[ ! -d node_modules/hanzi-writer-data ]] || [[ ! -d node_modules/playwright-core ]] || [[ package-lock.json -nt node_modules/.package-lock.json ]]; then
   npm ci --no-audit --no-fund --loglevel=error
 fi

@@ -77,7 +77,7 @@ export function initDecompose() {
   // ---- the label controls
   const fiveButtons = LABELS.map((l) => h('button', {
     type: 'button', class: 'label-button', 'data-testid': `label-set-${l.id}`, 'data-type': l.id,
-    style: { '--c': l.color }, onclick: () => saveLabel(l.id), title: `Key ${l.key}`,
+    style: { '--c': l.color }, onclick: () => saveLabel(l.zh), title: `Key ${l.key}`,
   }, h('kbd', {}, l.key), ` ${l.name} `, h('span', { lang: 'zh' }, l.zh)));
   fiveBox.append(...fiveButtons);
   const typeButtons = TAXONOMY.map((t, i) => h('button', {
@@ -376,7 +376,7 @@ export function initDecompose() {
     const l = LABELS.find((x) => x.key === ev.key);
     if (l) {
       if (selected === null) { say('Select a stroke first (click it, or use the list).'); return true; }
-      saveLabel(l.id); return true;
+      saveLabel(l.zh); return true; // sent as cnchar's name (横), so the teacher's type is a real type
     }
     const inList = ev.target instanceof Element && list.contains(ev.target);
     const n = strokes().length;
