@@ -16,6 +16,7 @@
 #include "armsim/simulator.hpp"
 #include "control/plan.hpp"
 #include "decompose/decompose.hpp"
+#include "gesture/gesture.hpp"
 #include "job_runner.hpp"
 #include "learn/classify.hpp"
 #include "learn/result_json.hpp"
@@ -209,6 +210,7 @@ struct App::Impl {
   json decomposeUpload(const httplib::Request& request);
   json characterJson(const std::string& id);
   json planJob(const json& body);
+  json importGesture(const httplib::Request& request);
   std::vector<control::CharacterInput> charactersOf(const json& document,
                                                     const std::vector<LabelRow>& labels);
 };
@@ -412,6 +414,63 @@ json App::Impl::planJob(const json& body) {
   return jobJson(*saved, std::nullopt);
 }
 
+json App::Impl::importGesture(const httplib::Request& request) {
+  if (!request.is_multipart_form_data() || !request.has_file("file")) {
+    throw HttpError(
+        400, "send the gesture file as multipart field \"file\", with \"style\" and \"type\"");
+  }
+  const auto field = [&](const char* name) {
+    return request.has_file(name) ? request.get_file_value(name).content : std::string();
+  };
+  const auto file = request.get_file_value("file");
+  const std::string style_name = field("style"), type = field("type");
+  if (!style::isValidStyleName(style_name)) throw HttpError(400, "\"style\" must be a plain name");
+  double extent = 0;
+  if (const std::string text = field("extent"); !text.empty()) {
+    char* end = nullptr;
+    extent = std::strtod(text.c_str(), &end);
+    if (*end != '\0' || !(extent > 0) || !std::isfinite(extent)) {
+      throw HttpError(400, "\"extent\" must be a positive number");
+    }
+  }
+  // The readers pick the format by the file's extension: keep a safe one.
+  std::string extension = fs::path(file.filename).extension().string();
+  if (!std::regex_match(extension, std::regex("\\.[A-Za-z0-9]{1,10}"))) extension = ".csv";
+  const fs::path scratch = store.dataDir() / "tmp";
+  fs::create_directories(scratch);
+  const fs::path temporary =
+      scratch /
+      ("gesture-" + std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id())) + "-" +
+       std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) + extension);
+  {
+    std::ofstream out(temporary, std::ios::binary);
+    out << file.content;
+    if (!out) throw StoreError(temporary.string() + ": cannot be written");
+  }
+  try {
+    const gesture::Trajectory trajectory = gesture::importFile(temporary.string());
+    const std::string source = (file.filename.empty() ? std::string("upload") : file.filename) +
+                               " (" + trajectory.source + ")";
+    const style::Style stored =
+        style::storeDemonstratedStroke((store.dataDir() / "styles").string(), style_name, type,
+                                       gesture::planarPath(trajectory), extent, source);
+    fs::remove(temporary);
+    json points = json::array();
+    for (const auto& p : stored.strokes.at(type).points) points.push_back({p.x, p.y});
+    return {{"style", style_name},
+            {"type", type},
+            {"samples", trajectory.samples.size()},
+            {"points", points},
+            {"types", stored.strokes.size()}};
+  } catch (const gesture::GestureError& error) {
+    fs::remove(temporary);
+    throw HttpError(400, error.what());
+  } catch (const style::StyleError& error) {
+    fs::remove(temporary);
+    throw HttpError(400, error.what());
+  }
+}
+
 void App::Impl::routes() {
   http.set_payload_max_length(options.max_upload_bytes);
   http.set_logger([](const httplib::Request& request, const httplib::Response& response) {
@@ -574,13 +633,17 @@ void App::Impl::routes() {
           if (!ok) throw HttpError(409, "cannot " + action + " job " + id + " now");
           sendJson(response, jobJson(*store.job(id), runner->status(id)));
         });
+  guard("/api/gestures", false,
+        [this](const httplib::Request& request, httplib::Response& response) {
+          sendJson(response, importGesture(request), 201);
+        });
   guard("/api/stop", false, [this](const httplib::Request&, httplib::Response& response) {
     sendJson(response, {{"stopped", runner->stopAll()}});
   });
   guard("/api/styles", true, [this](const httplib::Request&, httplib::Response& response) {
     json list = json::array();
     std::set<std::string> seen;
-    for (const fs::path dir : {store.dataDir() / "styles", fs::path(style::builtinStylesDir())}) {
+    for (const fs::path& dir : {store.dataDir() / "styles", fs::path(style::builtinStylesDir())}) {
       if (!fs::is_directory(dir)) continue;
       for (const auto& entry : fs::directory_iterator(dir)) {
         if (entry.path().extension() != ".json") continue;

@@ -308,4 +308,55 @@ std::optional<StyleStroke> strokeFor(const Style& style, const std::string& type
   return std::nullopt;
 }
 
+namespace {
+
+double extentOf(const std::vector<cv::Point2d>& points) {
+  cv::Point2d low = points.front(), high = points.front();
+  for (const auto& p : points) {
+    low = {std::min(low.x, p.x), std::min(low.y, p.y)};
+    high = {std::max(high.x, p.x), std::max(high.y, p.y)};
+  }
+  return std::max(high.x - low.x, high.y - low.y);
+}
+
+}  // namespace
+
+Style storeDemonstratedStroke(const std::string& dir, const std::string& name,
+                              const std::string& type, const std::vector<cv::Point2d>& path,
+                              double extent, const std::string& source) {
+  if (!isValidStyleName(name)) throw StyleError("'" + name + "' is not a style name");
+  const auto& known = knownTypes();
+  if (std::find(known.begin(), known.end(), type) == known.end()) {
+    throw StyleError("unknown stroke type '" + type + "'");
+  }
+  if (path.size() < 2) throw StyleError("a demonstrated stroke needs at least 2 points");
+  if (!(extent >= 0) || !std::isfinite(extent)) throw StyleError("the extent must be >= 0");
+  const std::filesystem::path builtin_dir = builtinStylesDir();
+  if (extent == 0) {
+    double typical = 0.5;
+    const auto mean = builtin_dir / "kai-mean.json";
+    if (std::filesystem::exists(mean)) {
+      if (const auto stroke = strokeFor(readStyle(mean.string()), type)) {
+        typical = std::max(0.05, extentOf(stroke->points));
+      }
+    }
+    extent = std::max(1e-9, extentOf(path)) / typical;
+  }
+  const std::filesystem::path target = std::filesystem::path(dir) / (name + ".json");
+  Style style;
+  if (std::filesystem::exists(target)) {
+    style = readStyle(target.string());
+  } else if (const auto builtin = builtin_dir / (name + ".json");
+             std::filesystem::exists(builtin)) {
+    style = readStyle(builtin.string());
+  } else {
+    style.name = name;
+    style.description = "Strokes demonstrated by gestures.";
+  }
+  style.strokes[type] = strokeFromPath(path, extent, source);
+  std::filesystem::create_directories(dir);
+  writeStyle(style, target.string());
+  return style;
+}
+
 }  // namespace shufa::style

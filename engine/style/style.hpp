@@ -54,6 +54,16 @@ StyleStroke strokeFromPath(const std::vector<cv::Point2d>& path, double extent,
 /// primitive of the type (point for 点2). nullopt when none can be made.
 std::optional<StyleStroke> strokeFor(const Style& style, const std::string& type);
 
+/// Stores a demonstrated stroke as `type` of style `name` in `dir` (dir/NAME.json, written
+/// whole; a built-in style of that name is copied there first, so shipped files never
+/// change): `path` (any units, y down) resampled to 15 points and sized by `extent` (a
+/// character's size in the path's units) or, when 0, at the size the type has in kai-mean
+/// (only the shape matters: Eq. 3-4 rescale it). Returns the updated style; throws
+/// StyleError for a bad name, type or path.
+Style storeDemonstratedStroke(const std::string& dir, const std::string& name,
+                              const std::string& type, const std::vector<cv::Point2d>& path,
+                              double extent, const std::string& source);
+
 /// Every stroke type a style may hold: cnchar's names (both halves of a double name, and
 /// the double name itself) and the paper's five class names.
 const std::vector<std::string>& knownTypes();

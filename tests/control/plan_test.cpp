@@ -155,11 +155,15 @@ TEST(ControlTrajectory, ToolPathLiftsBetweenStrokesAndPressesOnlyWhileWriting) {
   int pen_downs = 0;
   for (size_t i = 1; i < path.size(); ++i) {
     if (path[i].pen_down && !path[i - 1].pen_down) ++pen_downs;
-    if (path[i].stroke < 0) EXPECT_GE(path[i].height_mm, paperArm().pen.lift_mm - 1e-9);
+    if (path[i].stroke < 0) {
+      EXPECT_GE(path[i].height_mm, paperArm().pen.lift_mm - 1e-9);
+    }
     const double step = std::hypot(cv::norm(path[i].board_mm - path[i - 1].board_mm),
                                    path[i].height_mm - path[i - 1].height_mm);
     EXPECT_LE(step, params.travel_sample_mm + 1e-9);
-    if (path[i].pen_down && path[i - 1].pen_down) EXPECT_LE(step, params.sample_mm * 1.01);
+    if (path[i].pen_down && path[i - 1].pen_down) {
+      EXPECT_LE(step, params.sample_mm * 1.01);
+    }
   }
   EXPECT_EQ(pen_downs, 2);  // one continuous pen-down motion per stroke
 }

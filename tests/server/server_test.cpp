@@ -176,7 +176,9 @@ TEST_F(ServerTest, BadUploadsAreRefusedClearly) {
   EXPECT_LT(cut->status, 500);
   const std::string huge(21 << 20, 'x');
   auto large = server.client().Post("/api/characters", server.auth(), huge, "image/png");
-  if (large) EXPECT_EQ(large->status, 413);  // or the connection is closed: both refuse it
+  if (large) {
+    EXPECT_EQ(large->status, 413);  // or the connection is closed: both refuse it
+  }
   EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
   EXPECT_EQ(server.get("/api/health")["ok"], true);  // still serving
 }
@@ -266,6 +268,53 @@ TEST_F(ServerTest, TeacherLabelsAndEverythingElseSurviveARestart) {
   EXPECT_EQ(character["strokes"][1]["teacher"]["type"], "横折钩");
   EXPECT_TRUE(character["strokes"][0]["teacher"].is_null());
   EXPECT_EQ(restarted.get("/api/jobs/" + job_id)["state"], "planned");
+}
+
+TEST_F(ServerTest, GestureImportMakesAStyleJobsCanUse) {
+  RunningServer server(data_dir_);
+  const std::string pen =
+      readFile(std::string(SHUFA_SOURCE_DIR) + "/tests/data/gesture/pen_stroke.json");
+  httplib::MultipartFormDataItems items = {{"file", pen, "pen_stroke.json", "application/json"},
+                                           {"style", "mine", "", ""},
+                                           {"type", "横", "", ""}};
+  auto result = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(result);
+  ASSERT_EQ(result->status, 201) << result->body;
+  const json stored = json::parse(result->body);
+  ASSERT_EQ(stored["points"].size(), 15u);
+  EXPECT_EQ(stored["points"][0], json::parse("[0.0, 0.0]"));
+  // The pen stroke runs to the right: a horizontal.
+  EXPECT_GT(stored["points"][14][0].get<double>(), 0);
+  const json styles = server.get("/api/styles");
+  bool listed = false;
+  for (const auto& style : styles["styles"]) listed |= style["name"] == "mine";
+  EXPECT_TRUE(listed) << styles;
+  // A style of demonstrated strokes only writes the types it holds; one started from a
+  // built-in style (copied into the data directory first) writes every character.
+  const std::string id = server.upload(kYongPng)["id"];
+  server.post("/api/jobs", {{"character", id}, {"style", "mine"}}, 422);
+  items = {{"file", pen, "pen_stroke.json", "application/json"},
+           {"style", "kai-bold", "", ""},
+           {"type", "横", "", ""}};
+  result = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(result);
+  ASSERT_EQ(result->status, 201) << result->body;
+  EXPECT_GT(json::parse(result->body)["types"].get<int>(), 20);
+  EXPECT_TRUE(fs::exists(data_dir_ / "styles" / "kai-bold.json"));
+  const json job = server.post("/api/jobs", {{"character", id}, {"style", "kai-bold"}}, 201);
+  EXPECT_EQ(job["preflight"]["ok"], true) << job["preflight"];
+  // A file that is no gesture, and a missing type, are refused with a reason.
+  items = {{"file", "garbage,,\n1,2", "g.csv", "text/csv"},
+           {"style", "mine", "", ""},
+           {"type", "横", "", ""}};
+  result = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 400) << result->body;
+  items = {{"file", pen, "pen_stroke.json", "application/json"}, {"style", "mine", "", ""}};
+  result = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 400) << result->body;
+  EXPECT_TRUE(json::parse(result->body).contains("error"));
 }
 
 TEST(ServerOptionsTest, NoAuthOnlyOnLoopback) {

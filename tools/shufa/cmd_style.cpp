@@ -41,15 +41,6 @@ constexpr const char* kGestureUsage =
     "  --extent E  the size of a character in the gesture's units (default: the stroke is\n"
     "              scaled to the size of the same type in kai-mean)\n";
 
-double extentOf(const std::vector<cv::Point2d>& points) {
-  cv::Point2d low = points.front(), high = points.front();
-  for (const auto& p : points) {
-    low = {std::min(low.x, p.x), std::min(low.y, p.y)};
-    high = {std::max(high.x, p.x), std::max(high.y, p.y)};
-  }
-  return std::max(high.x - low.x, high.y - low.y);
-}
-
 int styleBuild(const std::vector<std::string>& words) {
   std::string out;
   int top_n = 3500, threads = 2;
@@ -158,33 +149,10 @@ int runGesture(int argc, char** argv) {
   dir = style::userStylesDir(dir);
   const gesture::Trajectory trajectory = gesture::importFile(file);
   const std::vector<cv::Point2d> path = gesture::planarPath(trajectory);
-  if (extent == 0) {
-    // Only the shape matters (Eq. 3-4 rescale it to each written stroke): give it the size
-    // its type has in the mean Kai style.
-    double typical = 0.5;
-    const fs::path mean = fs::path(style::builtinStylesDir()) / "kai-mean.json";
-    if (fs::exists(mean)) {
-      if (const auto stroke = style::strokeFor(style::readStyle(mean.string()), type)) {
-        typical = std::max(0.05, extentOf(stroke->points));
-      }
-    }
-    extent = std::max(1e-9, extentOf(path)) / typical;
-  }
+  const style::Style s = style::storeDemonstratedStroke(
+      dir, name, type, path, extent,
+      fs::path(file).filename().string() + " (" + trajectory.source + ")");
   const fs::path target = fs::path(dir) / (name + ".json");
-  style::Style s;
-  if (fs::exists(target)) {
-    s = style::readStyle(target.string());
-  } else if (const fs::path builtin = fs::path(style::builtinStylesDir()) / (name + ".json");
-             fs::exists(builtin)) {
-    s = style::readStyle(builtin.string());
-  } else {
-    s.name = name;
-    s.description = "Strokes demonstrated by gestures.";
-  }
-  s.strokes[type] = style::strokeFromPath(
-      path, extent, fs::path(file).filename().string() + " (" + trajectory.source + ")");
-  fs::create_directories(dir);
-  style::writeStyle(s, target.string());
   std::printf("stored %s as %s in %s (%zu samples, %zu stroke types)\n", file.c_str(), type.c_str(),
               target.c_str(), trajectory.samples.size(), s.strokes.size());
   return 0;
