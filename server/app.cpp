@@ -12,6 +12,7 @@
 #include <optional>
 #include <regex>
 #include <set>
+#include <thread>
 
 #include "armsim/simulator.hpp"
 #include "control/plan.hpp"
@@ -592,6 +593,40 @@ void App::Impl::routes() {
           const auto row = store.job(request.matches[1]);
           if (!row) throw HttpError(404, "no job " + std::string(request.matches[1]));
           sendJson(response, jobJson(*row, runner->status(row->id)));
+        });
+  // Server-Sent Events: the job as GET /api/jobs/{id} shows it, whenever it changes (at most
+  // every 0.2 s, and every 5 s as a heartbeat), until it is done, failed or cancelled.
+  guard(std::string("/api/jobs/") + kId + "/events", true,
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1];
+          if (!store.job(id)) throw HttpError(404, "no job " + id);
+          auto last = std::make_shared<std::string>();
+          auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
+          response.set_header("Cache-Control", "no-cache");
+          response.set_chunked_content_provider(
+              "text/event-stream", [this, id, last, quiet_since](size_t, httplib::DataSink& sink) {
+                for (;;) {
+                  const auto row = store.job(id);
+                  if (!row) return false;
+                  const json job = jobJson(*row, runner->status(id));
+                  std::string state = job.value("state", "");
+                  std::string text = job.dump();
+                  const auto now = std::chrono::steady_clock::now();
+                  if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
+                    *last = text;
+                    *quiet_since = now;
+                    const std::string event = "event: job\ndata: " + text + "\n\n";
+                    if (!sink.write(event.data(), event.size())) return false;
+                    if (state == "done" || state == "failed" || state == "cancelled") {
+                      sink.done();
+                      return true;
+                    }
+                    return true;  // called again for the next event
+                  }
+                  if (!sink.is_writable()) return false;
+                  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                }
+              });
         });
   guard(std::string("/api/jobs/") + kId + "/(dispatch|pause|resume|cancel)", false,
         [this](const httplib::Request& request, httplib::Response& response) {

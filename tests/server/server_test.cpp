@@ -45,6 +45,7 @@ class RunningServer {
     thread_.join();
   }
   httplib::Client& client() { return *client_; }
+  int port() const { return port_; }
   const httplib::Headers& auth() const { return headers_; }
   json post(const std::string& path, const json& body, int expected) {
     auto result = client_->Post(path.c_str(), headers_, body.dump(), "application/json");
@@ -213,6 +214,35 @@ TEST_F(ServerTest, JobIsPlannedDispatchedAndDone) {
   EXPECT_DOUBLE_EQ(done["progress"].get<double>(), 1.0);
   EXPECT_EQ(done["last_acked_line"].get<long>() + 1, job["lines"].get<long>());
   server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 409);  // not planned
+}
+
+TEST_F(ServerTest, JobEventsStreamUntilTheJobEnds) {
+  RunningServer server(data_dir_, 0.05);
+  const std::string id = server.upload(kYongPng)["id"];
+  const std::string job_id = server.post("/api/jobs", {{"character", id}}, 201)["id"];
+  server.post("/api/jobs/" + job_id + "/dispatch", json::object(), 202);
+  std::string stream;
+  httplib::Client events("127.0.0.1", server.port());
+  events.set_read_timeout(60, 0);
+  auto result =
+      events.Get(("/api/jobs/" + job_id + "/events").c_str(), [&](const char* data, size_t length) {
+        stream.append(data, length);
+        return true;
+      });
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 200);
+  EXPECT_EQ(result->get_header_value("Content-Type"), "text/event-stream");
+  std::vector<json> jobs;
+  for (size_t at = stream.find("data: "); at != std::string::npos;
+       at = stream.find("data: ", at + 1)) {
+    jobs.push_back(json::parse(stream.substr(at + 6, stream.find('\n', at) - at - 6)));
+  }
+  ASSERT_GE(jobs.size(), 2u) << stream;
+  EXPECT_EQ(jobs.back()["state"], "done");
+  for (size_t i = 1; i < jobs.size(); ++i) {
+    EXPECT_GE(jobs[i]["progress"].get<double>(), jobs[i - 1]["progress"].get<double>());
+  }
+  EXPECT_EQ(server.client().Get("/api/jobs/0123456789abcdef/events")->status, 404);
 }
 
 TEST_F(ServerTest, PreflightFailureCannotBeDispatched) {
