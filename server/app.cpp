@@ -142,11 +142,9 @@ json cellsJson(const control::Layout& layout, const std::vector<control::BoardSt
   int characters = 0;
   for (const auto& stroke : strokes) characters = std::max(characters, stroke.character + 1);
   json cells = json::array();
-  const double pitch = layout.cell_mm + layout.gap_mm;
   for (int c = 0; c < characters; ++c) {
-    const double u = layout.first_cell_mm.x + (layout.column ? 0 : c * pitch);
-    const double v = layout.first_cell_mm.y + (layout.column ? c * pitch : 0);
-    cells.push_back({u, v, layout.cell_mm});
+    const cv::Point2d corner = control::cellCorner(layout, c);
+    cells.push_back({corner.x, corner.y, layout.cell_mm});
   }
   return cells;
 }
@@ -206,7 +204,8 @@ struct App::Impl {
   }
 
   void routes();
-  void guard(const std::string& pattern, bool get,
+  enum class Method { kGet, kPost, kPut };
+  void guard(Method method, const std::string& pattern,
              std::function<void(const httplib::Request&, httplib::Response&)> handler);
   json decomposeUpload(const httplib::Request& request);
   json characterJson(const std::string& id);
@@ -216,8 +215,8 @@ struct App::Impl {
                                                     const std::vector<LabelRow>& labels);
 };
 
-/// Registers a handler that answers HttpError and engine errors as JSON.
-void App::Impl::guard(const std::string& pattern, bool get,
+/// Registers a handler that answers HttpError, engine and storage errors as JSON.
+void App::Impl::guard(Method method, const std::string& pattern,
                       std::function<void(const httplib::Request&, httplib::Response&)> handler) {
   auto wrapped = [handler](const httplib::Request& request, httplib::Response& response) {
     try {
@@ -232,10 +231,16 @@ void App::Impl::guard(const std::string& pattern, bool get,
       sendError(response, 500, error.what());
     }
   };
-  if (get) {
-    http.Get(pattern, wrapped);
-  } else {
-    http.Post(pattern, wrapped);
+  switch (method) {
+    case Method::kGet:
+      http.Get(pattern, wrapped);
+      break;
+    case Method::kPost:
+      http.Post(pattern, wrapped);
+      break;
+    case Method::kPut:
+      http.Put(pattern, wrapped);
+      break;
   }
 }
 
@@ -502,14 +507,14 @@ void App::Impl::routes() {
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
-  guard("/api/health", true, [](const httplib::Request&, httplib::Response& response) {
+  guard(Method::kGet, "/api/health", [](const httplib::Request&, httplib::Response& response) {
     sendJson(response, {{"ok", true}, {"version", SHUFA_VERSION}});
   });
-  guard("/api/characters", false,
+  guard(Method::kPost, "/api/characters",
         [this](const httplib::Request& request, httplib::Response& response) {
           sendJson(response, decomposeUpload(request), 201);
         });
-  guard("/api/characters", true,
+  guard(Method::kGet, "/api/characters",
         [this](const httplib::Request& request, httplib::Response& response) {
           const int limit = std::clamp(
               request.has_param("limit") ? std::atoi(request.get_param_value("limit").c_str()) : 50,
@@ -527,11 +532,11 @@ void App::Impl::routes() {
           }
           sendJson(response, {{"characters", list}});
         });
-  guard(std::string("/api/characters/") + kId, true,
+  guard(Method::kGet, std::string("/api/characters/") + kId,
         [this](const httplib::Request& request, httplib::Response& response) {
           sendJson(response, characterJson(request.matches[1]));
         });
-  guard(std::string("/api/characters/") + kId + "/image", true,
+  guard(Method::kGet, std::string("/api/characters/") + kId + "/image",
         [this](const httplib::Request& request, httplib::Response& response) {
           const auto row = store.character(request.matches[1]);
           if (!row) throw HttpError(404, "no character " + std::string(request.matches[1]));
@@ -542,7 +547,7 @@ void App::Impl::routes() {
                                       : ext == ".jpg" ? "image/jpeg"
                                                       : "application/octet-stream");
         });
-  guard(std::string("/api/characters/") + kId + "/files/([A-Za-z0-9_]+\\.png)", true,
+  guard(Method::kGet, std::string("/api/characters/") + kId + "/files/([A-Za-z0-9_]+\\.png)",
         [this](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1], name = request.matches[2];
           if (!store.character(id)) throw HttpError(404, "no character " + id);
@@ -552,43 +557,37 @@ void App::Impl::routes() {
           std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
           response.set_content(bytes, "image/png");
         });
-  http.Put(std::string("/api/characters/") + kId + "/strokes/([0-9]{1,4})/label",
-           [this](const httplib::Request& request, httplib::Response& response) {
-             try {
-               const std::string id = request.matches[1];
-               const int index = std::stoi(request.matches[2]);
-               const auto row = store.character(id);
-               if (!row) throw HttpError(404, "no character " + id);
-               const json document = json::parse(row->result_json);
-               if (index >= static_cast<int>(document["strokes"].size())) {
-                 throw HttpError(404,
-                                 "character " + id + " has no stroke " + std::to_string(index));
-               }
-               const json body = parseBody(request);
-               const std::string type = stringField(body, "type", "");
-               const auto& known = style::knownTypes();
-               if (std::find(known.begin(), known.end(), type) == known.end()) {
-                 throw HttpError(400, "unknown stroke type \"" + type + "\"");
-               }
-               const std::string teacher = stringField(body, "teacher", "");
-               if (teacher.size() > 200) throw HttpError(400, "\"teacher\" is at most 200 bytes");
-               store.addLabel({id, index, type, teacher, ""});
-               sendJson(response, characterJson(id)["strokes"][index]);
-             } catch (const HttpError& error) {
-               sendError(response, error.status, error.what());
-             } catch (const StoreError& error) {
-               sendError(response, 503, error.what());
-             }
-           });
-  guard("/api/jobs", false, [this](const httplib::Request& request, httplib::Response& response) {
-    sendJson(response, planJob(parseBody(request)), 201);
-  });
-  guard("/api/jobs", true, [this](const httplib::Request&, httplib::Response& response) {
+  guard(Method::kPut, std::string("/api/characters/") + kId + "/strokes/([0-9]{1,4})/label",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1];
+          const int index = std::stoi(request.matches[2]);
+          const auto row = store.character(id);
+          if (!row) throw HttpError(404, "no character " + id);
+          const json document = json::parse(row->result_json);
+          if (index >= static_cast<int>(document["strokes"].size())) {
+            throw HttpError(404, "character " + id + " has no stroke " + std::to_string(index));
+          }
+          const json body = parseBody(request);
+          const std::string type = stringField(body, "type", "");
+          const auto& known = style::knownTypes();
+          if (std::find(known.begin(), known.end(), type) == known.end()) {
+            throw HttpError(400, "unknown stroke type \"" + type + "\"");
+          }
+          const std::string teacher = stringField(body, "teacher", "");
+          if (teacher.size() > 200) throw HttpError(400, "\"teacher\" is at most 200 bytes");
+          store.addLabel({id, index, type, teacher, ""});
+          sendJson(response, characterJson(id)["strokes"][index]);
+        });
+  guard(Method::kPost, "/api/jobs",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          sendJson(response, planJob(parseBody(request)), 201);
+        });
+  guard(Method::kGet, "/api/jobs", [this](const httplib::Request&, httplib::Response& response) {
     json list = json::array();
     for (const auto& row : store.jobs(100)) list.push_back(jobJson(row, runner->status(row.id)));
     sendJson(response, {{"jobs", list}});
   });
-  guard(std::string("/api/jobs/") + kId, true,
+  guard(Method::kGet, std::string("/api/jobs/") + kId,
         [this](const httplib::Request& request, httplib::Response& response) {
           const auto row = store.job(request.matches[1]);
           if (!row) throw HttpError(404, "no job " + std::string(request.matches[1]));
@@ -596,7 +595,7 @@ void App::Impl::routes() {
         });
   // Server-Sent Events: the job as GET /api/jobs/{id} shows it, whenever it changes (at most
   // every 0.2 s, and every 5 s as a heartbeat), until it is done, failed or cancelled.
-  guard(std::string("/api/jobs/") + kId + "/events", true,
+  guard(Method::kGet, std::string("/api/jobs/") + kId + "/events",
         [this](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1];
           if (!store.job(id)) throw HttpError(404, "no job " + id);
@@ -628,7 +627,7 @@ void App::Impl::routes() {
                 }
               });
         });
-  guard(std::string("/api/jobs/") + kId + "/(dispatch|pause|resume|cancel)", false,
+  guard(Method::kPost, std::string("/api/jobs/") + kId + "/(dispatch|pause|resume|cancel)",
         [this](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1], action = request.matches[2];
           const auto row = store.job(id);
@@ -668,14 +667,14 @@ void App::Impl::routes() {
           if (!ok) throw HttpError(409, "cannot " + action + " job " + id + " now");
           sendJson(response, jobJson(*store.job(id), runner->status(id)));
         });
-  guard("/api/gestures", false,
+  guard(Method::kPost, "/api/gestures",
         [this](const httplib::Request& request, httplib::Response& response) {
           sendJson(response, importGesture(request), 201);
         });
-  guard("/api/stop", false, [this](const httplib::Request&, httplib::Response& response) {
+  guard(Method::kPost, "/api/stop", [this](const httplib::Request&, httplib::Response& response) {
     sendJson(response, {{"stopped", runner->stopAll()}});
   });
-  guard("/api/styles", true, [this](const httplib::Request&, httplib::Response& response) {
+  guard(Method::kGet, "/api/styles", [this](const httplib::Request&, httplib::Response& response) {
     json list = json::array();
     std::set<std::string> seen;
     for (const fs::path& dir : {store.dataDir() / "styles", fs::path(style::builtinStylesDir())}) {
@@ -696,7 +695,7 @@ void App::Impl::routes() {
     }
     sendJson(response, {{"styles", list}});
   });
-  guard("/api/arms", true, [](const httplib::Request&, httplib::Response& response) {
+  guard(Method::kGet, "/api/arms", [](const httplib::Request&, httplib::Response& response) {
     json list = json::array();
     for (const auto& entry : fs::directory_iterator(SHUFA_ARMS_DIR)) {
       if (entry.path().extension() != ".json") continue;
@@ -719,15 +718,16 @@ void App::Impl::routes() {
     }
     sendJson(response, {{"arms", list}});
   });
-  guard("/api/controller", true, [this](const httplib::Request&, httplib::Response& response) {
-    json body = {
-        {"url", controller_url}, {"builtin", simulator != nullptr}, {"busy", runner->busy()}};
-    if (simulator) {
-      const auto position = simulator->position_deg();
-      body["position_deg"] = std::vector<double>(position.begin(), position.end());
-    }
-    sendJson(response, body);
-  });
+  guard(Method::kGet, "/api/controller",
+        [this](const httplib::Request&, httplib::Response& response) {
+          json body = {
+              {"url", controller_url}, {"builtin", simulator != nullptr}, {"busy", runner->busy()}};
+          if (simulator) {
+            const auto position = simulator->position_deg();
+            body["position_deg"] = std::vector<double>(position.begin(), position.end());
+          }
+          sendJson(response, body);
+        });
   if (fs::is_directory(webDir())) http.set_mount_point("/", webDir().string());
 }
 

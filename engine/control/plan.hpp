@@ -64,6 +64,9 @@ struct TipSpeeds {
   double travel_mm_s = 400;  ///< Lifted.
 };
 
+/// Board (u, v) of the top-left corner of character `index`'s cell.
+cv::Point2d cellCorner(const Layout& layout, int index);
+
 /// How strokes are made, sampled and timed.
 struct PlanParams {
   TipSpeeds tip_speeds;

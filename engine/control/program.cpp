@@ -93,20 +93,17 @@ double accelerationExcess(const Arm& arm, const Moves& moves, int a, int b, doub
   return excess;
 }
 
+/// The joint steps of every move; rates are left for the caller to set.
 Moves movesOf(const Arm& arm, const std::vector<Waypoint>& waypoints) {
   Moves moves;
   for (size_t i = 1; i < waypoints.size(); ++i) {
     std::vector<double> delta(arm.joints.size());
-    double rate = 1 / kMinMove_s;
     for (size_t j = 0; j < delta.size(); ++j) {
       delta[j] = waypoints[i].q_rad[j] - waypoints[i - 1].q_rad[j];
-      if (std::abs(delta[j]) > 0) {
-        rate = std::min(rate, arm.joints[j].max_velocity_rad_s / std::abs(delta[j]));
-      }
     }
     moves.delta_rad.push_back(std::move(delta));
-    moves.rate.push_back(rate);
   }
+  moves.rate.assign(moves.delta_rad.size(), 0);
   return moves;
 }
 

@@ -60,10 +60,7 @@ struct CellMapping {
 };
 
 CellMapping cellMapping(const CharacterInput& character, int index, const Layout& layout) {
-  const double pitch = layout.cell_mm + layout.gap_mm;
-  const cv::Point2d cell_corner =
-      layout.first_cell_mm +
-      (layout.column ? cv::Point2d(0, index * pitch) : cv::Point2d(index * pitch, 0));
+  const cv::Point2d cell_corner = cellCorner(layout, index);
   CellMapping mapping;
   mapping.cell_centre_mm = cell_corner + cv::Point2d(layout.cell_mm / 2, layout.cell_mm / 2);
   const auto& box = character.box_px;
@@ -190,6 +187,12 @@ void appendStroke(std::vector<Waypoint>& path, const BoardStroke& stroke, double
 }
 
 }  // namespace
+
+cv::Point2d cellCorner(const Layout& layout, int index) {
+  const double pitch = layout.cell_mm + layout.gap_mm;
+  return layout.first_cell_mm +
+         (layout.column ? cv::Point2d(0, index * pitch) : cv::Point2d(index * pitch, 0));
+}
 
 Eigen::Vector3d Board::pointAt(const cv::Point2d& board_mm, double height_mm) const {
   return origin_mm + right.normalized() * board_mm.x + down.normalized() * board_mm.y -
