@@ -41,10 +41,11 @@ class App {
   /// The token mutating routes need, and whether this start created it.
   const std::string& token() const;
   bool tokenCreated() const;
-  const std::string& controllerUrl() const;
+  std::string controllerUrl() const;
+
+  struct Impl;  ///< Opaque: the server's state and routes (server/app_impl.hpp).
 
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

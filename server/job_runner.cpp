@@ -29,8 +29,24 @@ bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
   job_id_ = job_id;
   status_ = JobStatus{};
   status_.state = "running";
-  thread_ = std::thread(&JobRunner::run, this, job_id, std::move(lines), std::move(first_move));
+  thread_ = std::thread(&JobRunner::run, this, job_id, controller_url_, std::move(lines),
+                        std::move(first_move));
   return true;
+}
+
+bool JobRunner::setControllerUrl(const std::string& url, std::string* why) {
+  std::lock_guard lock(mutex_);
+  if (running_) {
+    if (why) *why = "the controller is busy with job " + job_id_;
+    return false;
+  }
+  controller_url_ = url;
+  return true;
+}
+
+std::string JobRunner::controllerUrl() const {
+  std::lock_guard lock(mutex_);
+  return controller_url_;
 }
 
 void JobRunner::update(const std::function<void(JobStatus&)>& change, bool notify) {
@@ -45,13 +61,14 @@ void JobRunner::update(const std::function<void(JobStatus&)>& change, bool notif
   if (notify && on_change_) on_change_(id, copy);
 }
 
-void JobRunner::run(std::string job_id, std::vector<std::string> lines, FirstMoveCheck first_move) {
+void JobRunner::run(std::string job_id, std::string controller_url, std::vector<std::string> lines,
+                    FirstMoveCheck first_move) {
   update([](JobStatus&) {}, true);
   dispatch::StreamResult result;
   // Owned here so that the pointer others stop through is cleared before it is destroyed.
   std::unique_ptr<dispatch::Streamer> streamer;
   try {
-    streamer = std::make_unique<dispatch::Streamer>(dispatch::openTransport(controller_url_));
+    streamer = std::make_unique<dispatch::Streamer>(dispatch::openTransport(controller_url));
     streamer->connect();
     {
       std::lock_guard lock(mutex_);
@@ -160,7 +177,7 @@ int JobRunner::stopAll() {
   }
   // Nothing of ours streams; the arm may still move (another sender, a dropped job): halt it.
   try {
-    auto transport = dispatch::openTransport(controller_url_, 2);
+    auto transport = dispatch::openTransport(controllerUrl(), 2);
     transport->write(std::string(1, dispatch::kFeedHold), 1);
     transport->write(std::string(1, dispatch::kSoftReset), 1);
     return 1;

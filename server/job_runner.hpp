@@ -49,12 +49,15 @@ class JobRunner {
   /// running, a feed hold and soft reset are sent straight to the controller. Returns the
   /// number of controllers told to stop.
   int stopAll();
-  const std::string& controllerUrl() const { return controller_url_; }
+  std::string controllerUrl() const;
+  /// Points later jobs at another controller; false (with `why`) while a job runs.
+  bool setControllerUrl(const std::string& url, std::string* why);
   /// Whether a job is streaming now.
   bool busy() const;
 
  private:
-  void run(std::string job_id, std::vector<std::string> lines, FirstMoveCheck first_move);
+  void run(std::string job_id, std::string controller_url, std::vector<std::string> lines,
+           FirstMoveCheck first_move);
   void update(const std::function<void(JobStatus&)>& change, bool notify);
 
   std::string controller_url_;

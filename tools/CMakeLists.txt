@@ -10,9 +10,11 @@ set(SHUFA_CLASSIFIER_ARGS --labels full --top 3500 --c 32 --gamma 16 --sources d
                            --threads 2)
 add_custom_command(
   OUTPUT ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/data/stroke-dataset.json
   COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/data
   COMMAND shufa train classifier --out ${CMAKE_BINARY_DIR}/data/stroke-classifier.model.tmp
-          --report ${CMAKE_BINARY_DIR}/data/stroke-classifier.json ${SHUFA_CLASSIFIER_ARGS}
+          --report ${CMAKE_BINARY_DIR}/data/stroke-classifier.json
+          --dataset ${CMAKE_BINARY_DIR}/data/stroke-dataset.json ${SHUFA_CLASSIFIER_ARGS}
   COMMAND ${CMAKE_COMMAND} -E rename ${CMAKE_BINARY_DIR}/data/stroke-classifier.model.tmp
           ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
   DEPENDS ${CMAKE_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_LIST_FILE}

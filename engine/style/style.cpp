@@ -359,4 +359,26 @@ Style storeDemonstratedStroke(const std::string& dir, const std::string& name,
   return style;
 }
 
+Style forgetDemonstratedStroke(const std::string& dir, const std::string& name,
+                               const std::string& type) {
+  if (!isValidStyleName(name)) throw StyleError("'" + name + "' is not a style name");
+  const std::filesystem::path target = std::filesystem::path(dir) / (name + ".json");
+  if (!std::filesystem::exists(target)) throw StyleError("no style '" + name + "' in " + dir);
+  Style style = readStyle(target.string());
+  const auto builtin = std::filesystem::path(builtinStylesDir()) / (name + ".json");
+  std::optional<StyleStroke> shipped;
+  if (std::filesystem::exists(builtin)) {
+    const Style original = readStyle(builtin.string());
+    if (const auto found = original.strokes.find(type); found != original.strokes.end())
+      shipped = found->second;
+  }
+  if (shipped) {
+    style.strokes[type] = *shipped;
+  } else {
+    style.strokes.erase(type);
+  }
+  writeStyle(style, target.string());
+  return style;
+}
+
 }  // namespace shufa::style

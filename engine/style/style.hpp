@@ -64,6 +64,12 @@ Style storeDemonstratedStroke(const std::string& dir, const std::string& name,
                               const std::string& type, const std::vector<cv::Point2d>& path,
                               double extent, const std::string& source);
 
+/// Undoes storeDemonstratedStroke for `type` of style `name` in `dir`: the stroke becomes the
+/// built-in style's of that name again, or is removed when there is none. Throws StyleError
+/// when dir holds no such style.
+Style forgetDemonstratedStroke(const std::string& dir, const std::string& name,
+                               const std::string& type);
+
 /// Every stroke type a style may hold: cnchar's names (both halves of a double name, and
 /// the double name itself) and the paper's five class names.
 const std::vector<std::string>& knownTypes();

@@ -64,6 +64,45 @@ CREATE TABLE jobs (
 CREATE INDEX jobs_by_character ON jobs(character_id);
 CREATE INDEX jobs_by_state ON jobs(state);
 )sql",
+    R"sql(
+CREATE TABLE gestures (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  style TEXT NOT NULL,
+  type TEXT NOT NULL,
+  source TEXT NOT NULL,
+  samples INTEGER NOT NULL,
+  path_json TEXT NOT NULL,
+  points_json TEXT NOT NULL,
+  created_at TEXT NOT NULL
+);
+CREATE INDEX gestures_by_style ON gestures(style, type, seq);
+CREATE TABLE datasets (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  name TEXT NOT NULL,
+  strokes INTEGER NOT NULL,
+  content_json TEXT NOT NULL,
+  created_at TEXT NOT NULL
+);
+CREATE TABLE models (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  name TEXT NOT NULL,
+  state TEXT NOT NULL,
+  progress REAL NOT NULL,
+  stage TEXT NOT NULL,
+  params_json TEXT NOT NULL,
+  report_json TEXT NOT NULL,
+  error TEXT NOT NULL,
+  created_at TEXT NOT NULL,
+  finished_at TEXT NOT NULL
+);
+CREATE TABLE settings (
+  key TEXT PRIMARY KEY,
+  value TEXT NOT NULL
+);
+)sql",
 };
 
 constexpr int kLatestSchemaVersion = static_cast<int>(std::size(kMigrations));

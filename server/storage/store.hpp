@@ -60,6 +60,35 @@ struct JobRow {
   std::string created_at, updated_at;  ///< ISO 8601 UTC, set by the store.
 };
 
+/// A demonstrated stroke as it was recorded or imported.
+struct GestureRow {
+  std::string id;  ///< Set by addGesture.
+  std::string style, type, source;
+  int samples = 0;
+  std::string path_json;    ///< [[x, y], ...] in the file's units.
+  std::string points_json;  ///< The 15 points stored in the style, character units.
+  std::string created_at;   ///< Set by the store.
+};
+
+/// An imported set of labeled strokes.
+struct DatasetRow {
+  std::string id;  ///< Set by addDataset.
+  std::string name;
+  int strokes = 0;
+  std::string content_json;  ///< The JSON data set (empty in lists).
+  std::string created_at;
+};
+
+/// A trained (or training) stroke classifier.
+struct ModelRow {
+  std::string id;  ///< Set by addModel.
+  std::string name;
+  std::string state = "queued";  ///< queued, training, done, failed, cancelled
+  double progress = 0;
+  std::string stage, params_json, report_json, error;
+  std::string created_at, finished_at;
+};
+
 /// The storage of one data directory. Thread-safe: every method may be called from several
 /// threads at once (one connection behind a mutex; file writes run outside it).
 class Store {
@@ -126,6 +155,34 @@ class Store {
   /// For start-up: jobs left "running" or "paused" by a server that was killed become "failed"
   /// with error "the server stopped during the job". Returns how many.
   int failInterruptedJobs();
+
+  /// The latest label of every labelled stroke of every character.
+  std::vector<LabelRow> allLabels() const;
+
+  /// Gestures: stored, read, listed newest first (all styles when `style` is empty), deleted.
+  std::string addGesture(GestureRow gesture);
+  std::optional<GestureRow> gesture(const std::string& id) const;
+  std::vector<GestureRow> gestures(const std::string& style, int limit) const;
+  bool deleteGesture(const std::string& id);
+
+  /// Data sets: stored, read whole, listed newest first without content, deleted.
+  std::string addDataset(DatasetRow dataset);
+  std::optional<DatasetRow> dataset(const std::string& id) const;
+  std::vector<DatasetRow> datasets() const;
+  bool deleteDataset(const std::string& id);
+
+  /// Models: stored, updated (state, progress, stage, report, error, finished_at), read,
+  /// listed newest first. Each update is one fsync.
+  std::string addModel(ModelRow model);
+  void updateModel(const ModelRow& model);
+  std::optional<ModelRow> model(const std::string& id) const;
+  std::vector<ModelRow> models(int limit) const;
+  /// For start-up: models left queued or training become failed. Returns how many.
+  int failInterruptedModels();
+
+  /// Server settings that outlive a restart (the active model, the controller URL).
+  std::optional<std::string> setting(const std::string& key) const;
+  void setSetting(const std::string& key, const std::string& value);
 
  private:
   struct CloseDatabase {

@@ -22,6 +22,7 @@
 #include "eval/classify_bench.hpp"
 #include "eval/classify_data.hpp"
 #include "learn/classify.hpp"
+#include "learn/dataset.hpp"
 #include "style/style.hpp"
 
 namespace shufa::cli {
@@ -42,6 +43,7 @@ constexpr const char* kTrainUsage =
     "                  (strokes decompose() finds, labeled by the truth stroke they match);\n"
     "                  default both\n"
     "  --threads N     worker threads for the data and the grid (default 2)\n"
+    "  --dataset FILE  also write the training strokes as a JSON data set (docs/api.md)\n"
     "  --report FILE   also write the training report (JSON) there\n"
     "  --style NAME    also train on a style's strokes (gestures), each under its type;\n"
     "                  may be given more than once (NAME or a FILE, see shufa style)\n";
@@ -72,6 +74,7 @@ struct TrainOptions {
   bool medians = true, decomposed = true;
   int threads = 2;
   std::string report;
+  std::string dataset;
   std::vector<std::string> styles;
 };
 
@@ -116,6 +119,8 @@ TrainOptions parseTrain(const std::vector<std::string>& words) {
       std::tie(options.medians, options.decomposed) = parseSources(value);
     } else if (option == "--report") {
       options.report = value;
+    } else if (option == "--dataset") {
+      options.dataset = value;
     } else if (option == "--style") {
       options.styles.push_back(value);
     } else {
@@ -169,6 +174,11 @@ int runTrainClassifier(const std::vector<std::string>& words) {
     }
   }
   strokes = learn::withLabels(strokes, options.labels);
+  if (!options.dataset.empty()) {
+    const std::string name =
+        "corpus: strokes of the " + std::to_string(options.top_n) + " most frequent characters";
+    writeText(options.dataset, learn::datasetToJson(strokes, name).dump() + "\n");
+  }
   nlohmann::json report = {{"characters", data.characters},
                            {"strokes", strokes.size()},
                            {"labels", learn::labelSetName(options.labels)}};

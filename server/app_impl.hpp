@@ -1,0 +1,77 @@
+// The server's state and its route groups (internal to server/). Each route file adds one
+// group of routes; all of them only translate HTTP to engine and storage calls.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "app.hpp"
+#include "armsim/simulator.hpp"
+#include "control/plan.hpp"
+#include "http_util.hpp"
+#include "job_runner.hpp"
+#include "learn/classify.hpp"
+#include "model_trainer.hpp"
+#include "order/order.hpp"
+#include "storage/store.hpp"
+
+// Last: httplib.h pulls in <resolv.h>, whose `_res` macro breaks Eigen's templates.
+#include <httplib.h>
+
+namespace shufa::server {
+
+using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+
+struct App::Impl {
+  ServerOptions options;
+  Store store;
+  std::string token;
+  bool token_created = false;
+  std::optional<order::StrokeOrderModel> order_model;
+  std::unique_ptr<armsim::Simulator> simulator;
+  std::unique_ptr<JobRunner> runner;
+  std::unique_ptr<ModelTrainer> trainer;
+  httplib::Server http;
+  std::mutex decompose_mutex;  // one decomposition at a time: bounds memory on 2 cores
+  std::mutex styles_mutex;     // style files are read, changed and written whole
+
+  explicit Impl(ServerOptions given);
+  ~Impl();
+
+  enum class Method { kGet, kPost, kPut, kDelete };
+  /// Registers a handler that answers HttpError, engine and storage errors as JSON.
+  void guard(Method method, const std::string& pattern, Handler handler);
+
+  /// The classifier new decompositions use (the active model), or null when there is none.
+  std::shared_ptr<const learn::StrokeClassifier> classifier() const;
+  std::string activeModelId() const;
+  /// Loads a model file and makes it the one in use; throws on a bad file.
+  void activateModel(const std::string& id, const std::string& path);
+
+  std::filesystem::path stylesDir() const { return store.dataDir() / "styles"; }
+  std::filesystem::path modelsDir() const { return store.dataDir() / "models"; }
+
+  // Route groups, one per file.
+  void addSystemRoutes();      // app.cpp: health, arms, stop
+  void addCharacterRoutes();   // routes_characters.cpp: characters, labels, labeling queue
+  void addJobRoutes();         // routes_jobs.cpp: planning, dispatch, events
+  void addStyleRoutes();       // routes_styles.cpp: gestures and styles
+  void addLearnRoutes();       // routes_learn.cpp: data sets and models
+  void addControllerRoutes();  // routes_controller.cpp: configure and test the controller
+
+  /// The character document as GET /api/characters/{id} answers it; 404 if there is none.
+  nlohmann::json characterJson(const std::string& id);
+
+ private:
+  mutable std::mutex classifier_mutex_;
+  std::shared_ptr<const learn::StrokeClassifier> classifier_;
+  std::string active_model_ = "default";
+  void startController();
+};
+
+}  // namespace shufa::server

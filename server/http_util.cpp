@@ -1,0 +1,78 @@
+#include "http_util.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+
+#include <httplib.h>
+
+namespace shufa::server {
+
+using nlohmann::json;
+
+void sendJson(httplib::Response& response, const json& body, int status) {
+  response.status = status;
+  response.set_content(body.dump(), "application/json");
+}
+
+void sendError(httplib::Response& response, int status, const std::string& message) {
+  sendJson(response, {{"error", message}}, status);
+}
+
+json parseBody(const httplib::Request& request) {
+  if (request.body.empty()) return json::object();
+  try {
+    json body = json::parse(request.body);
+    if (!body.is_object()) throw HttpError(400, "the request body must be a JSON object");
+    return body;
+  } catch (const json::parse_error& error) {
+    throw HttpError(400, std::string("malformed JSON: ") + error.what());
+  }
+}
+
+std::string stringField(const json& body, const char* key, const std::string& fallback) {
+  if (!body.contains(key) || body[key].is_null()) return fallback;
+  if (!body[key].is_string()) throw HttpError(400, std::string("\"") + key + "\" must be a string");
+  return body[key].get<std::string>();
+}
+
+double numberField(const json& body, const char* key, double fallback, double low, double high) {
+  if (!body.contains(key) || body[key].is_null()) return fallback;
+  const json& value = body[key];
+  if (!value.is_number() || !(value.get<double>() >= low) || !(value.get<double>() <= high)) {
+    throw HttpError(400, std::string("\"") + key + "\" must be a number in [" + json(low).dump() +
+                             ", " + json(high).dump() + "]");
+  }
+  return value.get<double>();
+}
+
+std::string formField(const httplib::Request& request, const char* name) {
+  return request.has_file(name) ? request.get_file_value(name).content : std::string();
+}
+
+int intParam(const httplib::Request& request, const char* name, int fallback, int low, int high) {
+  if (!request.has_param(name)) return fallback;
+  const std::string text = request.get_param_value(name);
+  char* end = nullptr;
+  const long value = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0') return fallback;
+  return static_cast<int>(std::clamp<long>(value, low, high));
+}
+
+std::string readFileBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+bool constantTimeEqual(const std::string& a, const std::string& b) {
+  unsigned char difference = a.size() == b.size() ? 0 : 1;
+  const std::string& longer = a.size() >= b.size() ? a : b;
+  for (size_t i = 0; i < longer.size(); ++i) {
+    difference |= static_cast<unsigned char>((i < a.size() ? a[i] : 0) ^ (i < b.size() ? b[i] : 0));
+  }
+  return difference == 0;
+}
+
+}  // namespace shufa::server

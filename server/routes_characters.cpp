@@ -1,0 +1,226 @@
+// Characters: upload and decomposition, stage files, teacher labels, the labeling queue.
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+
+#include "decompose/decompose.hpp"
+#include "learn/result_json.hpp"
+#include "style/style.hpp"
+
+#include "app_impl.hpp"
+
+namespace shufa::server {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+/// The stored document's file names made into this character's URLs.
+json withUrls(json document, const std::string& id) {
+  const std::string base = "/api/characters/" + id + "/files/";
+  const auto url = [&](json& field) {
+    if (field.is_string()) field = base + field.get<std::string>();
+  };
+  url(document["overlay"]);
+  if (document.contains("stages")) url(document["stages"]["binary"]);
+  for (auto& stroke : document["strokes"]) url(stroke["mask"]);
+  for (auto& character : document["characters"]) {
+    for (auto& stroke : character["strokes"]) url(stroke["mask"]);
+  }
+  document["id"] = id;
+  document["image"] = "/api/characters/" + id + "/image";
+  return document;
+}
+
+std::string imageExtension(const std::string& bytes) {
+  if (bytes.rfind("\x89PNG", 0) == 0) return ".png";
+  if (bytes.rfind("\xFF\xD8", 0) == 0) return ".jpg";
+  if (bytes.rfind("BM", 0) == 0) return ".bmp";
+  if (bytes.rfind("RIFF", 0) == 0) return ".webp";
+  if (bytes.rfind("II", 0) == 0 || bytes.rfind("MM", 0) == 0) return ".tif";
+  return ".img";
+}
+
+std::vector<unsigned char> pngBytes(const cv::Mat& image) {
+  std::vector<unsigned char> bytes;
+  if (!cv::imencode(".png", image, bytes)) throw std::runtime_error("cannot encode a PNG");
+  return bytes;
+}
+
+json teacherJson(const LabelRow& label) {
+  const auto five = learn::paperClassOf(label.type);
+  return {{"type", label.type},
+          {"label", five ? json(*five) : json()},
+          {"teacher", label.teacher},
+          {"at", label.at}};
+}
+
+}  // namespace
+
+nlohmann::json App::Impl::characterJson(const std::string& id) {
+  const auto row = store.character(id);
+  if (!row) throw HttpError(404, "no character " + id);
+  json document = withUrls(json::parse(row->result_json), id);
+  document["created_at"] = row->created_at;
+  std::map<int, LabelRow> latest;
+  for (const auto& label : store.labels(id)) latest[label.stroke] = label;
+  for (auto& stroke : document["strokes"]) {
+    const auto found = latest.find(stroke.value("index", -1));
+    stroke["teacher"] = found != latest.end() ? teacherJson(found->second) : json();
+  }
+  return document;
+}
+
+void App::Impl::addCharacterRoutes() {
+  const auto decomposeUpload = [this](const httplib::Request& request) {
+    std::string bytes;
+    if (request.is_multipart_form_data()) {
+      if (!request.has_file("image"))
+        throw HttpError(400, "multipart upload without an \"image\" field");
+      bytes = request.get_file_value("image").content;
+    } else {
+      bytes = request.body;
+    }
+    if (bytes.empty()) {
+      throw HttpError(400, "no image: send it as multipart field \"image\" or as the raw body");
+    }
+    const std::vector<unsigned char> data(bytes.begin(), bytes.end());
+    const auto model = classifier();
+    std::lock_guard lock(decompose_mutex);
+    decompose::DecomposeParams params;
+    cv::Mat image;
+    try {
+      image = decompose::decodeImage(data, params);
+    } catch (const decompose::DecomposeError& error) {
+      throw HttpError(400, error.what());
+    }
+    decompose::PageDecomposition page = decompose::decomposePage(image, params);
+    std::vector<std::vector<learn::Prediction>> predictions;
+    std::map<std::string, std::vector<unsigned char>> files;
+    std::vector<std::vector<std::vector<double>>> features;
+    for (size_t c = 0; c < page.characters.size(); ++c) {
+      auto& character = page.characters[c];
+      order::orderStrokes(character, order_model ? &*order_model : nullptr);
+      if (model) predictions.push_back(learn::classifyStrokes(character, *model));
+      features.emplace_back();
+      for (size_t s = 0; s < character.strokes.size(); ++s) {
+        files[learn::maskFileName(learn::characterPrefix(c), s)] =
+            pngBytes(character.strokes[s].mask_input);
+        features.back().push_back(learn::strokeFeatures(character.strokes[s]));
+      }
+    }
+    files["binary.png"] = pngBytes(page.page.ink);
+    files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
+    json document =
+        learn::pageJson(page, predictions, [](const std::string& name) { return name; });
+    document["method"] = "bridges";
+    document["order"] = "model";
+    document["model"] = activeModelId();
+    // The classifier's features, kept so that teacher labels become training data.
+    if (!features.empty()) {
+      for (size_t s = 0; s < document["strokes"].size() && s < features[0].size(); ++s)
+        document["strokes"][s]["features"] = features[0][s];
+    }
+    const std::string id = store.addCharacter(data, imageExtension(bytes), document.dump(), files);
+    return characterJson(id);
+  };
+  guard(Method::kPost, "/api/characters",
+        [decomposeUpload](const httplib::Request& request, httplib::Response& response) {
+          sendJson(response, decomposeUpload(request), 201);
+        });
+  guard(Method::kGet, "/api/characters",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const int limit = intParam(request, "limit", 50, 1, 500);
+          const int offset = intParam(request, "offset", 0, 0, 1 << 30);
+          json list = json::array();
+          for (const auto& row : store.characters(limit, offset)) {
+            const json document = json::parse(row.result_json);
+            list.push_back({{"id", row.id},
+                            {"created_at", row.created_at},
+                            {"strokes", document["strokes"].size()},
+                            {"image", "/api/characters/" + row.id + "/image"}});
+          }
+          sendJson(response, {{"characters", list}});
+        });
+  guard(Method::kGet, std::string("/api/characters/") + kIdPattern,
+        [this](const httplib::Request& request, httplib::Response& response) {
+          sendJson(response, characterJson(request.matches[1]));
+        });
+  guard(Method::kGet, std::string("/api/characters/") + kIdPattern + "/image",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const auto row = store.character(request.matches[1]);
+          if (!row) throw HttpError(404, "no character " + std::string(request.matches[1]));
+          const std::string ext = fs::path(row->image_name).extension().string();
+          response.set_content(readFileBytes(store.characterDir(row->id) / row->image_name),
+                               ext == ".png"   ? "image/png"
+                               : ext == ".jpg" ? "image/jpeg"
+                                               : "application/octet-stream");
+        });
+  guard(Method::kGet, std::string("/api/characters/") + kIdPattern + "/files/([A-Za-z0-9_]+\\.png)",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1], name = request.matches[2];
+          if (!store.character(id)) throw HttpError(404, "no character " + id);
+          const fs::path path = store.characterDir(id) / name;
+          if (!fs::is_regular_file(path))
+            throw HttpError(404, "no file " + name + " for character " + id);
+          response.set_content(readFileBytes(path), "image/png");
+        });
+  guard(Method::kPut, std::string("/api/characters/") + kIdPattern + "/strokes/([0-9]{1,4})/label",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1];
+          const int index = std::stoi(request.matches[2]);
+          const auto row = store.character(id);
+          if (!row) throw HttpError(404, "no character " + id);
+          const json document = json::parse(row->result_json);
+          if (index >= static_cast<int>(document["strokes"].size())) {
+            throw HttpError(404, "character " + id + " has no stroke " + std::to_string(index));
+          }
+          const json body = parseBody(request);
+          const std::string type = stringField(body, "type", "");
+          const auto& known = style::knownTypes();
+          if (std::find(known.begin(), known.end(), type) == known.end()) {
+            throw HttpError(400, "unknown stroke type \"" + type + "\"");
+          }
+          const std::string teacher = stringField(body, "teacher", "");
+          if (teacher.size() > 200) throw HttpError(400, "\"teacher\" is at most 200 bytes");
+          store.addLabel({id, index, type, teacher, ""});
+          sendJson(response, characterJson(id)["strokes"][index]);
+        });
+  // The teacher's work list: unlabelled strokes of every character, least confident first.
+  guard(Method::kGet, "/api/labeling",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const int limit = intParam(request, "limit", 20, 1, 500);
+          std::set<std::pair<std::string, int>> labelled;
+          for (const auto& label : store.allLabels())
+            labelled.insert({label.character_id, label.stroke});
+          long total = 0, done = 0;
+          json queue = json::array();
+          for (const auto& row : store.characters(1 << 30, 0)) {
+            const json document = json::parse(row.result_json);
+            for (const auto& stroke : document["strokes"]) {
+              ++total;
+              const int index = stroke.value("index", -1);
+              if (labelled.count({row.id, index})) {
+                ++done;
+                continue;
+              }
+              const std::string base = "/api/characters/" + row.id;
+              queue.push_back({{"character", row.id},
+                               {"index", index},
+                               {"type", stroke.value("type", json())},
+                               {"label", stroke.value("label", json())},
+                               {"confidence", stroke.value("confidence", 0.0)},
+                               {"mask", base + "/files/" + stroke.value("mask", "")},
+                               {"image", base + "/image"}});
+            }
+          }
+          std::stable_sort(queue.begin(), queue.end(), [](const json& a, const json& b) {
+            return a["confidence"].get<double>() < b["confidence"].get<double>();
+          });
+          if (queue.size() > static_cast<size_t>(limit))
+            queue.erase(queue.begin() + limit, queue.end());
+          sendJson(response, {{"total", total}, {"labelled", done}, {"next", queue}});
+        });
+}
+
+}  // namespace shufa::server

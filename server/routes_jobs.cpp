@@ -1,0 +1,257 @@
+// Jobs: planning (with preflight), dispatch to the controller, pause, resume, cancel, and
+// their Server-Sent Events.
+#include <chrono>
+#include <numbers>
+#include <thread>
+
+#include "style/style.hpp"
+
+#include "app_impl.hpp"
+
+#ifndef SHUFA_ARMS_DIR
+#define SHUFA_ARMS_DIR "assets/arms"
+#endif
+
+namespace shufa::server {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
+  json plan = row.plan_json.empty() ? json::object() : json::parse(row.plan_json);
+  plan.erase("gcode");
+  plan.erase("first_q_deg");
+  plan["id"] = row.id;
+  plan["character"] = row.character_id;
+  plan["style"] = row.style;
+  plan["arm"] = row.arm;
+  plan["state"] = live ? live->state : row.state;
+  plan["progress"] = live ? live->progress : row.progress;
+  plan["error"] = live ? live->error : row.error;
+  plan["last_acked_line"] = live ? live->last_acked_line : row.last_acked_line;
+  plan["position_deg"] = live ? json(live->position_deg) : json::array();
+  plan["created_at"] = row.created_at;
+  plan["updated_at"] = row.updated_at;
+  return plan;
+}
+
+/// Each character's cell on the board: [u, v, side] in millimetres.
+json cellsJson(const control::Layout& layout, const std::vector<control::BoardStroke>& strokes) {
+  int characters = 0;
+  for (const auto& stroke : strokes) characters = std::max(characters, stroke.character + 1);
+  json cells = json::array();
+  for (int c = 0; c < characters; ++c) {
+    const cv::Point2d corner = control::cellCorner(layout, c);
+    cells.push_back({corner.x, corner.y, layout.cell_mm});
+  }
+  return cells;
+}
+
+std::vector<control::CharacterInput> charactersOf(const json& document,
+                                                  const std::vector<LabelRow>& labels) {
+  std::map<int, std::string> teacher_types;
+  for (const auto& label : labels) teacher_types[label.stroke] = label.type;
+  std::vector<control::CharacterInput> characters;
+  for (const auto& character : document.at("characters")) {
+    control::CharacterInput input;
+    const auto& box = character.at("box");
+    input.box_px = {box[0].get<double>(), box[1].get<double>(), box[2].get<double>(),
+                    box[3].get<double>()};
+    const bool first = character.value("index", 0) == 0;
+    for (const auto& stroke : character.at("strokes")) {
+      control::StrokeInput s;
+      for (const auto& p : stroke.at("skeleton")) s.skeleton_px.emplace_back(p[0], p[1]);
+      for (const auto& w : stroke.at("width")) s.width_px.push_back(w.get<double>());
+      if (stroke["type"].is_string()) s.type = stroke["type"].get<std::string>();
+      const int index = stroke.value("index", -1);
+      if (first && teacher_types.count(index)) s.type = teacher_types[index];
+      if (!s.skeleton_px.empty()) input.strokes.push_back(std::move(s));
+    }
+    characters.push_back(std::move(input));
+  }
+  return characters;
+}
+
+json planJob(App::Impl& impl, const json& body) {
+  const std::string character_id = stringField(body, "character", "");
+  if (character_id.empty()) throw HttpError(400, "\"character\" (an id) is required");
+  const auto row = impl.store.character(character_id);
+  if (!row) throw HttpError(404, "no character " + character_id);
+  const std::string style_name = stringField(body, "style", "kai-mean");
+  const std::string arm_name = stringField(body, "arm", "paper-4dof");
+  if (!style::isValidStyleName(style_name) || !style::isValidStyleName(arm_name)) {
+    throw HttpError(400, "style and arm are plain names (letters, digits, - and _)");
+  }
+  const std::string style_file =
+      style::findStyleFile(style_name, (impl.store.dataDir() / "styles").string());
+  if (!fs::exists(style_file)) throw HttpError(404, "no style " + style_name);
+  const fs::path arm_file = fs::path(SHUFA_ARMS_DIR) / (arm_name + ".json");
+  if (!fs::exists(arm_file)) throw HttpError(404, "no arm " + arm_name);
+  const style::Style style = style::readStyle(style_file);
+  const control::Arm arm = control::readArm(arm_file.string());
+  control::PlanParams params;
+  if (body.contains("layout")) {
+    const json& layout = body["layout"];
+    if (!layout.is_object()) throw HttpError(400, "\"layout\" must be an object");
+    if (layout.contains("cell_mm")) {
+      if (!layout["cell_mm"].is_number() || !(layout["cell_mm"].get<double>() > 0) ||
+          layout["cell_mm"].get<double>() > 2000) {
+        throw HttpError(400, "layout.cell_mm must be a number in (0, 2000]");
+      }
+      params.layout.cell_mm = layout["cell_mm"].get<double>();
+    }
+    if (layout.contains("at")) {
+      const json& at = layout["at"];
+      if (!at.is_array() || at.size() != 2 || !at[0].is_number() || !at[1].is_number()) {
+        throw HttpError(400, "layout.at must be [u, v] in millimetres");
+      }
+      params.layout.first_cell_mm = {at[0].get<double>(), at[1].get<double>()};
+    }
+    if (layout.contains("column"))
+      params.layout.column = layout["column"].is_boolean() && layout["column"].get<bool>();
+  }
+  control::JobPlan plan;
+  try {
+    plan = control::planJob(
+        charactersOf(json::parse(row->result_json), impl.store.labels(character_id)), style, arm,
+        params);
+  } catch (const control::PlanError& error) {
+    throw HttpError(422, error.what());
+  }
+  json strokes = json::array();
+  for (const auto& stroke : plan.strokes) {
+    json points = json::array();
+    for (const auto& p : stroke.points_mm) points.push_back({p.x, p.y});
+    strokes.push_back({{"character", stroke.character},
+                       {"stroke", stroke.stroke},
+                       {"type", stroke.type},
+                       {"points_mm", points},
+                       {"depth_mm", stroke.depth_mm}});
+  }
+  json preflight = {{"ok", plan.preflight.ok}, {"message", plan.preflight.message}};
+  if (!plan.preflight.ok) {
+    preflight["board_mm"] = {plan.preflight.board_mm.x, plan.preflight.board_mm.y};
+  }
+  json stored = {{"preflight", preflight},
+                 {"duration_s", plan.program.duration_s},
+                 {"board",
+                  {{"strokes", strokes},
+                   {"cell_mm", params.layout.cell_mm},
+                   {"cells", cellsJson(params.layout, plan.strokes)}}}};
+  if (plan.preflight.ok) {
+    const auto lines = control::toGcode(arm, plan.program);
+    stored["lines"] = lines.size();
+    stored["gcode"] = lines;
+    json first_q = json::array();
+    for (double q : plan.program.waypoints.front().q_rad)
+      first_q.push_back(q * 180 / std::numbers::pi);
+    stored["first_q_deg"] = first_q;
+  } else {
+    stored["lines"] = 0;
+  }
+  JobRow job;
+  job.character_id = character_id;
+  job.style = style_name;
+  job.arm = arm_name;
+  job.plan_json = stored.dump();
+  const std::string id = impl.store.addJob(job);
+  const auto saved = impl.store.job(id);
+  return jobJson(*saved, std::nullopt);
+}
+
+}  // namespace
+
+void App::Impl::addJobRoutes() {
+  guard(Method::kPost, "/api/jobs",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          sendJson(response, planJob(*this, parseBody(request)), 201);
+        });
+  guard(Method::kGet, "/api/jobs", [this](const httplib::Request&, httplib::Response& response) {
+    json list = json::array();
+    for (const auto& row : store.jobs(100)) list.push_back(jobJson(row, runner->status(row.id)));
+    sendJson(response, {{"jobs", list}});
+  });
+  guard(Method::kGet, std::string("/api/jobs/") + kIdPattern,
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const auto row = store.job(request.matches[1]);
+          if (!row) throw HttpError(404, "no job " + std::string(request.matches[1]));
+          sendJson(response, jobJson(*row, runner->status(row->id)));
+        });
+  // Server-Sent Events: the job as GET /api/jobs/{id} shows it, whenever it changes (at most
+  // every 0.2 s, and every 5 s as a heartbeat), until it is done, failed or cancelled.
+  guard(Method::kGet, std::string("/api/jobs/") + kIdPattern + "/events",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1];
+          if (!store.job(id)) throw HttpError(404, "no job " + id);
+          auto last = std::make_shared<std::string>();
+          auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
+          response.set_header("Cache-Control", "no-cache");
+          response.set_chunked_content_provider(
+              "text/event-stream", [this, id, last, quiet_since](size_t, httplib::DataSink& sink) {
+                for (;;) {
+                  const auto row = store.job(id);
+                  if (!row) return false;
+                  const json job = jobJson(*row, runner->status(id));
+                  std::string state = job.value("state", "");
+                  std::string text = job.dump();
+                  const auto now = std::chrono::steady_clock::now();
+                  if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
+                    *last = text;
+                    *quiet_since = now;
+                    const std::string event = "event: job\ndata: " + text + "\n\n";
+                    if (!sink.write(event.data(), event.size())) return false;
+                    if (state == "done" || state == "failed" || state == "cancelled") {
+                      sink.done();
+                      return true;
+                    }
+                    return true;  // called again for the next event
+                  }
+                  if (!sink.is_writable()) return false;
+                  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                }
+              });
+        });
+  guard(Method::kPost, std::string("/api/jobs/") + kIdPattern + "/(dispatch|pause|resume|cancel)",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string id = request.matches[1], action = request.matches[2];
+          const auto row = store.job(id);
+          if (!row) throw HttpError(404, "no job " + id);
+          if (action == "dispatch") {
+            const json plan = json::parse(row->plan_json);
+            if (!plan["preflight"]["ok"].get<bool>()) {
+              throw HttpError(409, "the job failed preflight: " +
+                                       plan["preflight"]["message"].get<std::string>());
+            }
+            if (row->state != "planned")
+              throw HttpError(409, "the job is " + row->state + ", not planned");
+            std::string why;
+            const control::Arm arm =
+                control::readArm((fs::path(SHUFA_ARMS_DIR) / (row->arm + ".json")).string());
+            control::JointProgram first;
+            first.waypoints.resize(1);
+            for (double deg : plan.at("first_q_deg")) {
+              first.waypoints[0].q_rad.push_back(deg * std::numbers::pi / 180);
+            }
+            const auto check = [arm, first](const std::vector<double>& position_deg) {
+              std::vector<double> position_rad;
+              for (double deg : position_deg) position_rad.push_back(deg * std::numbers::pi / 180);
+              const auto result = control::checkFirstMove(arm, first, position_rad);
+              return result.ok ? std::string() : result.message;
+            };
+            if (!runner->start(id, plan["gcode"].get<std::vector<std::string>>(), check, &why)) {
+              throw HttpError(409, why);
+            }
+            store.updateJob(id, "running", 0, "", -1);
+            sendJson(response, jobJson(*store.job(id), runner->status(id)), 202);
+            return;
+          }
+          const bool ok = action == "pause"    ? runner->pause(id)
+                          : action == "resume" ? runner->resume(id)
+                                               : runner->cancel(id);
+          if (!ok) throw HttpError(409, "cannot " + action + " job " + id + " now");
+          sendJson(response, jobJson(*store.job(id), runner->status(id)));
+        });
+}
+
+}  // namespace shufa::server
