@@ -5,6 +5,10 @@ import { settings } from './js/settings.js';
 import { showError, clearError, say } from './js/notify.js';
 import { initDecompose } from './js/decompose.js';
 import { initWrite } from './js/write.js';
+import { initLabel } from './js/label.js';
+import { initGestures } from './js/gestures.js';
+import { initTrain } from './js/train.js';
+import { initSettings } from './js/settings-page.js';
 
 const HEALTH_MS = 10000;
 
@@ -14,12 +18,17 @@ window.addEventListener('unhandledrejection', (ev) => showError(ev.reason || 'un
 const pages = {
   decompose: { section: byTestId('page-decompose'), nav: byTestId('nav-decompose'), page: initDecompose(), title: 'Decompose' },
   write: { section: byTestId('page-write'), nav: byTestId('nav-write'), page: initWrite(), title: 'Write' },
+  label: { section: byTestId('page-label'), nav: byTestId('nav-label'), page: initLabel(), title: 'Label' },
+  gestures: { section: byTestId('page-gestures'), nav: byTestId('nav-gestures'), page: initGestures(), title: 'Gestures' },
+  train: { section: byTestId('page-train'), nav: byTestId('nav-train'), page: initTrain(), title: 'Train' },
+  settings: { section: byTestId('page-settings'), nav: byTestId('nav-settings'), page: initSettings(), title: 'Settings' },
 };
 let activeName = null;
 
-// ---- router: #/decompose, #/decompose/CHARACTER, #/write, #/write/JOB
+// ---- router: #/decompose, #/decompose/CHARACTER, #/write, #/write/JOB, #/label,
+// #/gestures, #/gestures/STYLE, #/train, #/train/MODEL, #/settings
 function route() {
-  const m = /^#\/(decompose|write)(?:\/([^/?#]*))?\/?$/.exec(location.hash || '');
+  const m = /^#\/(decompose|write|label|gestures|train|settings)(?:\/([^/?#]*))?\/?$/.exec(location.hash || '');
   if (!m) { history.replaceState(null, '', '#/decompose'); return route(); }
   const [, name, param] = m;
   if (activeName && activeName !== name) pages[activeName].page.leave();

@@ -1,7 +1,10 @@
 // Real-browser test of the web UI (docs/ui.md): starts shufa-server on a free loopback port
 // with a fresh data directory and the built-in arm simulator, drives Debian's chromium through
 // playwright-core, and checks what a user sees: health, upload, layers, stroke details,
-// labelling (checked over HTTP too), plan, write until done, and STOP.
+// labelling (checked over HTTP too), plan, write until done (by Server-Sent Events, and by
+// polling when they fail), STOP, Settings (controller, connection test), Gestures (a mouse and
+// a pen stroke recorded, listed with 15 points, deleted), Label (the work list: key 2, undo,
+// skip), Train (teacher labels, 2 folds, the confusion matrix, activate) and datasets.
 //
 //   node tests/web/ui_test.mjs [PATH/TO/shufa-server]     (or $SHUFA_SERVER)
 //   $CHROMIUM overrides /usr/bin/chromium.
@@ -85,13 +88,13 @@ async function main() {
   const pageErrors = [];
   const consoleErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
-  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push(m.text()); });
+  page.on('console', (m) => { if (m.type() === 'error') consoleErrors.push({ text: m.text(), url: (m.location() && m.location().url) || '' }); });
   const tid = (id) => page.locator(`[data-testid="${id}"]`);
   const attr = (id, name) => tid(id).getAttribute(name);
   const text = async (id) => (await tid(id).textContent() || '').trim();
   const noErrors = (where) => {
     check(pageErrors.length === 0, `no page errors ${where}${pageErrors.length ? `: ${pageErrors.join(' | ')}` : ''}`);
-    check(consoleErrors.length === 0, `no console errors ${where}${consoleErrors.length ? `: ${consoleErrors.join(' | ')}` : ''}`);
+    check(consoleErrors.length === 0, `no console errors ${where}${consoleErrors.length ? `: ${consoleErrors.map((e) => `${e.text} (${e.url})`).join(' | ')}` : ''}`);
   };
 
   // ---- loading and health
@@ -184,6 +187,13 @@ async function main() {
     && Math.max(...boardInfo.widths) > Math.min(...boardInfo.widths),
     `board stroke widths follow the arm's pen curve (${Math.min(...boardInfo.widths)}..${Math.max(...boardInfo.widths)} mm, pen ${wMin}..${wMax})`);
   check(await tid('dispatch-button').isEnabled(), 'Write is enabled');
+  const jobId1 = await text('job-id');
+  const jobGets = [];
+  const onJobRequest = (r) => {
+    const u = new URL(r.url());
+    if (r.method() === 'GET' && /^\/api\/jobs\/[0-9a-f]{16}(\/events)?$/.test(u.pathname)) jobGets.push(u.pathname);
+  };
+  page.on('request', onJobRequest);
   await tid('dispatch-button').click();
   await waitFor(async () => ['running', 'paused', 'done'].includes(await attr('job-state', 'data-state')), 'the job to start');
   check(true, `Write dispatched (state ${await attr('job-state', 'data-state')})`);
@@ -191,6 +201,27 @@ async function main() {
   check(final === 'done', `the job reached done (UI says "${await text('job-state')}"${final !== 'done' ? `, error "${await text('job-error')}"` : ''})`);
   check(/100\s*%/.test(await text('job-progress-text')), `progress shows 100% ("${await text('job-progress-text')}")`);
   check(await tid('dispatch-button').isDisabled(), 'Write is disabled once done');
+  check(jobGets.includes(`/api/jobs/${jobId1}/events`), `the Write page opened the job's Server-Sent Events (${jobGets.join(', ') || 'no job GETs'})`);
+  check(!jobGets.includes(`/api/jobs/${jobId1}`), `and did not poll GET /api/jobs/{id} while they worked (${jobGets.join(', ')})`);
+  check((await attr('job-progress', 'data-follow')) === 'stopped', 'following stopped once the job was done');
+
+  // ---- the same with the event stream broken: the page falls back on polling
+  await page.route('**/api/jobs/*/events', (route) => route.abort());
+  jobGets.length = 0;
+  await tid('plan-button').click();
+  await waitFor(async () => (await text('job-id')) !== jobId1 && (await attr('job-state', 'data-state')) === 'planned', 'a second job planned');
+  const jobId2 = await text('job-id');
+  await waitFor(() => tid('dispatch-button').isEnabled(), 'Write enabled for the second job');
+  await tid('dispatch-button').click();
+  const final2 = await waitFor(async () => { const st = await attr('job-state', 'data-state'); return ['done', 'failed', 'cancelled'].includes(st) && st; }, 'the second job to end (by polling)', 60_000);
+  check(final2 === 'done', `with the events refused, the job still reached done on the page (${final2})`);
+  check(jobGets.includes(`/api/jobs/${jobId2}/events`) && jobGets.filter((x) => x === `/api/jobs/${jobId2}`).length >= 1,
+    `it tried the events, then polled GET /api/jobs/{id} (${jobGets.length} GETs)`);
+  await page.unroute('**/api/jobs/*/events');
+  page.off('request', onJobRequest);
+  // The refused stream is logged as a console error by the browser: expected here, and only here.
+  for (let i = consoleErrors.length - 1; i >= 0; i--) if (/\/api\/jobs\/[0-9a-f]{16}\/events$/.test(consoleErrors[i].url) || /ERR_FAILED/.test(consoleErrors[i].text)) consoleErrors.splice(i, 1);
+  noErrors('after the polling fallback');
 
   // ---- reopening the job without the layout kept in the browser: the cell comes from board.cells
   await page.evaluate(() => localStorage.removeItem('shufa.jobLayouts'));
@@ -209,10 +240,319 @@ async function main() {
   await waitFor(async () => /STOP sent/.test(await text('status-message')), 'the status line to report STOP');
   check(true, `the UI reports STOP ("${await text('status-message')}")`);
   check(!(await tid('error-banner').isVisible()), 'no error banner');
+  noErrors('after STOP');
+
+  const auth = { Authorization: `Bearer ${token}` };
+  const getJson = async (p) => { const r = await fetch(`${base}${p}`); if (!r.ok) throw new CheckFailed(`GET ${p} -> ${r.status} ${await r.text()}`); return r.json(); };
+  const putJson = async (p, body) => {
+    const r = await fetch(`${base}${p}`, { method: 'PUT', headers: { ...auth, 'Content-Type': 'application/json' }, body: JSON.stringify(body) });
+    if (!r.ok) throw new CheckFailed(`PUT ${p} -> ${r.status} ${await r.text()}`);
+    return r.json();
+  };
+
+  // ---- Settings: the built-in controller, saving it, and the connection test
+  await tid('nav-settings').click();
+  await waitFor(() => tid('page-settings').isVisible(), 'the Settings page');
+  check(/#\/settings$/.test(page.url()), 'the URL is #/settings');
+  await waitFor(async () => (await text('controller-kind')) === 'built-in simulator', 'Settings shows the built-in controller');
+  check((await tid('controller-url').inputValue()) === 'builtin', `the URL field says builtin ("${await tid('controller-url').inputValue()}")`);
+  check(/^tcp:\/\//.test(await text('controller-current-url')), `the simulator's address is shown ("${await text('controller-current-url')}")`);
+  const putCtl = page.waitForResponse((r) => r.request().method() === 'PUT' && r.url().endsWith('/api/controller'));
+  await tid('controller-use-builtin').click();
+  const putCtlRes = await putCtl;
+  check(putCtlRes.status() === 200 && (await putCtlRes.request().postDataJSON()).url === 'builtin', `"Use the built-in simulator" sent PUT /api/controller {"url": "builtin"} -> ${putCtlRes.status()}`);
+  const testCtl = page.waitForResponse((r) => r.request().method() === 'POST' && r.url().endsWith('/api/controller/test'));
+  await tid('controller-test').click();
+  check((await testCtl).status() === 200, 'Test connection sent POST /api/controller/test');
+  await waitFor(async () => ['ok', 'fail'].includes(await attr('controller-test-result', 'data-state')), 'the test result');
+  check((await attr('controller-test-result', 'data-state')) === 'ok', `the connection test is ok ("${await text('controller-test-result')}")`);
+  check(/^(?!—).+/.test(await text('test-build')), `it shows the firmware build ("${await text('test-build')}")`);
+  check(/^\d+ bytes$/.test(await text('test-rx-buffer')), `it shows the rx buffer ("${await text('test-rx-buffer')}")`);
+  check(/^[A-Z][a-z]+/.test(await text('test-state')), `it shows the state ("${await text('test-state')}")`);
+  check(/^J1 -?\d/.test(await text('test-position')), `it shows the position ("${await text('test-position')}")`);
+  noErrors('on Settings');
+
+  // ---- Gestures: record one stroke with the mouse, see it stored with 15 points, delete it
+  await tid('nav-gestures').click();
+  await waitFor(() => tid('page-gestures').isVisible(), 'the Gestures page');
+  await tid('gesture-style-input').fill('ui-test');
+  await tid('gesture-style-input').press('Tab');
+  await waitFor(async () => /No gestures recorded for ui-test/.test(await text('gesture-list')), 'the empty gesture list of the new style ui-test');
+  await tid('gesture-set-horizontal').click();
+  check((await tid('gesture-type-select').inputValue()) === '横' && (await attr('gesture-set-horizontal', 'aria-pressed')) === 'true', 'the horizontal button chose 横');
+  const box = await tid('gesture-canvas').boundingBox();
+  check(box && box.width > 200 && Math.abs(box.width - box.height) < 1, `the drawing area is a square (${box && `${box.width}x${box.height}`})`);
+  check((await tid('gesture-canvas').evaluate((c) => getComputedStyle(c).touchAction)) === 'none', 'the drawing area has touch-action: none');
+  await page.mouse.move(box.x + box.width * 0.2, box.y + box.height * 0.45);
+  await page.mouse.down();
+  for (let i = 1; i <= 24; i++) await page.mouse.move(box.x + box.width * (0.2 + 0.6 * i / 24), box.y + box.height * (0.45 + 0.06 * Math.sin(Math.PI * i / 24)));
+  await page.mouse.up();
+  await waitFor(async () => (await attr('gesture-record-status', 'data-state')) === 'recorded', 'the stroke recorded');
+  const samples = +(await attr('gesture-canvas', 'data-samples'));
+  check(samples >= 26, `the recording has the down, every move and the up (${samples} samples)`);
+  // What the page hands to fetch (the browser does not expose a multipart body with a file to
+  // the test): the form's fields, the file's name and text.
+  await page.evaluate(() => {
+    const orig = window.fetch;
+    window.__forms = [];
+    window.fetch = async (url, opts = {}) => {
+      if (opts.body instanceof FormData) {
+        const fields = {};
+        for (const [k, v] of opts.body.entries()) fields[k] = v instanceof Blob ? { filename: v.name, text: await v.text() } : v;
+        window.__forms.push({ url: String(url), method: opts.method, fields });
+      }
+      return orig(url, opts);
+    };
+  });
+  const formCount = () => page.evaluate(() => window.__forms.length);
+  const lastForm = () => page.evaluate(() => window.__forms[window.__forms.length - 1] || null);
+  const upReq = page.waitForRequest((r) => r.method() === 'POST' && new URL(r.url()).pathname === '/api/gestures');
+  const upRes = page.waitForResponse((r) => r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/gestures');
+  await tid('gesture-upload').click();
+  await waitFor(async () => (await formCount()) === 1, 'the page to send a form');
+  check(/^multipart\/form-data; boundary=/.test((await upReq).headers()['content-type'] || ''), 'the upload is multipart/form-data');
+  const upForm = await lastForm();
+  const field = (name) => (upForm && typeof upForm.fields[name] === 'string' ? upForm.fields[name] : null);
+  const recFile = upForm && upForm.fields.file;
+  check(!!recFile && recFile.filename === 'recording.json', `the file field is recording.json (${recFile && recFile.filename})`);
+  const recJson = [null, recFile.text];
+  const rec = JSON.parse(recJson[1]);
+  const evs = rec.events || [];
+  check(evs.length === samples && evs[0].type === 'pointerdown' && evs[evs.length - 1].type === 'pointerup' && evs.slice(1, -1).every((e) => e.type === 'pointermove'),
+    `the recording runs pointerdown, ${evs.length - 2} pointermoves, pointerup`);
+  check(evs.every((e) => ['pointerType', 'pointerId', 't', 'x', 'y', 'pressure', 'tiltX', 'tiltY'].every((k) => k in e)) && evs[0].pointerType === 'mouse',
+    'every event has type, pointerType (mouse), pointerId, t, x, y, pressure, tiltX, tiltY');
+  check(Math.abs(evs[0].x - box.width * 0.2) < 2 && Math.abs(evs[evs.length - 1].x - box.width * 0.8) < 2, `x is in canvas CSS pixels (${evs[0].x} .. ${evs[evs.length - 1].x} of ${box.width})`);
+  check(evs.every((e, i) => i === 0 || e.t >= evs[i - 1].t), 't never goes back');
+  check(field('style') === 'ui-test' && field('type') === '横', `style=${field('style')}, type=${field('type')}`);
+  check(Math.abs(+field('extent') - box.width) < 0.5, `extent=${field('extent')} is the canvas's CSS size (${box.width})`);
+  const upR = await upRes;
+  check(upR.status() === 201, `POST /api/gestures -> ${upR.status()}`);
+  const stored = await upR.json();
+  check(Array.isArray(stored.points) && stored.points.length === 15, `the server answered 15 points (${stored.points && stored.points.length})`);
+  await waitFor(async () => (await attr('gesture-result', 'data-points')) === '15', 'the page shows the 15-point representation');
+  check((await tid('gesture-result-shape').locator('circle').count()) === 15, 'the result draws 15 points');
+  const gid = stored.id;
+  check(/^[0-9a-f]{16}$/.test(gid || ''), `the answer names the gesture (id ${gid})`);
+  await waitFor(async () => (await tid(`gesture-${gid}`).count()) === 1, 'the new gesture in the list');
+  check((await attr(`gesture-${gid}`, 'data-points')) === '15' && (await tid(`gesture-${gid}-shape`).locator('circle').count()) === 15, 'it is listed with its 15 points drawn');
+  check((await attr(`gesture-${gid}`, 'data-current')) === 'true' && (await tid(`gesture-${gid}-current`).isVisible()), 'it is marked current');
+  const listed = (await getJson('/api/gestures?style=ui-test')).gestures;
+  check(listed.length === 1 && listed[0].id === gid && listed[0].points.length === 15 && listed[0].type === '横' && listed[0].current === true,
+    `GET /api/gestures?style=ui-test: ${listed.map((g) => `${g.id} ${g.type} ${g.points.length} pts current=${g.current}`).join('; ')}`);
+  await waitFor(async () => (await tid('style-strokes').locator('[data-type="横"]').count()) === 1, "the style's strokes list its 横");
+  check(/Your style/.test(await text('style-info')), `the style is shown as the user's ("${await text('style-info')}")`);
+  const delRes = page.waitForResponse((r) => r.request().method() === 'DELETE' && r.url().endsWith(`/api/gestures/${gid}`));
+  await tid(`gesture-${gid}-delete`).click();
+  check((await delRes).status() === 200, 'Delete sent DELETE /api/gestures/{id}');
+  await waitFor(async () => (await tid(`gesture-${gid}`).count()) === 0, 'the gesture gone from the list');
+  check(!(await getJson('/api/gestures?style=ui-test')).gestures.some((g) => g.id === gid), 'GET /api/gestures no longer lists it');
+
+  // A pen stroke (dispatched PointerEvents, with pressure and tilt), type chosen with key 2.
+  await page.keyboard.press('2');
+  check((await tid('gesture-type-select').inputValue()) === '竖', 'key 2 chose 竖');
+  await tid('gesture-canvas').evaluate(async (c) => {
+    const r = c.getBoundingClientRect();
+    const tick = () => new Promise((res) => setTimeout(res, 4)); // a pen reports every few ms
+    const fire = (type, i, p) => c.dispatchEvent(new PointerEvent(type, {
+      pointerId: 7, pointerType: 'pen', isPrimary: true, bubbles: true, cancelable: true, button: 0, buttons: type === 'pointerup' ? 0 : 1,
+      clientX: r.left + r.width * 0.5, clientY: r.top + r.height * (0.2 + 0.6 * i / 20), pressure: p, tiltX: 15, tiltY: -5,
+    }));
+    fire('pointerdown', 0, 0.2);
+    for (let i = 1; i <= 20; i++) { await tick(); fire('pointermove', i, 0.2 + 0.03 * i); }
+    await tick();
+    fire('pointerup', 20, 0);
+  });
+  await waitFor(async () => (await attr('gesture-record-status', 'data-state')) === 'recorded', 'the pen stroke recorded');
+  const penRes = page.waitForResponse((r) => r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/gestures');
+  await tid('gesture-upload').click();
+  await waitFor(async () => (await formCount()) === 2, 'the page to send the pen stroke');
+  const penForm = await lastForm();
+  const penEvs = JSON.parse(penForm.fields.file.text).events;
+  check(penForm.fields.file.filename === 'recording.json' && penForm.fields.type === '竖', 'the pen stroke goes as recording.json, type 竖');
+  check(penEvs.length === 22 && penEvs[0].pointerType === 'pen' && penEvs[0].pointerId === 7 && Math.max(...penEvs.map((e) => e.pressure)) > 0.7 && penEvs[1].tiltX === 15 && penEvs[1].tiltY === -5,
+    `the pen's pressure and tilt are recorded (${penEvs.length} events, pressure up to ${Math.max(...penEvs.map((e) => e.pressure))})`);
+  const penR = await penRes;
+  check(penR.status() === 201, `the pen stroke saved -> ${penR.status()}${penR.status() !== 201 ? ` ${await penR.text()}` : ""}`);
+  const penId = (await penR.json()).id;
+  await waitFor(async () => (await tid(`gesture-${penId}`).count()) === 1 && (await attr(`gesture-${penId}`, 'data-type')) === '竖', 'the pen stroke listed as 竖');
+  noErrors('on Gestures');
+
+  // ---- Label: more characters, teacher labels of two types over HTTP, then the work list
+  const ids = [charId];
+  for (let i = 0; i < 3; i++) {
+    const form = new FormData();
+    form.append('image', new Blob([fs.readFileSync(SAMPLE)], { type: 'image/png' }), 'yong.png');
+    const r = await fetch(`${base}/api/characters`, { method: 'POST', headers: auth, body: form });
+    check(r.status === 201, `uploaded character ${i + 2} over HTTP`);
+    ids.push((await r.json()).id);
+  }
+  for (const id of ids.slice(1)) {
+    for (let k = 0; k < 4; k++) await putJson(`/api/characters/${id}/strokes/${k}/label`, { type: k % 2 ? '竖' : '横', teacher: 'HTTP' });
+  }
+  await tid('nav-label').click();
+  await waitFor(() => tid('page-label').isVisible(), 'the Label page');
+  await waitFor(async () => (await attr('labeling-progress-text', 'data-total')) === '20', 'the work list counts 20 strokes');
+  const before = +(await attr('labeling-progress-text', 'data-labelled'));
+  check(before === 13, `13 of them labelled (1 in Decompose, 12 over HTTP): "${await text('labeling-progress-text')}"`);
+  check(/13 \/ 20/.test(await text('labeling-progress-text')) && +(await tid('labeling-progress').evaluate((p) => p.value)) === 13, 'the progress text and bar say 13 / 20');
+  check((await tid('labeling-teacher').inputValue()) === 'UI Test', 'the teacher name is the one typed on Decompose');
+  const work = await getJson('/api/labeling?limit=50');
+  check(work.total === 20 && work.labelled === 13 && work.next.length === 7, `GET /api/labeling: ${work.labelled} / ${work.total}, ${work.next.length} to do`);
+  const first = work.next[0];
+  await waitFor(async () => (await attr('labeling-view', 'data-character')) === first.character && (await attr('labeling-view', 'data-index')) === String(first.index), 'the page shows the least confident stroke first');
+  check(await tid('labeling-svg').isVisible(), 'the stroke is drawn');
+  await waitFor(async () => (await attr('labeling-mask', 'href')) === first.mask && (await attr('labeling-photo', 'href')) === first.image, 'its mask over its character image');
+  check((await text('labeling-type')) === (first.type || 'unknown'), `the classifier's type is shown (${await text('labeling-type')})`);
+  check(first.type, `the classifier gave it a type (${first.type}), so Undo has one to restore`);
+  await tid('labeling-current').click(); // not in a field
+  const put2 = page.waitForResponse((r) => r.request().method() === 'PUT' && r.url().endsWith(`/api/characters/${first.character}/strokes/${first.index}/label`));
+  await page.keyboard.press('2');
+  const put2Res = await put2;
+  check(put2Res.status() === 200 && put2Res.request().postDataJSON().type === '竖' && put2Res.request().postDataJSON().teacher === 'UI Test', 'key 2 sent {"type": "竖", "teacher": "UI Test"}');
+  await waitFor(async () => +(await attr('labeling-progress-text', 'data-labelled')) === before + 1, 'the labelled count to go up by one');
+  check(/14 \/ 20/.test(await text('labeling-progress-text')), `the page says 14 / 20 ("${await text('labeling-progress-text')}")`);
+  const afterLabel = (await getJson(`/api/characters/${first.character}`)).strokes[first.index].teacher;
+  check(afterLabel && afterLabel.type === '竖' && afterLabel.teacher === 'UI Test', `the label reads back over HTTP (${JSON.stringify(afterLabel)})`);
+  check((await getJson('/api/labeling')).labelled === 14, 'GET /api/labeling counts 14');
+  const second = work.next[1];
+  await waitFor(async () => (await attr('labeling-view', 'data-character')) === second.character && (await attr('labeling-view', 'data-index')) === String(second.index), 'the page moved on to the next stroke');
+  // Undo: the stroke gets the classifier's type back and is shown again.
+  const putU = page.waitForResponse((r) => r.request().method() === 'PUT' && r.url().endsWith(`/api/characters/${first.character}/strokes/${first.index}/label`));
+  await page.keyboard.press('Control+z');
+  check((await putU).request().postDataJSON().type === first.type, `Ctrl+Z re-sent the classifier's type (${first.type})`);
+  await waitFor(async () => (await attr('labeling-view', 'data-character')) === first.character && (await attr('labeling-view', 'data-index')) === String(first.index), 'Undo shows that stroke again');
+  await waitFor(async () => ((await getJson(`/api/characters/${first.character}`)).strokes[first.index].teacher || {}).type === first.type, 'over HTTP the stroke is back to the classifier type');
+  // Label it again (key 1): the count stays 14 (it was counted once), then Skip leaves the count alone.
+  const put1 = page.waitForResponse((r) => r.request().method() === 'PUT' && r.url().endsWith(`/api/characters/${first.character}/strokes/${first.index}/label`));
+  await page.keyboard.press('1');
+  check((await put1).request().postDataJSON().type === '横', 'key 1 re-labelled it 横');
+  await waitFor(async () => (await attr('labeling-view', 'data-index')) === String(second.index) && (await attr('labeling-view', 'data-character')) === second.character, 'on to the next stroke again');
+  check(+(await attr('labeling-progress-text', 'data-labelled')) === 14, 'still 14 labelled');
+  await tid('labeling-skip').click();
+  await waitFor(async () => !((await attr('labeling-view', 'data-character')) === second.character && (await attr('labeling-view', 'data-index')) === String(second.index)), 'Skip moved on');
+  check(+(await attr('labeling-progress-text', 'data-labelled')) === 14 && (await getJson('/api/labeling')).labelled === 14, 'Skip labels nothing');
+  noErrors('on Label');
+
+  // ---- Train: teacher labels only (base none), 2 folds; follow it to done; the confusion matrix; activate
+  // Cross-validation splits by character, by a hash of the id (order::foldOf, FNV-1a), so with
+  // few characters one fold may get them all. Add labelled characters until each fold of 2 has
+  // a character and each fold's complement both types: then both folds are trained.
+  const foldOf = (c, k) => { let hh = 2166136261; for (const b of Buffer.from(c, 'utf8')) hh = Math.imul(hh ^ b, 16777619) >>> 0; return hh % k; };
+  let extra = 0;
+  for (;;) {
+    const ds = await getJson('/api/datasets/teacher?format=json');
+    const types = [new Set(), new Set()]; const chars = [new Set(), new Set()];
+    for (const st of ds.strokes) { const f = foldOf(st.character, 2); types[f].add(st.type); chars[f].add(st.character); }
+    if (chars[0].size && chars[1].size && types[0].size >= 2 && types[1].size >= 2) break;
+    check(extra < 12, `a labelled character in each of the 2 folds after ${extra} more`);
+    const form = new FormData();
+    form.append('image', new Blob([fs.readFileSync(SAMPLE)], { type: 'image/png' }), 'yong.png');
+    const r = await fetch(`${base}/api/characters`, { method: 'POST', headers: auth, body: form });
+    const id = (await r.json()).id;
+    await putJson(`/api/characters/${id}/strokes/0/label`, { type: '横', teacher: 'HTTP' });
+    await putJson(`/api/characters/${id}/strokes/1/label`, { type: '竖', teacher: 'HTTP' });
+    extra++;
+  }
+  const teacherStrokes = 14 + 2 * extra;
+  check((await getJson('/api/datasets')).datasets.find((d) => d.id === 'teacher').strokes === teacherStrokes, `the teacher dataset holds ${teacherStrokes} strokes (${extra} characters added for the folds)`);
+  await tid('nav-train').click();
+  await waitFor(() => tid('page-train').isVisible(), 'the Train page');
+  await waitFor(async () => (await tid('train-dataset-teacher').count()) === 1, 'the teacher dataset offered');
+  check(await tid('train-dataset-teacher').isChecked(), 'teacher labels are chosen by default');
+  await waitFor(async () => (await attr('model-default', 'data-active')) === 'true', 'the build model listed as active');
+  await tid('train-name').fill('ui test model');
+  await tid('train-base-none').check();
+  await tid('train-labels-full').check();
+  await tid('train-folds').fill('2');
+  const modelGets = [];
+  const onModelRequest = (r) => { const u = new URL(r.url()); if (r.method() === 'GET' && /^\/api\/models\/[0-9a-f]{16}(\/events)?$/.test(u.pathname)) modelGets.push(u.pathname); };
+  page.on('request', onModelRequest);
+  const postModel = page.waitForResponse((r) => r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/models');
+  await tid('train-submit').click();
+  const pm = await postModel;
+  const sent = pm.request().postDataJSON();
+  check(pm.status() === 202, `Train sent POST /api/models -> ${pm.status()}`);
+  check(sent.base === 'none' && sent.folds === 2 && sent.labels === 'full' && sent.c === 32 && sent.gamma === 16 && JSON.stringify(sent.datasets) === '["teacher"]' && sent.name === 'ui test model',
+    `with ${JSON.stringify(sent)}`);
+  const mid = (await pm.json()).id;
+  check(/^[0-9a-f]{16}$/.test(mid || ''), `the model id ${mid}`);
+  await waitFor(async () => (await text('train-model-id')) === mid, 'the page shows the model');
+  const mfinal = await waitFor(async () => { const st = await attr('train-state', 'data-state'); return ['done', 'failed', 'cancelled'].includes(st) && st; }, 'training to end', 60_000);
+  check(mfinal === 'done', `training reached done (${mfinal}${mfinal !== 'done' ? `: ${await text('train-error')}` : ''})`);
+  check(+(await tid('train-progress').evaluate((p) => p.value)) === 1 && /^100%/.test(await text('train-stage')), `progress 100% ("${await text('train-stage')}")`);
+  check(modelGets.includes(`/api/models/${mid}/events`) && !modelGets.includes(`/api/models/${mid}`), `followed by its Server-Sent Events, not polling (${modelGets.join(', ')})`);
+  page.off('request', onModelRequest);
+  const trained = await getJson(`/api/models/${mid}`);
+  check(trained.state === 'done' && trained.cv && trained.cv.confusion && trained.cv.confusion.classes.length >= 2, `GET /api/models/{id}: ${trained.state}, classes ${trained.cv && trained.cv.confusion && trained.cv.confusion.classes.join(" ")}${trained.cv ? "" : `, cv null: ${JSON.stringify(trained.cv_error ?? trained.error)}`}`);
+  check((await text('train-accuracy')).startsWith(`${(Math.round(trained.cv.accuracy * 1000) / 10).toFixed(1)}%`), `CV accuracy shown ("${await text('train-accuracy')}", server ${trained.cv.accuracy})`);
+  await waitFor(() => tid('train-confusion').isVisible(), 'the confusion matrix table');
+  const table = await tid('train-confusion').evaluate((t) => ({
+    caption: t.caption ? t.caption.textContent : '',
+    cols: [...t.querySelectorAll('thead th[scope="col"]')].map((x) => x.textContent),
+    rows: [...t.querySelectorAll('tbody th[scope="row"]')].map((x) => x.textContent),
+    cells: [...t.querySelectorAll('tbody tr')].map((tr) => [...tr.querySelectorAll('td')].map((td) => +td.textContent)),
+    diag: [...t.querySelectorAll('tbody tr')].map((tr, r) => [...tr.querySelectorAll('td')].findIndex((td) => td.classList.contains('diag')) === r),
+  }));
+  const cls = trained.cv.confusion.classes;
+  check(/rows are the true type, columns the predicted/.test(table.caption) && JSON.stringify(table.cols) === JSON.stringify(cls) && JSON.stringify(table.rows) === JSON.stringify(cls),
+    `the table's columns and rows are the classes (${table.cols.join(' ')})`);
+  check(JSON.stringify(table.cells) === JSON.stringify(trained.cv.confusion.counts), `its cells are the server's counts (${JSON.stringify(table.cells)})`);
+  check(table.diag.length === cls.length && table.diag.every(Boolean), 'the diagonal cells are highlighted');
+  await waitFor(async () => (await tid(`model-${mid}`).count()) === 1, 'the model in the list');
+  check((await attr(`model-${mid}`, 'data-active')) === 'false', 'not active yet');
+  const actRes = page.waitForResponse((r) => r.request().method() === 'POST' && r.url().endsWith(`/api/models/${mid}/activate`));
+  await tid(`model-${mid}-activate`).click();
+  check((await actRes).status() === 200, 'Activate sent POST /api/models/{id}/activate');
+  await waitFor(async () => (await attr(`model-${mid}`, 'data-active')) === 'true', 'the model marked active');
+  check(await tid(`model-${mid}-active`).isVisible() && (await attr('model-default', 'data-active')) === 'false', 'it has the active mark, the build model lost it');
+  check((await getJson('/api/models')).active === mid, 'GET /api/models: it is active');
+  const actDefault = page.waitForResponse((r) => r.request().method() === 'POST' && r.url().endsWith('/api/models/default/activate'));
+  await tid('model-default-activate').click();
+  check((await actDefault).status() === 200, "the build's model activated again");
+  await waitFor(async () => (await attr('model-default', 'data-active')) === 'true', 'default marked active again');
+  check((await getJson('/api/models')).active === 'default', 'GET /api/models: default active');
+
+  // ---- datasets: export the teacher labels (download link), import them back
+  const dl = page.waitForEvent('download');
+  await tid('dataset-teacher-libsvm').click();
+  const download = await dl;
+  const libsvm = fs.readFileSync(await download.path(), 'utf8').trim().split('\n');
+  check(libsvm.length === teacherStrokes && libsvm.every((l) => /^\d+( \d+:\S+){1,28}$/.test(l)), `the libsvm download has ${teacherStrokes} strokes of at most 28 features (${libsvm.length} lines, ${download.suggestedFilename()})`);
+  const exported = await (await fetch(`${base}${await attr('dataset-teacher-json', 'href')}`)).text();
+  check(JSON.parse(exported).strokes.length === teacherStrokes, `the JSON export link serves the ${teacherStrokes} strokes`);
+  await tid('dataset-import-file').setInputFiles({ name: 'teacher.json', mimeType: 'application/json', buffer: Buffer.from(exported) });
+  await tid('dataset-import-name').fill('ui import');
+  const impRes = page.waitForResponse((r) => r.request().method() === 'POST' && new URL(r.url()).pathname === '/api/datasets');
+  await tid('dataset-import-button').click();
+  const imp = await impRes;
+  check(imp.status() === 201, `Import sent POST /api/datasets -> ${imp.status()}`);
+  const impId = (await imp.json()).id;
+  await waitFor(async () => (await tid(`dataset-${impId}`).count()) === 1 && (await tid(`train-dataset-${impId}`).count()) === 1, 'the imported dataset listed and offered for training');
+  check(/ui import/.test(await text(`dataset-${impId}`)) && new RegExp(`\\b${teacherStrokes} strokes`).test(await text(`dataset-${impId}`)), `listed as "${await text(`dataset-${impId}`)}"`);
+  check(!(await tid('error-banner').isVisible()), `no error banner at the end${(await tid('error-banner').isVisible()) ? ` ("${await text('error-text')}")` : ''}`);
+
+  // ---- layout: a tablet in landscape and in portrait, every page without sideways scrolling
+  for (const [w, hgt] of [[1024, 768], [820, 1180]]) {
+    await page.setViewportSize({ width: w, height: hgt });
+    for (const name of ['decompose', 'write', 'label', 'gestures', 'train', 'settings']) {
+      await tid(`nav-${name}`).click();
+      await waitFor(() => tid(`page-${name}`).isVisible(), `the ${name} page at ${w}x${hgt}`);
+      const [sw, cw] = await page.evaluate(() => [document.documentElement.scrollWidth, document.documentElement.clientWidth]);
+      check(sw <= cw, `${name} fits ${w}x${hgt} without sideways scrolling (${sw} <= ${cw})`);
+      if (name === 'label') {
+        const cols = await tid('page-label').evaluate((el) => getComputedStyle(el).gridTemplateColumns.split(' ').length);
+        check(w > 900 ? cols === 3 : cols === 1, `Label has ${cols} column(s) at ${w} px`);
+      }
+    }
+  }
   noErrors('at the end');
 }
 
 let failed = false;
+// A check that fails while a waitForResponse() is pending leaves that promise to reject when the
+// browser closes: report it, but let the cleanup below stop the server.
+process.on('unhandledRejection', (e) => console.error(`(an abandoned wait: ${(e && e.message ? e.message : String(e)).split('\n')[0]})`));
 try {
   await main();
   log('PASS: all web UI checks passed');

@@ -49,6 +49,7 @@ export async function api(method, path, { json, body, signal } = {}) {
 export const get = (path, opts) => api('GET', path, opts);
 export const post = (path, opts) => api('POST', path, opts);
 export const put = (path, opts) => api('PUT', path, opts);
+export const del = (path, opts) => api('DELETE', path, opts);
 
 /** Ids are 16 lowercase hex characters. */
 export const isId = (s) => typeof s === 'string' && /^[0-9a-f]{16}$/.test(s);

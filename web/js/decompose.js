@@ -393,6 +393,7 @@ export function initDecompose() {
   let active = false;
   async function enter(id) {
     active = true;
+    if (document.activeElement !== teacherInput) teacherInput.value = settings.teacher; // the Label page shares it
     if (historyList.childElementCount === 0) loadHistory(true);
     const want = id || (!current.character && settings.characterId) || '';
     if (want && (!current.character || current.character.id !== want)) {

@@ -1,11 +1,13 @@
 // The Write page: plan a job for the current character (style, arm, cell), show its preflight,
-// duration, lines and the board, dispatch it, follow it every 300 ms, pause/resume/cancel.
+// duration, lines and the board, dispatch it, follow it (its Server-Sent Events, else polling
+// every 300 ms), pause/resume/cancel.
 import { h, clear, byTestId } from './dom.js';
 import { get, post, isId } from './api.js';
 import { settings } from './settings.js';
 import { showError, clearError, say } from './notify.js';
 import { current, loadCharacter, onCharacter, strokesOf } from './state.js';
 import { Board } from './board.js';
+import { follow } from './follow.js';
 
 const POLL_MS = 300;
 const LIVE = ['running', 'paused'];
@@ -44,7 +46,7 @@ export function initWrite() {
   let job = null;
   let catalogs = null;
   let armsSeen = []; // the last GET /api/arms, for the pen curves
-  let pollTimer = 0;
+  let follower = null;
   let pollGen = 0;
   let busy = false;
   let active = false;
@@ -178,27 +180,25 @@ export function initWrite() {
     }
   }
 
-  // ---- polling
+  // ---- following: the job's Server-Sent Events, polling every 300 ms when they fail
   function startPoll() {
     stopPoll();
-    const gen = ++pollGen;
-    const tick = async () => {
-      if (gen !== pollGen || !job || !active) return;
-      let wait = POLL_MS;
-      try {
-        const j = await get(`/api/jobs/${job.id}`);
-        if (gen !== pollGen) return;
-        merge(j); renderJob();
-      } catch (e) {
-        if (gen !== pollGen) return;
-        showError(e, 'Job status');
-        wait = 1000;
-      }
-      if (gen === pollGen && job && LIVE.includes(job.state) && active) pollTimer = setTimeout(tick, wait);
-    };
-    pollTimer = setTimeout(tick, POLL_MS);
+    if (!job || !active) return;
+    const gen = pollGen;
+    const id = job.id;
+    follower = follow({
+      events: `/api/jobs/${id}/events`, eventName: 'job', poll: `/api/jobs/${id}`, pollMs: POLL_MS,
+      onData: (j) => { if (gen === pollGen && job && job.id === id) { merge(j); renderJob(); } },
+      isFinal: (j) => !!j.state && !LIVE.includes(j.state),
+      onError: (e) => { if (gen === pollGen) showError(e, 'Job status'); },
+      onMode: (m) => { if (gen === pollGen) progress.dataset.follow = m; },
+    });
   }
-  function stopPoll() { pollGen++; clearTimeout(pollTimer); }
+  function stopPoll() {
+    pollGen++;
+    if (follower) { follower.stop(); follower = null; }
+    progress.dataset.follow = 'stopped';
+  }
 
   /** Fetch the job now (after STOP, or an error), then keep polling if it is live. */
   async function refresh() {
