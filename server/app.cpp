@@ -3,6 +3,7 @@
 #include "app_impl.hpp"
 #include "learn/dataset.hpp"
 #include "storage/files.hpp"
+#include "style/style.hpp"
 
 #ifndef SHUFA_ARMS_DIR
 #define SHUFA_ARMS_DIR "assets/arms"
@@ -97,6 +98,17 @@ void App::Impl::startController() {
   });
 }
 
+fs::path App::Impl::builtinArmsDir() { return SHUFA_ARMS_DIR; }
+
+fs::path App::Impl::armFile(const std::string& name) const {
+  if (!style::isValidStyleName(name)) return {};
+  for (const fs::path& dir : {armsDir(), builtinArmsDir()}) {
+    const fs::path file = dir / (name + ".json");
+    if (fs::is_regular_file(file)) return file;
+  }
+  return {};
+}
+
 std::shared_ptr<const learn::StrokeClassifier> App::Impl::classifier() const {
   std::lock_guard lock(classifier_mutex_);
   return classifier_;
@@ -180,29 +192,6 @@ void App::Impl::addSystemRoutes() {
   });
   guard(Method::kPost, "/api/stop", [this](const httplib::Request&, httplib::Response& response) {
     sendJson(response, {{"stopped", runner->stopAll()}});
-  });
-  guard(Method::kGet, "/api/arms", [](const httplib::Request&, httplib::Response& response) {
-    json list = json::array();
-    for (const auto& entry : fs::directory_iterator(SHUFA_ARMS_DIR)) {
-      if (entry.path().extension() != ".json") continue;
-      try {
-        const control::Arm arm = control::readArm(entry.path().string());
-        json curve = json::array();
-        for (const auto& [width, depth] : arm.pen.width_to_depth_mm)
-          curve.push_back({width, depth});
-        list.push_back({{"name", entry.path().stem().string()},
-                        {"description", arm.description},
-                        {"joints", arm.joints.size()},
-                        {"pen",
-                         {{"lift_mm", arm.pen.lift_mm},
-                          {"depth_mm", arm.pen.depth_mm},
-                          {"max_depth_mm", arm.pen.max_depth_mm},
-                          {"width_to_depth_mm", curve}}}});
-      } catch (const std::exception&) {
-        continue;
-      }
-    }
-    sendJson(response, {{"arms", list}});
   });
 }
 

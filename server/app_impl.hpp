@@ -55,14 +55,18 @@ struct App::Impl {
 
   std::filesystem::path stylesDir() const { return store.dataDir() / "styles"; }
   std::filesystem::path modelsDir() const { return store.dataDir() / "models"; }
+  std::filesystem::path armsDir() const { return store.dataDir() / "arms"; }
+  static std::filesystem::path builtinArmsDir();
+  /// The arm file of that name (the data directory's, else the built-in one); empty if none.
+  std::filesystem::path armFile(const std::string& name) const;
 
   // Route groups, one per file.
-  void addSystemRoutes();      // app.cpp: health, arms, stop
+  void addSystemRoutes();      // app.cpp: health, stop
   void addCharacterRoutes();   // routes_characters.cpp: characters, labels, labeling queue
   void addJobRoutes();         // routes_jobs.cpp: planning, dispatch, events
   void addStyleRoutes();       // routes_styles.cpp: gestures and styles
   void addLearnRoutes();       // routes_learn.cpp: data sets and models
-  void addControllerRoutes();  // routes_controller.cpp: configure and test the controller
+  void addControllerRoutes();  // routes_controller.cpp: arm files; configure, test the controller
 
   /// The character document as GET /api/characters/{id} answers it; 404 if there is none.
   nlohmann::json characterJson(const std::string& id);

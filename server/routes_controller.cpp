@@ -1,7 +1,12 @@
 // The arm controller: which one jobs go to, and a connection test.
 #include <chrono>
+#include <fstream>
+#include <numbers>
+#include <set>
 
+#include "control/kinematics.hpp"
 #include "dispatch/dispatch.hpp"
+#include "style/style.hpp"
 
 #include "app_impl.hpp"
 
@@ -10,11 +15,95 @@ namespace {
 
 using nlohmann::json;
 
+namespace fs = std::filesystem;
+
 json positionJson(const std::vector<double>& position) { return json(position); }
+
+json armJson(const std::string& name, const control::Arm& arm, bool builtin) {
+  json curve = json::array();
+  for (const auto& [width, depth] : arm.pen.width_to_depth_mm) curve.push_back({width, depth});
+  json limits = json::array();
+  for (const auto& joint : arm.joints)
+    limits.push_back(
+        {joint.min_rad * 180 / std::numbers::pi, joint.max_rad * 180 / std::numbers::pi});
+  return {{"name", name},
+          {"description", arm.description},
+          {"builtin", builtin},
+          {"joints", arm.joints.size()},
+          {"limits_deg", limits},
+          {"pen",
+           {{"lift_mm", arm.pen.lift_mm},
+            {"depth_mm", arm.pen.depth_mm},
+            {"max_depth_mm", arm.pen.max_depth_mm},
+            {"width_to_depth_mm", curve}}}};
+}
 
 }  // namespace
 
 void App::Impl::addControllerRoutes() {
+  guard(Method::kGet, "/api/arms", [this](const httplib::Request&, httplib::Response& response) {
+    json list = json::array();
+    std::set<std::string> seen;
+    for (const fs::path& dir : {armsDir(), builtinArmsDir()}) {
+      if (!fs::is_directory(dir)) continue;
+      for (const auto& entry : fs::directory_iterator(dir)) {
+        const std::string name = entry.path().stem().string();
+        if (entry.path().extension() != ".json" || !seen.insert(name).second) continue;
+        try {
+          list.push_back(
+              armJson(name, control::readArm(entry.path().string()), dir == builtinArmsDir()));
+        } catch (const std::exception&) {
+          continue;  // a broken file does not hide the others
+        }
+      }
+    }
+    sendJson(response, {{"arms", list}});
+  });
+  guard(Method::kGet, "/api/arms/([A-Za-z0-9_-]{1,64})",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const fs::path file = armFile(request.matches[1]);
+          if (file.empty()) throw HttpError(404, "no arm " + std::string(request.matches[1]));
+          sendJson(response, json::parse(readFileBytes(file)));
+        });
+  // An arm file of one's own (docs/arms.md), checked as the planner reads it before it is kept.
+  guard(Method::kPost, "/api/arms",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const json body = parseBody(request);
+          const std::string name = stringField(body, "name", "");
+          if (!style::isValidStyleName(name))
+            throw HttpError(400, "\"name\" must be a plain name (letters, digits, - and _)");
+          if (fs::exists(builtinArmsDir() / (name + ".json")))
+            throw HttpError(409, "\"" + name + "\" is a built-in arm: choose another name");
+          fs::create_directories(armsDir());
+          const fs::path target = armsDir() / (name + ".json");
+          const fs::path temporary = armsDir() / ("." + name + ".json.tmp");
+          {
+            std::ofstream out(temporary);
+            out << body.dump(2) << "\n";
+            if (!out) throw StoreError(temporary.string() + ": cannot be written");
+          }
+          control::Arm arm;
+          try {
+            arm = control::readArm(temporary.string());
+          } catch (const std::exception& error) {
+            fs::remove(temporary);
+            std::string message = error.what();
+            // Name the arm, not the temporary file.
+            if (message.rfind(temporary.string(), 0) == 0)
+              message = name + message.substr(temporary.string().size());
+            throw HttpError(400, message);
+          }
+          fs::rename(temporary, target);
+          sendJson(response, armJson(name, arm, false), 201);
+        });
+  guard(Method::kDelete, "/api/arms/([A-Za-z0-9_-]{1,64})",
+        [this](const httplib::Request& request, httplib::Response& response) {
+          const std::string name = request.matches[1];
+          if (fs::exists(builtinArmsDir() / (name + ".json")))
+            throw HttpError(409, "built-in arms cannot be deleted");
+          if (!fs::remove(armsDir() / (name + ".json"))) throw HttpError(404, "no arm " + name);
+          sendJson(response, {{"deleted", name}});
+        });
   const auto builtinUrl = [this] { return "tcp://127.0.0.1:" + std::to_string(simulator->port()); };
   const auto describe = [this, builtinUrl] {
     const std::string url = runner->controllerUrl();

@@ -8,10 +8,6 @@
 
 #include "app_impl.hpp"
 
-#ifndef SHUFA_ARMS_DIR
-#define SHUFA_ARMS_DIR "assets/arms"
-#endif
-
 namespace shufa::server {
 namespace {
 
@@ -86,8 +82,8 @@ json planJob(App::Impl& impl, const json& body) {
   const std::string style_file =
       style::findStyleFile(style_name, (impl.store.dataDir() / "styles").string());
   if (!fs::exists(style_file)) throw HttpError(404, "no style " + style_name);
-  const fs::path arm_file = fs::path(SHUFA_ARMS_DIR) / (arm_name + ".json");
-  if (!fs::exists(arm_file)) throw HttpError(404, "no arm " + arm_name);
+  const fs::path arm_file = impl.armFile(arm_name);
+  if (arm_file.empty()) throw HttpError(404, "no arm " + arm_name);
   const style::Style style = style::readStyle(style_file);
   const control::Arm arm = control::readArm(arm_file.string());
   control::PlanParams params;
@@ -226,8 +222,10 @@ void App::Impl::addJobRoutes() {
             if (row->state != "planned")
               throw HttpError(409, "the job is " + row->state + ", not planned");
             std::string why;
-            const control::Arm arm =
-                control::readArm((fs::path(SHUFA_ARMS_DIR) / (row->arm + ".json")).string());
+            const fs::path arm_file = armFile(row->arm);
+            if (arm_file.empty())
+              throw HttpError(409, "the job's arm " + row->arm + " is gone: plan the job again");
+            const control::Arm arm = control::readArm(arm_file.string());
             control::JointProgram first;
             first.waypoints.resize(1);
             for (double deg : plan.at("first_q_deg")) {

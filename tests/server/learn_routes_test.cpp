@@ -314,5 +314,47 @@ TEST_F(ServerTest, ControllerCannotChangeWhileAJobRuns) {
   EXPECT_EQ(server.get("/api/controller")["builtin"], true);
 }
 
+TEST_F(ServerTest, ArmFilesAreCheckedKeptAndPlannedWith) {
+  RunningServer server(data_dir_);
+  json arm = json::parse(readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json"));
+  arm["name"] = "my-arm";
+  arm["description"] = "the paper's arm, base limited";
+  arm["joints"][0]["max_deg"] = 100;
+  const json kept = server.post("/api/arms", arm, 201);
+  EXPECT_EQ(kept["builtin"], false);
+  EXPECT_NEAR(kept["limits_deg"][0][1].get<double>(), 100, 1e-9);
+  bool listed = false;
+  const json arms = server.get("/api/arms");
+  for (const auto& a : arms["arms"]) listed |= a["name"] == "my-arm";
+  EXPECT_TRUE(listed);
+  EXPECT_EQ(server.get("/api/arms/my-arm")["joints"][0]["max_deg"], 100);
+
+  const std::string character = server.upload(kYongPng)["id"];
+  const json job = server.post("/api/jobs", {{"character", character}, {"arm", "my-arm"}}, 201);
+  EXPECT_EQ(job["arm"], "my-arm");
+  EXPECT_EQ(job["preflight"]["ok"], true) << job["preflight"];
+
+  // Refused: limits the wrong way round (named by joint), a built-in name, no name.
+  json bad = arm;
+  bad["name"] = "bad-arm";
+  bad["joints"][1]["min_deg"] = 100;
+  const json refused = server.post("/api/arms", bad, 400);
+  EXPECT_NE(refused["error"].get<std::string>().find("joint 2"), std::string::npos) << refused;
+  EXPECT_EQ(refused["error"].get<std::string>().find(".tmp"), std::string::npos) << refused;
+  server.get("/api/arms/bad-arm", 404);
+  json builtin = arm;
+  builtin["name"] = "paper-4dof";
+  server.post("/api/arms", builtin, 409);
+  arm.erase("name");
+  server.post("/api/arms", arm, 400);
+
+  server.del("/api/arms/paper-4dof", 409);
+  server.del("/api/arms/my-arm", 200);
+  server.del("/api/arms/my-arm", 404);
+  // A job planned with an arm that is gone is not dispatched.
+  server.post("/api/jobs/" + job["id"].get<std::string>() + "/dispatch", json::object(), 409);
+  server.post("/api/jobs", {{"character", character}, {"arm", "my-arm"}}, 404);
+}
+
 }  // namespace
 }  // namespace shufa::server

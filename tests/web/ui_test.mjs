@@ -270,6 +270,24 @@ async function main() {
   check(/^\d+ bytes$/.test(await text('test-rx-buffer')), `it shows the rx buffer ("${await text('test-rx-buffer')}")`);
   check(/^[A-Z][a-z]+/.test(await text('test-state')), `it shows the state ("${await text('test-state')}")`);
   check(/^J1 -?\d/.test(await text('test-position')), `it shows the position ("${await text('test-position')}")`);
+  // Arm files: add one of our own (the paper's arm, base limited), see it listed, delete it.
+  await waitFor(async () => (await tid('arm-list').locator('[data-name="paper-4dof"]').count()) === 1, 'the built-in arm listed');
+  const paperArm = JSON.parse(fs.readFileSync(path.join(ROOT, 'assets', 'arms', 'paper-4dof.json'), 'utf8'));
+  paperArm.joints[0].max_deg = 100;
+  await tid('arm-file').setInputFiles({ name: 'ui arm.json', mimeType: 'application/json', buffer: Buffer.from(JSON.stringify(paperArm)) });
+  const postArm = page.waitForResponse((r) => r.request().method() === 'POST' && r.url().endsWith('/api/arms'));
+  await tid('arm-upload').click();
+  const postArmRes = await postArm;
+  check(postArmRes.status() === 201 && (await postArmRes.request().postDataJSON()).name === 'ui-arm', `Add arm sent POST /api/arms named after the file ("ui-arm") -> ${postArmRes.status()}`);
+  const ownArm = tid('arm-list').locator('[data-name="ui-arm"]');
+  await waitFor(async () => (await ownArm.count()) === 1, 'the new arm listed');
+  check((await ownArm.getAttribute('data-builtin')) === 'false' && /J1 -120…100°/.test(await ownArm.textContent()), `it is listed as ours with its limits ("${(await ownArm.textContent()).trim()}")`);
+  const armsOver = await getJson('/api/arms');
+  check(armsOver.arms.some((a) => a.name === 'ui-arm' && !a.builtin), 'GET /api/arms has it');
+  page.once('dialog', (d) => d.accept());
+  await ownArm.getByTestId('arm-delete').click();
+  await waitFor(async () => (await ownArm.count()) === 0, 'the arm gone from the list');
+  check(!(await getJson('/api/arms')).arms.some((a) => a.name === 'ui-arm'), 'GET /api/arms no longer has it');
   noErrors('on Settings');
 
   // ---- Gestures: record one stroke with the mouse, see it stored with 15 points, delete it

@@ -1,7 +1,8 @@
 // The Settings page: the controller the server drives (GET/PUT /api/controller; "builtin" is
-// the built-in simulator) and a connection test (POST /api/controller/test).
+// the built-in simulator), a connection test (POST /api/controller/test), and arm files
+// (GET/POST/DELETE /api/arms).
 import { h, clear, byTestId } from './dom.js';
-import { get, put, post } from './api.js';
+import { get, put, post, del } from './api.js';
 import { showError, clearError, say } from './notify.js';
 
 const fmtDeg = (pos) => (Array.isArray(pos) && pos.length
@@ -39,7 +40,7 @@ export function initSettings() {
     curUrl.textContent = c.url || '—';
     kind.textContent = controller ? (c.builtin ? 'built-in simulator' : 'external controller') : '—';
     kind.dataset.builtin = String(!!c.builtin);
-    connected.textContent = c.connected === undefined ? (c.busy ? 'busy with a job' : '—') : c.connected ? 'yes' : 'no';
+    connected.textContent = c.busy === undefined ? '—' : c.busy ? 'yes, a job is running' : 'no';
     state.textContent = c.state || (c.busy === undefined ? '—' : c.busy ? 'busy' : 'idle');
     position.textContent = fmtDeg(c.position_deg);
     if (fillInput && controller && (!edited || document.activeElement !== urlInput)) {
@@ -99,9 +100,61 @@ export function initSettings() {
     } finally { busy = false; render(); load(); }
   });
 
-  function enter() { load(); }
+  const arms = initArms(el);
+  function enter() { load(); arms.load(); }
   function leave() {}
 
   render();
   return { enter, leave };
+}
+
+/** The arm files panel: the list (built-in and own), adding a file, deleting an own one. */
+function initArms(el) {
+  const list = el('arm-list');
+  const form = el('arm-form');
+  const fileInput = el('arm-file');
+  const nameInput = el('arm-name');
+  const limits = (a) => (Array.isArray(a.limits_deg)
+    ? a.limits_deg.map(([lo, hi], i) => `J${i + 1} ${Math.round(lo)}…${Math.round(hi)}°`).join(', ') : '');
+
+  async function load() {
+    try {
+      const { arms = [] } = await get('/api/arms');
+      clear(list);
+      for (const a of arms) {
+        const item = h('li', { 'data-testid': 'arm-item', 'data-name': a.name, 'data-builtin': String(!!a.builtin) },
+          h('strong', {}, a.name), ' ', h('span', { class: 'muted' }, a.builtin ? '(built-in)' : '(yours)'),
+          h('div', { class: 'small-text' }, `${a.joints} joints · ${limits(a)}`),
+          a.description ? h('div', { class: 'muted small-text' }, a.description) : '');
+        if (!a.builtin) {
+          const remove = h('button', { type: 'button', class: 'small', 'data-testid': 'arm-delete',
+            'aria-label': `Delete arm ${a.name}` }, 'Delete');
+          remove.addEventListener('click', async () => {
+            if (!confirm(`Delete the arm file ${a.name}? Jobs planned for it can no longer be written.`)) return;
+            try { await del(`/api/arms/${encodeURIComponent(a.name)}`); say(`Arm ${a.name} deleted.`); load(); } catch (e) { showError(e, 'Arms'); }
+          });
+          item.append(remove);
+        }
+        list.append(item);
+      }
+    } catch (e) { showError(e, 'Arms'); }
+  }
+
+  form.addEventListener('submit', async (ev) => {
+    ev.preventDefault();
+    const file = fileInput.files && fileInput.files[0];
+    if (!file) { showError('Choose an arm file (.json) first.', 'Arms'); fileInput.focus(); return; }
+    let arm;
+    try { arm = JSON.parse(await file.text()); } catch (e) { showError(`${file.name} is not JSON: ${e.message}`, 'Arms'); return; }
+    if (!arm || typeof arm !== 'object' || Array.isArray(arm)) { showError(`${file.name} is not an arm file (a JSON object).`, 'Arms'); return; }
+    const name = nameInput.value.trim() || file.name.replace(/\.json$/i, '').replace(/[^A-Za-z0-9_-]/g, '-').slice(0, 64);
+    try {
+      const kept = await post('/api/arms', { json: { ...arm, name } });
+      clearError();
+      say(`Arm ${kept.name} added (${kept.joints} joints).`);
+      form.reset();
+      load();
+    } catch (e) { showError(e, 'Arms'); }
+  });
+  return { load };
 }
