@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything shufa needs on Debian 12 (run as root): the C++ toolchain
-# and libraries from Debian, the Kai fonts, chromium (the web UI test), and the npm
+# and libraries from Debian, the Kai fonts, chromium (the web UI test), curl and jq (the API
+# examples in docs/api.md), and the npm
 # packages pinned by package-lock.json (ground truth, and playwright-core for the UI test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,6 +13,7 @@ packages=(
   libsqlite3-dev libgtest-dev libgmock-dev libfreetype-dev
   fonts-arphic-gkai00mp fonts-arphic-ukai
   chromium
+  curl jq
 )
 missing=()
 for p in "${packages[@]}"; do
