@@ -4,3 +4,7 @@ target_link_libraries(shufa-tune-decompose PRIVATE shufa_engine)
 # Robot control (issue 5): IK throughput, image to joint program, streaming overhead.
 add_executable(shufa-bench-control bench_control.cpp)
 target_link_libraries(shufa-bench-control PRIVATE shufa_engine shufa_armsim)
+
+# Ink fidelity (issue 7): the paper view of what the robot writes against the input.
+add_executable(shufa-bench-ink bench_ink.cpp)
+target_link_libraries(shufa-bench-ink PRIVATE shufa_engine)

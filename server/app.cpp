@@ -45,6 +45,7 @@ App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.
   }
   order_model = order::StrokeOrderModel::load(order::defaultModelPath());
   startController();
+  render_worker = std::make_unique<RenderWorker>();
   trainer = std::make_unique<ModelTrainer>([this](const std::string& id, const TrainingStatus& s) {
     try {
       auto row = store.model(id);
@@ -67,11 +68,14 @@ App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.
   addStyleRoutes();
   addLearnRoutes();
   addControllerRoutes();
+  addRenderRoutes();
   const fs::path web = options.web_dir.empty() ? fs::path(SHUFA_WEB_DIR) : options.web_dir;
   if (fs::is_directory(web)) http.set_mount_point("/", web.string());
 }
 
 App::Impl::~Impl() {
+  http.stop();  // no stream waits for a frame once the worker is gone
+  render_worker.reset();
   trainer.reset();  // before the store it reports to
   runner.reset();
 }

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -18,6 +19,7 @@
 #include "learn/classify.hpp"
 #include "model_trainer.hpp"
 #include "order/order.hpp"
+#include "render_worker.hpp"
 #include "storage/store.hpp"
 
 // Last: httplib.h pulls in <resolv.h>, whose `_res` macro breaks Eigen's templates.
@@ -26,6 +28,9 @@
 namespace shufa::server {
 
 using Handler = std::function<void(const httplib::Request&, httplib::Response&)>;
+
+/// What the preview of a job needs, read once from its stored plan (routes_render.cpp).
+struct JobPreview;
 
 struct App::Impl {
   ServerOptions options;
@@ -36,6 +41,7 @@ struct App::Impl {
   std::unique_ptr<armsim::Simulator> simulator;
   std::unique_ptr<JobRunner> runner;
   std::unique_ptr<ModelTrainer> trainer;
+  std::unique_ptr<RenderWorker> render_worker;
   httplib::Server http;
   std::mutex decompose_mutex;  // one decomposition at a time: bounds memory on 2 cores
   std::mutex styles_mutex;     // style files are read, changed and written whole
@@ -67,6 +73,10 @@ struct App::Impl {
   void addStyleRoutes();       // routes_styles.cpp: gestures and styles
   void addLearnRoutes();       // routes_learn.cpp: data sets and models
   void addControllerRoutes();  // routes_controller.cpp: arm files; configure, test the controller
+  void addRenderRoutes();      // routes_render.cpp: frames, streams and ink of a job
+
+  /// The job's preview data (cached); HttpError 404/409 when there is no such planned job.
+  std::shared_ptr<const JobPreview> jobPreview(const std::string& job_id);
 
   /// The character document as GET /api/characters/{id} answers it; 404 if there is none.
   nlohmann::json characterJson(const std::string& id);
@@ -75,6 +85,8 @@ struct App::Impl {
   mutable std::mutex classifier_mutex_;
   std::shared_ptr<const learn::StrokeClassifier> classifier_;
   std::string active_model_ = "default";
+  std::mutex previews_mutex_;
+  std::map<std::string, std::shared_ptr<const JobPreview>> previews_;
   void startController();
 };
 

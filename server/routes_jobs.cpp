@@ -134,7 +134,14 @@ json planJob(App::Impl& impl, const json& body) {
                  {"board",
                   {{"strokes", strokes},
                    {"cell_mm", params.layout.cell_mm},
-                   {"cells", cellsJson(params.layout, plan.strokes)}}}};
+                   {"cells", cellsJson(params.layout, plan.strokes)}}},
+                 // The placement, for the preview's paper view (the inverse of the fit).
+                 {"layout",
+                  {{"cell_mm", params.layout.cell_mm},
+                   {"at", {params.layout.first_cell_mm.x, params.layout.first_cell_mm.y}},
+                   {"column", params.layout.column},
+                   {"gap_mm", params.layout.gap_mm},
+                   {"margin_ratio", params.layout.margin_ratio}}}};
   if (plan.preflight.ok) {
     const auto lines = control::toGcode(arm, plan.program);
     stored["lines"] = lines.size();

@@ -7,9 +7,10 @@ target_link_libraries(shufa_tests PRIVATE shufa_engine shufa_armsim shufa_server
 target_compile_definitions(shufa_tests PRIVATE
   SHUFA_BINARY="$<TARGET_FILE:shufa>"
   SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  SHUFA_ARMSIM_BINARY="$<TARGET_FILE:shufa-armsim>")
+  SHUFA_ARMSIM_BINARY="$<TARGET_FILE:shufa-armsim>"
+  SHUFA_SERVER_BINARY="$<TARGET_FILE:shufa-server>")
 add_dependencies(shufa_tests shufa shufa_default_classifier)
-add_dependencies(shufa_tests shufa-armsim)
+add_dependencies(shufa_tests shufa-armsim shufa-server)
 include(GoogleTest)
 gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
@@ -18,3 +19,10 @@ add_test(NAME WebUi COMMAND node ${CMAKE_SOURCE_DIR}/tests/web/ui_test.mjs
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(WebUi PROPERTIES TIMEOUT 240
                      ENVIRONMENT "SHUFA_SERVER=$<TARGET_FILE:shufa-server>")
+
+# Every example of docs/api.md, run against a real server (tests/docs).
+add_test(NAME ApiDocExamples
+         COMMAND bash ${CMAKE_SOURCE_DIR}/tests/docs/api_examples.sh $<TARGET_FILE:shufa-server>
+                 ${CMAKE_BINARY_DIR}
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(ApiDocExamples PROPERTIES TIMEOUT 240)

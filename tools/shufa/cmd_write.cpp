@@ -20,6 +20,7 @@
 #include "dispatch/dispatch.hpp"
 #include "learn/classify.hpp"
 #include "order/order.hpp"
+#include "pipeline.hpp"
 #include "style/style.hpp"
 
 namespace shufa::cli {
@@ -126,21 +127,6 @@ WriteOptions parseOptions(int argc, char** argv) {
   }
   if (options.rx_buffer_bytes == 1) throw std::invalid_argument("--rx-buffer must be >= 2");
   return options;
-}
-
-/// Image -> ordered, classified characters.
-std::vector<control::CharacterInput> readCharacters(const WriteOptions& options) {
-  decompose::DecomposeParams params;
-  decompose::PageDecomposition page =
-      decompose::decomposePage(decompose::loadImage(options.image, params), params);
-  const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
-  const auto classifier = learn::StrokeClassifier::load(options.classifier);
-  std::vector<std::vector<learn::Prediction>> predictions;
-  for (auto& character : page.characters) {
-    order::orderStrokes(character, &order_model);
-    predictions.push_back(learn::classifyStrokes(character, classifier));
-  }
-  return control::charactersOf(page, predictions);
 }
 
 void printPlan(const control::JobPlan& plan, size_t characters, size_t lines) {
@@ -268,7 +254,7 @@ int runWrite(int argc, char** argv) {
     const control::Arm arm = control::readArm(options.arm);
     const style::Style style = style::readStyle(
         style::findStyleFile(options.style, style::userStylesDir(options.styles_dir)));
-    const auto characters = readCharacters(options);
+    const auto characters = charactersFromImage(options.image, options.classifier);
     const control::JobPlan plan = control::planJob(characters, style, arm, options.plan);
     if (!plan.preflight.ok) {
       std::cerr << "shufa write: preflight failed: " << plan.preflight.message << "\n";

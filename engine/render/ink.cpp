@@ -1,0 +1,119 @@
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "render/render.hpp"
+
+namespace shufa::render {
+namespace {
+
+/// The width a pen pressed `depth_mm` in writes: the arm's width-to-depth curve read
+/// backwards (it rises with width); without a curve, a fixed 2 mm line.
+double widthForDepth(const control::Pen& pen, double depth_mm) {
+  constexpr double kNoCurveWidthMm = 2;
+  const auto& curve = pen.width_to_depth_mm;
+  if (curve.empty()) return kNoCurveWidthMm;
+  if (depth_mm <= curve.front().second) return curve.front().first;
+  for (size_t i = 1; i < curve.size(); ++i) {
+    const auto& [w0, d0] = curve[i - 1];
+    const auto& [w1, d1] = curve[i];
+    if (depth_mm <= d1) return d1 > d0 ? w0 + (w1 - w0) * (depth_mm - d0) / (d1 - d0) : w1;
+  }
+  return curve.back().first;
+}
+
+bool touches(const control::Waypoint& w) { return w.pen_down; }
+
+}  // namespace
+
+std::vector<InkStroke> inkUpTo(const control::Arm& arm, const control::JointProgram& program,
+                               double t_s) {
+  const auto& w = program.waypoints;
+  const std::vector<double> times = waypointTimes(program);
+  std::vector<InkStroke> ink;
+  bool open = false;
+  const auto add = [&](const cv::Point2d& point, double height_mm, int character, int stroke) {
+    if (!open) {
+      ink.push_back({character, stroke, {}, {}});
+      open = true;
+    }
+    ink.back().points_mm.push_back(point);
+    ink.back().width_mm.push_back(widthForDepth(arm.pen, std::max(0.0, -height_mm)));
+  };
+  for (size_t i = 0; i < w.size() && times[i] <= t_s; ++i) {
+    if (!touches(w[i])) {
+      open = false;
+      continue;
+    }
+    add(w[i].board_mm, w[i].height_mm, w[i].character, w[i].stroke);
+    // The move in progress: cut where the tip is now (board points are 1 mm apart, so the
+    // tip's path between them is straight to well under the ink's width).
+    if (i + 1 < w.size() && times[i + 1] > t_s && touches(w[i + 1])) {
+      const double span = times[i + 1] - times[i];
+      const double f = span > 0 ? (t_s - times[i]) / span : 0;
+      if (f > 0) {
+        add(w[i].board_mm + (w[i + 1].board_mm - w[i].board_mm) * f,
+            w[i].height_mm + (w[i + 1].height_mm - w[i].height_mm) * f, w[i].character,
+            w[i].stroke);
+      }
+    }
+  }
+  return ink;
+}
+
+void drawInk(cv::Mat& image, const std::vector<InkStroke>& ink, const BoardToImage& map) {
+  if (image.type() != CV_8U) throw RenderError("drawInk needs a CV_8U image");
+  // Sub-pixel coordinates: 4 fractional bits.
+  constexpr int kShift = 4;
+  const auto fixed = [](const cv::Point2d& p) {
+    return cv::Point(cvRound(p.x * (1 << kShift)), cvRound(p.y * (1 << kShift)));
+  };
+  const cv::Scalar black(0);
+  for (const auto& stroke : ink) {
+    const auto& points = stroke.points_mm;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const cv::Point2d p = map(points[i]);
+      const double r = std::max(0.5, stroke.width_mm[i] * map.px_per_mm / 2);
+      cv::circle(image, fixed(p), cvRound(r * (1 << kShift)), black, cv::FILLED, cv::LINE_AA,
+                 kShift);
+      if (i == 0) continue;
+      const cv::Point2d q = map(points[i - 1]);
+      const double rq = std::max(0.5, stroke.width_mm[i - 1] * map.px_per_mm / 2);
+      const cv::Point2d d = p - q;
+      const double length = std::hypot(d.x, d.y);
+      if (length < 1e-9) continue;
+      const cv::Point2d n(-d.y / length, d.x / length);
+      const std::vector<cv::Point> quad = {fixed(q + n * rq), fixed(p + n * r), fixed(p - n * r),
+                                           fixed(q - n * rq)};
+      cv::fillConvexPoly(image, quad, black, cv::LINE_AA, kShift);
+    }
+  }
+}
+
+cv::Mat paperView(const std::vector<InkStroke>& ink, const std::vector<cv::Rect2d>& boxes_px,
+                  const control::Layout& layout, const cv::Size& input_size) {
+  if (input_size.width <= 0 || input_size.height <= 0)
+    throw RenderError("the paper view needs the input image's size");
+  cv::Mat paper(input_size, CV_8U, cv::Scalar(255));
+  for (size_t c = 0; c < boxes_px.size(); ++c) {
+    // The inverse of the planner's placement (control/trajectory.cpp, cellMapping): the box's
+    // longer side spans the cell inside its margins, centre on centre.
+    const cv::Rect2d& box = boxes_px[c];
+    const double side_px = std::max({box.width, box.height, 1.0});
+    const double character_mm = layout.cell_mm * (1 - 2 * layout.margin_ratio);
+    const cv::Point2d cell_centre = control::cellCorner(layout, static_cast<int>(c)) +
+                                    cv::Point2d(layout.cell_mm / 2, layout.cell_mm / 2);
+    BoardToImage map;
+    map.px_per_mm = side_px / character_mm;
+    map.offset_px =
+        cv::Point2d(box.x + box.width / 2, box.y + box.height / 2) - cell_centre * map.px_per_mm;
+    std::vector<InkStroke> own;
+    for (const auto& stroke : ink)
+      if (stroke.character == static_cast<int>(c)) own.push_back(stroke);
+    drawInk(paper, own, map);
+  }
+  return paper;
+}
+
+}  // namespace shufa::render
