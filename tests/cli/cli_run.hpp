@@ -18,10 +18,12 @@ struct CliRun {
   std::string error;   // stderr alone
 };
 
-inline CliRun shufa(const std::string& arguments) {
+/// `environment`: NAME=VALUE words set for this run only.
+inline CliRun shufa(const std::string& arguments, const std::string& environment = "") {
   const std::filesystem::path err =
       std::filesystem::temp_directory_path() / ("shufa_cli_err_" + std::to_string(::getpid()));
-  const std::string command = std::string(SHUFA_BINARY) + " " + arguments + " 2>" + err.string();
+  const std::string command = (environment.empty() ? "" : "env " + environment + " ") +
+                              std::string(SHUFA_BINARY) + " " + arguments + " 2>" + err.string();
   CliRun run;
   if (FILE* pipe = ::popen(command.c_str(), "r")) {
     char buffer[4096];

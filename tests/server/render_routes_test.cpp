@@ -94,8 +94,8 @@ TEST_F(ServerTest, StreamPlaysTheWholeWritingAsJpegParts) {
   const std::string job = plannedJob(server);
   const double duration = server.get("/api/jobs/" + job)["duration_s"];
   // 10x real time at 10 frames a second: a frame per simulated second, the last at the end.
-  auto result = server.client().Get(
-      ("/api/jobs/" + job + "/stream?speed=10&fps=10&w=320&h=240").c_str());
+  auto result =
+      server.client().Get(("/api/jobs/" + job + "/stream?speed=10&fps=10&w=320&h=240").c_str());
   ASSERT_TRUE(result);
   ASSERT_EQ(result->status, 200);
   EXPECT_EQ(result->get_header_value("Content-Type"),
@@ -104,10 +104,9 @@ TEST_F(ServerTest, StreamPlaysTheWholeWritingAsJpegParts) {
   EXPECT_EQ(frames.size(), static_cast<size_t>(std::ceil(duration)) + 1);
   for (const auto& frame : frames) EXPECT_EQ(frame.size(), cv::Size(320, 240));
   // From the middle on, fewer frames.
-  result = server.client().Get(
-      ("/api/jobs/" + job + "/stream?speed=10&fps=10&w=320&h=240&from=" +
-       std::to_string(duration / 2))
-          .c_str());
+  result = server.client().Get(("/api/jobs/" + job + "/stream?speed=10&fps=10&w=320&h=240&from=" +
+                                std::to_string(duration / 2))
+                                   .c_str());
   ASSERT_TRUE(result);
   EXPECT_LT(parts(result->body).size(), frames.size());
 }
@@ -118,13 +117,12 @@ TEST_F(ServerTest, LiveViewFollowsTheDispatchedJobUntilItEnds) {
   server.post("/api/jobs/" + job + "/dispatch", json::object(), 202);
   std::string body;
   size_t frames = 0;
-  auto result = server.client().Get(
-      ("/api/jobs/" + job + "/live?fps=10&w=160&h=120").c_str(),
-      [&](const char* data, size_t length) {
-        body.append(data, length);
-        frames = parts(body).size();
-        return frames < 5;  // a few frames, then hang up
-      });
+  auto result = server.client().Get(("/api/jobs/" + job + "/live?fps=10&w=160&h=120").c_str(),
+                                    [&](const char* data, size_t length) {
+                                      body.append(data, length);
+                                      frames = parts(body).size();
+                                      return frames < 5;  // a few frames, then hang up
+                                    });
   EXPECT_GE(frames, 5u);
   const auto seen = parts(body);
   EXPECT_EQ(seen.back().size(), cv::Size(160, 120));

@@ -26,7 +26,8 @@ constexpr const char* kUsage =
     "                    [--camera AZ,EL,DIST] [--style NAME] [--styles-dir DIR] [--arm FILE]\n"
     "                    [--classifier FILE] [--cell-mm MM]\n"
     "  Writes DIR/frame_NNNN.png, the arm writing seen by an orbiting camera (off-screen\n"
-    "  OpenGL ES through EGL), --fps frames per second of the job (default 10; 0: none), and\n"
+    "  OpenGL ES through EGL), --fps frames per second of the job (default 10; 0: none; the\n"
+    "  last frame is the end), and\n"
     "  DIR/ink.png, what the robot wrote: for an IMAGE, planned as `shufa write` plans it\n"
     "  and drawn in the image's own frame and size, to lay over it; for a G-code JOB (.gcode,\n"
     "  .nc, .ngc: as `shufa write --gcode` writes them, on the default board), the board\n"
@@ -211,7 +212,8 @@ int runRender(int argc, char** argv) {
     render::Scene scene;
     scene.arm = &arm;
     scene.board = program.board;
-    const int frames = static_cast<int>(std::floor(program.duration_s * options.fps)) + 1;
+    // Every 1/fps s from the start, and the last at the end: the written character.
+    const int frames = static_cast<int>(std::ceil(program.duration_s * options.fps - 1e-9)) + 1;
     for (int k = 0; k < frames; ++k) {
       const double t = std::min(program.duration_s, k / options.fps);
       scene.q_rad = render::jointsAt(program, t);
@@ -220,7 +222,7 @@ int runRender(int argc, char** argv) {
       std::snprintf(name, sizeof name, "frame_%04d.png", k);
       writePng(fs::path(options.out) / name, renderer.render(scene, options.camera));
     }
-    std::printf("shufa render: wrote %d frames (%.1f s of writing at %g fps) and ink.png to %s\n",
+    std::printf("shufa render: wrote %d frames (%.3f s of writing at %g fps) and ink.png to %s\n",
                 frames, program.duration_s, options.fps, options.out.c_str());
     return 0;
   } catch (const std::exception& error) {
