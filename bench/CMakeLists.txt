@@ -8,3 +8,8 @@ target_link_libraries(shufa-bench-control PRIVATE shufa_engine shufa_armsim)
 # Ink fidelity (issue 7): the paper view of what the robot writes against the input.
 add_executable(shufa-bench-ink bench_ink.cpp)
 target_link_libraries(shufa-bench-ink PRIVATE shufa_engine)
+
+# The 3D preview (issue 7): frames per second of the off-screen renderer, latency after a
+# camera change.
+add_executable(shufa-bench-render bench_render.cpp)
+target_link_libraries(shufa-bench-render PRIVATE shufa_engine)

@@ -4,7 +4,8 @@
 // pressed to the planned depth, read back through the pen curve) drawn in the input's frame
 // (render::paperView); IoU and the symmetric Chamfer distance between that ink and the
 // input's ink are averaged per style.
-// usage: shufa-bench-ink [--top N] [--style NAME]... [--skeleton] [--threads N] [--examples DIR]
+// usage: shufa-bench-ink [--top N] [--style NAME]... [--anchors K] [--skeleton] [--threads N]
+//                        [--examples DIR]
 //                        [--out FILE]
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -71,6 +72,7 @@ double median(std::vector<double> v) {
 int main(int argc, char** argv) {
   int top = 3500, threads = 2;
   bool skeleton = false;  // --skeleton: every stroke follows its own skeleton (no style)
+  control::PlanParams plan_params;
   std::vector<std::string> styles;
   std::string out_path, examples_dir;
   for (int i = 1; i < argc; ++i) {
@@ -90,6 +92,8 @@ int main(int argc, char** argv) {
       styles.push_back(value);
     } else if (arg == "--threads") {
       threads = std::max(1, std::atoi(value.c_str()));
+    } else if (arg == "--anchors") {
+      plan_params.style_anchors = std::clamp(std::atoi(value.c_str()), 1, 64);
     } else if (arg == "--out") {
       out_path = value;
     } else if (arg == "--examples") {
@@ -141,7 +145,7 @@ int main(int argc, char** argv) {
           for (auto& s : c.strokes) s.type.clear();
       control::JobPlan plan;
       try {
-        plan = control::planJob(inputs, style, arm);
+        plan = control::planJob(inputs, style, arm, plan_params);
       } catch (const std::exception&) {
         return fail("planning failed");
       }
@@ -150,7 +154,7 @@ int main(int argc, char** argv) {
       for (const auto& c : inputs) boxes.push_back(c.box_px);
       const cv::Mat paper =
           render::paperView(render::inkUpTo(arm, plan.program, plan.program.duration_s), boxes,
-                            control::PlanParams{}.layout, truth.font_image.size());
+                            plan_params.layout, truth.font_image.size());
       const Score s = score(paper, truth.font_image);
       ious[i] = s.iou;
       chamfers[i] = s.chamfer_px;
@@ -169,6 +173,7 @@ int main(int argc, char** argv) {
       chamfer.push_back(chamfers[i]);
     }
     nlohmann::json entry = {{"style", skeleton ? "own skeletons" : style_name},
+                            {"style_anchors", plan_params.style_anchors},
                             {"scored", iou.size()},
                             {"failures", failures},
                             {"mean_iou", mean(iou)},

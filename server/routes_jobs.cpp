@@ -107,6 +107,12 @@ json planJob(App::Impl& impl, const json& body) {
     if (layout.contains("column"))
       params.layout.column = layout["column"].is_boolean() && layout["column"].get<bool>();
   }
+  if (body.contains("style_anchors")) {
+    const json& anchors = body["style_anchors"];
+    if (!anchors.is_number_integer() || anchors.get<int>() < 1 || anchors.get<int>() > 64)
+      throw HttpError(400, "\"style_anchors\" must be an integer in [1, 64]");
+    params.style_anchors = anchors.get<int>();
+  }
   control::JobPlan plan;
   try {
     plan = control::planJob(
@@ -141,7 +147,8 @@ json planJob(App::Impl& impl, const json& body) {
                    {"at", {params.layout.first_cell_mm.x, params.layout.first_cell_mm.y}},
                    {"column", params.layout.column},
                    {"gap_mm", params.layout.gap_mm},
-                   {"margin_ratio", params.layout.margin_ratio}}}};
+                   {"margin_ratio", params.layout.margin_ratio}}},
+                 {"style_anchors", params.style_anchors}};
   if (plan.preflight.ok) {
     const auto lines = control::toGcode(arm, plan.program);
     stored["lines"] = lines.size();

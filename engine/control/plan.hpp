@@ -72,7 +72,13 @@ struct PlanParams {
   TipSpeeds tip_speeds;
   Board board;
   Layout layout;
-  double gamma = 1, phi = 1;     ///< Eq. 6: style scale across (x) and down (y).
+  double gamma = 1, phi = 1;  ///< Eq. 6: style scale across (x) and down (y).
+  /// Where each style stroke is pinned to its detected skeleton: 1 is the paper's Eq. 6-7
+  /// (start and end only); K > 1 also pins the style stroke's points at arc-length fractions
+  /// k/K to the skeleton's, Eq. 6-7 mapping each piece between (mapStyleStrokeAnchored).
+  /// 4 keeps the style's shape within each quarter and the character's overall shape: chosen
+  /// on ranks 1-3,500 in gkai00mp by ink IoU (docs/benchmarks.md, issue 7).
+  int style_anchors = 4;
   bool width_from_input = true;  ///< Pen width from the detected stroke, else the style's.
   double sample_mm = 1;          ///< Longest step along a written stroke.
   double travel_sample_mm = 5;   ///< Longest step while travelling lifted.
@@ -102,6 +108,15 @@ struct BoardStroke {
 std::vector<cv::Point2d> mapStyleStroke(const std::vector<cv::Point2d>& style_points,
                                         const cv::Point2d& start, const cv::Point2d& end,
                                         double character_extent, double gamma = 1, double phi = 1);
+
+/// Eq. 6-7 piece by piece: the style stroke and the detected skeleton (same units as the
+/// result) are both cut at arc-length fractions k/anchors, and each style piece is mapped
+/// onto its skeleton piece's start and end. anchors = 1 is mapStyleStroke onto the
+/// skeleton's ends. The pieces' joins are kept once.
+std::vector<cv::Point2d> mapStyleStrokeAnchored(const std::vector<cv::Point2d>& style_points,
+                                                const std::vector<cv::Point2d>& skeleton,
+                                                int anchors, double character_extent,
+                                                double gamma = 1, double phi = 1);
 
 /// The board strokes of every character, in writing order: each stroke's type looked up in
 /// the style (style::strokeFor; a stroke without a type follows its own skeleton), mapped

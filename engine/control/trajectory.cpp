@@ -219,6 +219,34 @@ std::vector<cv::Point2d> mapStyleStroke(const std::vector<cv::Point2d>& style_po
   return mapped;
 }
 
+std::vector<cv::Point2d> mapStyleStrokeAnchored(const std::vector<cv::Point2d>& style_points,
+                                                const std::vector<cv::Point2d>& skeleton,
+                                                int anchors, double character_extent, double gamma,
+                                                double phi) {
+  if (anchors < 1 || anchors > 64) throw PlanError("style anchors must be 1 to 64");
+  if (skeleton.empty()) throw PlanError("a stroke needs a skeleton");
+  if (anchors == 1 || style_points.size() < 3 || skeleton.size() < 3) {
+    return mapStyleStroke(style_points, skeleton.front(), skeleton.back(), character_extent, gamma,
+                          phi);
+  }
+  const std::vector<double> style_at = arcFractions(style_points);
+  const std::vector<double> skeleton_at = arcFractions(skeleton);
+  // Each piece keeps the style's own points inside it and gains its cut points at the ends.
+  std::vector<cv::Point2d> mapped;
+  for (int k = 0; k < anchors; ++k) {
+    const double from = static_cast<double>(k) / anchors, to = static_cast<double>(k + 1) / anchors;
+    std::vector<cv::Point2d> piece = {pointAtFraction(style_points, style_at, from)};
+    for (size_t i = 0; i < style_points.size(); ++i)
+      if (style_at[i] > from + kTiny && style_at[i] < to - kTiny) piece.push_back(style_points[i]);
+    piece.push_back(pointAtFraction(style_points, style_at, to));
+    const auto part =
+        mapStyleStroke(piece, pointAtFraction(skeleton, skeleton_at, from),
+                       pointAtFraction(skeleton, skeleton_at, to), character_extent, gamma, phi);
+    mapped.insert(mapped.end(), part.begin() + (k == 0 ? 0 : 1), part.end());
+  }
+  return mapped;
+}
+
 std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& characters,
                                       const style::Style& style, const Pen& pen,
                                       const PlanParams& params) {
@@ -238,9 +266,10 @@ std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& charact
         if (!written) {
           throw PlanError(name + ": style " + style.name + " cannot write type " + input.type);
         }
-        out.points_mm = mapStyleStroke(written->points, cell.toBoard(input.skeleton_px.front()),
-                                       cell.toBoard(input.skeleton_px.back()), cell.character_mm,
-                                       params.gamma, params.phi);
+        std::vector<cv::Point2d> skeleton_mm;
+        for (const auto& p : input.skeleton_px) skeleton_mm.push_back(cell.toBoard(p));
+        out.points_mm = mapStyleStrokeAnchored(written->points, skeleton_mm, params.style_anchors,
+                                               cell.character_mm, params.gamma, params.phi);
         style_width = written->width;
       }
       for (const auto& p : out.points_mm) {

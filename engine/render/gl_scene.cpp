@@ -67,8 +67,7 @@ class Builder {
       const double angle = 2 * std::numbers::pi * k / sides;
       vertex(centre + radius * (std::cos(angle) * e1 + std::sin(angle) * e2), normal, c);
     }
-    for (int k = 0; k < sides; ++k)
-      triangle(middle, first + k, first + (k + 1) % sides);
+    for (int k = 0; k < sides; ++k) triangle(middle, first + k, first + (k + 1) % sides);
   }
 
   /// A cylinder (or a cone's frustum) from p0 with radius r0 to p1 with radius r1, capped
@@ -178,9 +177,9 @@ PenPlacement penPlacement(const control::Arm& arm, const std::vector<Eigen::Isom
   } else {
     pen.direction = tool.rotation().col(0);
   }
-  const double length =
-      stretch_mm > 0 ? std::min(look.pen_length_mm, look.pen_max_share * stretch_mm)
-                     : look.pen_length_mm;
+  const double length = stretch_mm > 0
+                            ? std::min(look.pen_length_mm, look.pen_max_share * stretch_mm)
+                            : look.pen_length_mm;
   pen.holder_mm = pen.tip_mm - pen.direction * length;
   return pen;
 }
@@ -191,8 +190,7 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
   if (arm.joints.empty()) throw RenderError("render: arm " + arm.name + " has no joints");
   if (scene.q_rad.size() != arm.joints.size()) {
     throw RenderError("render: arm " + arm.name + " has " + std::to_string(arm.joints.size()) +
-                      " joints, the scene gives " + std::to_string(scene.q_rad.size()) +
-                      " values");
+                      " joints, the scene gives " + std::to_string(scene.q_rad.size()) + " values");
   }
   Mesh mesh;
   Builder build(mesh);
@@ -204,8 +202,8 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
   {
     const Eigen::Vector3d z0 = frames[0].rotation().col(2);
     const Eigen::Vector3d top = frames[0].translation() - z0 * jointRadius(arm, 0, look);
-    build.cylinder(top, top - z0 * look.base_height_mm,
-                   look.base_radius_scale * linkRadius(arm, 0), sides, toColor(palette.base));
+    build.cylinder(top, top - z0 * look.base_height_mm, look.base_radius_scale * linkRadius(arm, 0),
+                   sides, toColor(palette.base));
   }
   // Joints along their axes (joint i turns about z of frame i), links between the frames'
   // origins: d along z of frame i, then a along x of frame i + 1.
@@ -224,7 +222,9 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
     const bool last = i == n - 1;
     const bool has_a = std::abs(joint.a_mm) > 1e-9, has_d = std::abs(joint.d_mm) > 1e-9;
     // The last link stops where the pen leaves it.
-    if (has_d) build.cylinder(from.translation(), last && !has_a ? pen.holder_mm : elbow, r, sides, link_color);
+    if (has_d)
+      build.cylinder(from.translation(), last && !has_a ? pen.holder_mm : elbow, r, sides,
+                     link_color);
     if (has_d && has_a) build.sphere(elbow, r, sides, link_color);
     if (has_a) build.cylinder(elbow, last ? pen.holder_mm : to.translation(), r, sides, link_color);
   }
@@ -257,9 +257,8 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
     const Eigen::Vector3d into = board.intoBoard();
     const Eigen::Vector3d corner = board.pointAt(scene.board_corner_mm, 0);
     build.box(corner, board.right.normalized() * scene.board_size_mm.width,
-              board.down.normalized() * scene.board_size_mm.height,
-              into * look.board_thickness_mm, toColor(palette.board),
-              toColor(palette.board_edge));
+              board.down.normalized() * scene.board_size_mm.height, into * look.board_thickness_mm,
+              toColor(palette.board), toColor(palette.board_edge));
   }
   mesh.solid_indices = mesh.indices.size();
 
@@ -274,7 +273,7 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
     for (const InkStroke& stroke : scene.ink) {
       const auto& points = stroke.points_mm;
       auto width = [&](std::size_t i) {
-        const double w = stroke.width_mm.empty() ? 1.0
+        const double w = stroke.width_mm.empty()      ? 1.0
                          : i < stroke.width_mm.size() ? stroke.width_mm[i]
                                                       : stroke.width_mm.back();
         return std::max(w, 0.05);
@@ -289,10 +288,14 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
         if (length < 1e-9) continue;
         const cv::Point2d across(-d.y / length, d.x / length);
         const double h0 = width(i) / 2, h1 = width(i + 1) / 2;
-        const std::uint32_t a = build.vertex(board.pointAt(points[i] + across * h0, look.ink_lift_mm), normal, ink);
-        const std::uint32_t b = build.vertex(board.pointAt(points[i + 1] + across * h1, look.ink_lift_mm), normal, ink);
-        const std::uint32_t c = build.vertex(board.pointAt(points[i + 1] - across * h1, look.ink_lift_mm), normal, ink);
-        const std::uint32_t e = build.vertex(board.pointAt(points[i] - across * h0, look.ink_lift_mm), normal, ink);
+        const std::uint32_t a =
+            build.vertex(board.pointAt(points[i] + across * h0, look.ink_lift_mm), normal, ink);
+        const std::uint32_t b =
+            build.vertex(board.pointAt(points[i + 1] + across * h1, look.ink_lift_mm), normal, ink);
+        const std::uint32_t c =
+            build.vertex(board.pointAt(points[i + 1] - across * h1, look.ink_lift_mm), normal, ink);
+        const std::uint32_t e =
+            build.vertex(board.pointAt(points[i] - across * h0, look.ink_lift_mm), normal, ink);
         build.quad(a, b, c, e);
       }
     }
@@ -303,9 +306,10 @@ Mesh buildMesh(const Scene& scene, const RenderParams::Palette& palette, const L
 Eigen::Vector3d eyePosition(const Camera& camera) {
   const double azimuth = camera.azimuth_deg * kDeg;
   const double elevation = std::clamp(camera.elevation_deg, -89.0, 89.0) * kDeg;
-  return camera.target_mm + camera.distance_mm * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
-                                                                 std::cos(elevation) * std::sin(azimuth),
-                                                                 std::sin(elevation));
+  return camera.target_mm +
+         camera.distance_mm * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                              std::cos(elevation) * std::sin(azimuth),
+                                              std::sin(elevation));
 }
 
 namespace {
@@ -323,8 +327,9 @@ void cameraBasis(const Camera& camera, Eigen::Vector3d& right, Eigen::Vector3d& 
 Eigen::Matrix4d viewProjection(const Camera& camera, const cv::Size& frame) {
   if (!(camera.distance_mm > 0) || !(camera.fov_deg > 0 && camera.fov_deg < 180) ||
       frame.width <= 0 || frame.height <= 0) {
-    throw RenderError("render: a camera needs a distance > 0, a field of view in (0, 180) "
-                      "degrees and a frame of positive size");
+    throw RenderError(
+        "render: a camera needs a distance > 0, a field of view in (0, 180) "
+        "degrees and a frame of positive size");
   }
   Eigen::Vector3d right, up, back;
   cameraBasis(camera, right, up, back);

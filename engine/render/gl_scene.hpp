@@ -33,17 +33,17 @@ struct Mesh {
 /// Sizes of the drawn parts that the scene does not give (mm).
 struct Look {
   double board_thickness_mm = 18;
-  double ink_lift_mm = 0.2;       ///< Ink above the board surface, toward the arm.
-  double pen_length_mm = 120;     ///< From the tip back along the last link...
-  double pen_max_share = 0.8;     ///< ...at most this share of the last link.
+  double ink_lift_mm = 0.2;    ///< Ink above the board surface, toward the arm.
+  double pen_length_mm = 120;  ///< From the tip back along the last link...
+  double pen_max_share = 0.8;  ///< ...at most this share of the last link.
   double pen_radius_mm = 5;
   double pen_tip_length_mm = 18;  ///< The brush: a cone ending at the tip.
   double pen_tip_radius_mm = 0.8;
-  double joint_scale = 1.25;      ///< Joint radius over the thicker neighbouring link's.
-  double base_height_mm = 120;    ///< The plinth under joint 1.
-  double base_radius_scale = 2.2; ///< Of the first link's radius.
-  int sides = 32;                 ///< Of links, joints and the plinth.
-  int ink_sides = 16;             ///< Of each ink footprint disc.
+  double joint_scale = 1.25;       ///< Joint radius over the thicker neighbouring link's.
+  double base_height_mm = 120;     ///< The plinth under joint 1.
+  double base_radius_scale = 2.2;  ///< Of the first link's radius.
+  int sides = 32;                  ///< Of links, joints and the plinth.
+  int ink_sides = 16;              ///< Of each ink footprint disc.
 };
 
 /// The pen as drawn: from `holder_mm` (where it leaves the last link) to `tip_mm` (the

@@ -91,8 +91,10 @@ struct Camera {
 
 /// Where a base-frame point lands in a frame of that size seen by that camera (pixels, y
 /// down; pixel (i, j) covers [i, i + 1) x [j, j + 1)): the same projection the renderer
-/// draws with, for tests and picking. NaN for a point behind the camera.
-cv::Point2d projectToImage(const Camera& camera, const cv::Size& frame, const Eigen::Vector3d& point_mm);
+/// draws with, for tests and picking. NaN for a point behind the camera; throws RenderError
+/// for a camera without a positive distance and a field of view in (0, 180) degrees.
+cv::Point2d projectToImage(const Camera& camera, const cv::Size& frame,
+                           const Eigen::Vector3d& point_mm);
 
 /// What one frame shows: the arm in pose q_rad, its board, the pen at the tip, the ink.
 /// Drawn as: links as cylinders of link_radius_mm between consecutive DH frame origins (d
@@ -104,7 +106,7 @@ cv::Point2d projectToImage(const Camera& camera, const cv::Size& frame, const Ei
 struct Scene {
   const control::Arm* arm = nullptr;
   control::Board board;
-  cv::Size2d board_size_mm{400, 300};  ///< Extent of the drawn board from (u, v) = (0, 0)...
+  cv::Size2d board_size_mm{400, 300};     ///< Extent of the drawn board from (u, v) = (0, 0)...
   cv::Point2d board_corner_mm{-60, -60};  ///< ...starting here.
   std::vector<double> q_rad;
   double pen_height_mm = 0;  ///< Pen tip off the board (negative: pressed in).
@@ -118,13 +120,13 @@ struct RenderParams {
   /// Albedos (BGR) of the parts, shaded by a directional light fixed to the camera (above
   /// its left shoulder) and an ambient term; the ink is drawn flat in its colour.
   struct Palette {
-    cv::Scalar board{215, 240, 252};   ///< The board's writing face (paper).
+    cv::Scalar board{215, 240, 252};      ///< The board's writing face (paper).
     cv::Scalar board_edge{70, 120, 170};  ///< Its edges and back (wood).
-    cv::Scalar link{40, 125, 235};     ///< Links (orange).
-    cv::Scalar joint{72, 66, 62};      ///< Joints and the pen holder (dark grey).
-    cv::Scalar base{135, 130, 125};    ///< The plinth under joint 1.
-    cv::Scalar pen{50, 45, 150};       ///< The pen body (red lacquer).
-    cv::Scalar pen_tip{40, 40, 40};    ///< The brush cone at the tip.
+    cv::Scalar link{40, 125, 235};        ///< Links (orange).
+    cv::Scalar joint{72, 66, 62};         ///< Joints and the pen holder (dark grey).
+    cv::Scalar base{135, 130, 125};       ///< The plinth under joint 1.
+    cv::Scalar pen{50, 45, 150};          ///< The pen body (red lacquer).
+    cv::Scalar pen_tip{40, 40, 40};       ///< The brush cone at the tip.
     cv::Scalar ink{22, 20, 20};
   } palette;
 };

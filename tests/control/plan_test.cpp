@@ -75,6 +75,38 @@ TEST(ControlTrajectory, VerticalStrokeIsWellDefinedWhereEq6DividesByZero) {
   EXPECT_LT(wobble, 1.5);
 }
 
+TEST(ControlTrajectory, AnchoredMappingPinsTheStyleToTheSkeletonAtItsQuarters) {
+  const auto style_stroke = style::strokeFor(kaiMean(), "横折");
+  ASSERT_TRUE(style_stroke.has_value());
+  // An L: right 60 mm, then down 40 mm (board units).
+  std::vector<cv::Point2d> skeleton;
+  for (int i = 0; i <= 60; ++i) skeleton.emplace_back(10 + i, 20);
+  for (int i = 1; i <= 40; ++i) skeleton.emplace_back(70, 20 + i);
+  const auto paper = mapStyleStroke(style_stroke->points, skeleton.front(), skeleton.back(), 64);
+  EXPECT_EQ(mapStyleStrokeAnchored(style_stroke->points, skeleton, 1, 64), paper);
+  const auto anchored = mapStyleStrokeAnchored(style_stroke->points, skeleton, 4, 64);
+  EXPECT_LT(cv::norm(anchored.front() - skeleton.front()), 1e-9);
+  EXPECT_LT(cv::norm(anchored.back() - skeleton.back()), 1e-9);
+  // The skeleton's quarter points (25, 50, 75 mm along its 100) are on the mapped stroke.
+  for (const cv::Point2d& quarter :
+       {cv::Point2d(35, 20), cv::Point2d(60, 20), cv::Point2d(70, 35)}) {
+    double nearest = 1e9;
+    for (const auto& p : anchored) nearest = std::min(nearest, cv::norm(p - quarter));
+    EXPECT_LT(nearest, 1e-6) << quarter;
+  }
+  // The paper's mapping, pinned at the ends only, misses some of them.
+  double paper_worst = 0;
+  for (const cv::Point2d& quarter :
+       {cv::Point2d(35, 20), cv::Point2d(60, 20), cv::Point2d(70, 35)}) {
+    double nearest = 1e9;
+    for (const auto& p : paper) nearest = std::min(nearest, cv::norm(p - quarter));
+    paper_worst = std::max(paper_worst, nearest);
+  }
+  EXPECT_GT(paper_worst, 0.5);
+  EXPECT_THROW(mapStyleStrokeAnchored(style_stroke->points, skeleton, 0, 64), PlanError);
+  EXPECT_THROW(mapStyleStrokeAnchored(style_stroke->points, {}, 4, 64), PlanError);
+}
+
 TEST(ControlTrajectory, GammaAndPhiScaleTheStrokeAsInThePaper) {
   const auto stroke = style::strokeFor(kaiMean(), "捺");
   ASSERT_TRUE(stroke.has_value());

@@ -1,8 +1,10 @@
 // Real-browser test of the web UI (docs/ui.md): starts shufa-server on a free loopback port
 // with a fresh data directory and the built-in arm simulator, drives Debian's chromium through
 // playwright-core, and checks what a user sees: health, upload, layers, stroke details,
-// labelling (checked over HTTP too), plan, write until done (by Server-Sent Events, and by
-// polling when they fail), STOP, Settings (controller, connection test), Gestures (a mouse and
+// labelling (checked over HTTP too), plan, the Preview (the 3D view's frames, camera drag,
+// wheel and keys, scrubbing, Play's stream, the paper view; the live view while writing; the
+// fallback without a renderer), write until done (by Server-Sent Events, and by polling when
+// they fail), STOP, Settings (controller, connection test), Gestures (a mouse and
 // a pen stroke recorded, listed with 15 points, deleted), Label (the work list: key 2, undo,
 // skip), Train (teacher labels, 2 folds, the confusion matrix, activate) and datasets.
 //
@@ -188,12 +190,144 @@ async function main() {
     `board stroke widths follow the arm's pen curve (${Math.min(...boardInfo.widths)}..${Math.max(...boardInfo.widths)} mm, pen ${wMin}..${wMax})`);
   check(await tid('dispatch-button').isEnabled(), 'Write is enabled');
   const jobId1 = await text('job-id');
+
+  // ---- the Preview panel: the 3D view (a frame; drag, wheel and keys turn the camera; the
+  // slider scrubs; Play streams), the paper view, and (further down) the live view and the fallback
+  const planned = await (await fetch(`${base}/api/jobs/${jobId1}`)).json();
+  const duration = +planned.duration_s;
+  check(duration > 1, `the job's duration_s (${duration})`);
+  const input = (await (await fetch(`${base}/api/characters/${charId}`)).json()).input;
+  const renderInfo = await (await fetch(`${base}/api/render`)).json();
+  check(typeof renderInfo.available === 'boolean', `GET /api/render answers (${JSON.stringify(renderInfo)})`);
+  const query = (url) => Object.fromEntries(new URL(url, base).searchParams);
+  /** The next request for /api/jobs/{id}/WHAT whose query passes pred (a CheckFailed naming desc after 10 s). */
+  const previewReq = (what, desc, pred = () => true) => page.waitForRequest((r) => {
+    const u = new URL(r.url());
+    return u.pathname === `/api/jobs/${jobId1}/${what}` && pred(Object.fromEntries(u.searchParams));
+  }, { timeout: 10_000 }).catch(() => { throw new CheckFailed(`timed out after 10 s waiting for a request: ${desc}`); });
+  const shownSrc = async () => query(await attr('preview-img', 'src'));
+  const imgLoaded = (id) => tid(id).evaluate((i) => i.complete && i.naturalWidth > 0);
+  await waitFor(() => tid('preview-body').isVisible(), 'the Preview panel for the planned job');
+  if (!renderInfo.available) {
+    log(`NOTE: this server has no renderer (${renderInfo.error}): the 3D checks are skipped; the fallback below is checked with a mocked answer`);
+    await waitFor(() => tid('preview-notice').isVisible(), 'the no-3D notice');
+    check((await text('preview-notice')).includes(renderInfo.error), `the notice gives the server's reason ("${await text('preview-notice')}")`);
+  } else {
+    await waitFor(async () => /\/api\/jobs\/[0-9a-f]{16}\/(frame|stream)\?/.test(await attr('preview-img', 'src') || '') && imgLoaded('preview-img'), 'the 3D view to show a frame');
+    const f0 = await shownSrc();
+    check(+f0.t >= duration - 0.01 && f0.az === '230' && f0.el === '22' && f0.dist === '1250',
+      `the 3D view loaded a frame of the finished writing from the default camera (${await attr('preview-img', 'src')})`);
+    const [sw0, cw0] = await page.evaluate(() => [document.documentElement.scrollWidth, document.documentElement.clientWidth]);
+    const vb = await tid('preview-view').boundingBox();
+    const bb = await tid('board-view').boundingBox();
+    check(sw0 <= cw0 && vb.width >= 300 && vb.height >= 200 && bb.height >= 140 && vb.y + vb.height <= bb.y && bb.y + bb.height <= 800,
+      `at 1280x800 the 3D view (${Math.round(vb.width)}x${Math.round(vb.height)}) sits above the board (${Math.round(bb.height)} px high), all on screen`);
+    check((await tid('preview-view').evaluate((v) => getComputedStyle(v).touchAction)) === 'none', 'the 3D view has touch-action: none');
+    // Drag 80 px right and 32 px down: the camera turns 0.4 degrees a pixel.
+    const cx = vb.x + vb.width / 2; const cy = vb.y + vb.height / 2;
+    const dragFrame = previewReq('frame', 'a frame from the camera the drag turned', (p) => +p.az !== 230);
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    for (let i = 1; i <= 8; i++) await page.mouse.move(cx + 10 * i, cy + 4 * i);
+    await page.mouse.up();
+    const d1 = query((await dragFrame).url());
+    check(+d1.az < 230 && +d1.az >= 198 && +d1.el > 22, `dragging asked for a frame from a turned camera (az ${d1.az}, el ${d1.el})`);
+    await waitFor(async () => { const p = await shownSrc(); return p.az === '198' && p.el === '34.8' && imgLoaded('preview-img'); }, 'the drag\'s last frame (az 198, el 34.8) shown');
+    check(true, 'the newest frame of the drag is the one shown (az 198, el 34.8)');
+    const wheelFrame = previewReq('frame', 'a frame zoomed by the wheel', (p) => p.dist !== '1250');
+    await page.mouse.wheel(0, 100);
+    const w1 = query((await wheelFrame).url());
+    check(w1.dist === '1375' && w1.az === '198', `the wheel zoomed out: dist 1250 -> ${w1.dist}`);
+    check((await page.evaluate(() => document.activeElement && document.activeElement.dataset.testid)) === 'preview-view', 'the view took the focus');
+    const keyFrame = previewReq('frame', 'a frame turned by ArrowLeft (az 203)', (p) => p.az === '203');
+    await page.keyboard.press('ArrowLeft');
+    await keyFrame;
+    const plusFrame = previewReq('frame', 'a frame zoomed in by + (dist 1238)', (p) => p.dist === '1238');
+    await page.keyboard.press('+');
+    await plusFrame;
+    check(true, 'on the focused view ArrowLeft turns 5 degrees (az 203) and + zooms in (dist 1238)');
+    // (The browser may take that frame from its image cache: it is the first one again.)
+    await tid('preview-reset').click();
+    await waitFor(async () => { const p = await shownSrc(); return p.az === '230' && p.el === '22' && p.dist === '1250' && imgLoaded('preview-img'); }, 'the default camera\'s frame');
+    check(true, 'Reset view shows the default camera again (az 230, el 22, dist 1250)');
+    // Scrub: click the middle of the slider.
+    const sb = await tid('preview-time').boundingBox();
+    const near = (p, key) => Math.abs(+p[key] - duration / 2) < duration * 0.08;
+    const scrubFrame = previewReq('frame', 'a frame near the middle after scrubbing', (p) => near(p, 't'));
+    const scrubInk = previewReq('ink.png', 'the ink near the middle after scrubbing', (p) => near(p, 't'));
+    await page.mouse.click(sb.x + sb.width / 2, sb.y + sb.height / 2);
+    const sf = query((await scrubFrame).url()); const si = query((await scrubInk).url());
+    check(true, `scrubbing to the middle asked for frame?t=${sf.t} and ink.png?t=${si.t} (duration ${duration.toFixed(2)} s)`);
+    const tMid = +(await tid('preview-time').inputValue());
+    check(Math.abs(tMid - +sf.t) < 0.11 && (await text('preview-time-text')).startsWith(tMid.toFixed(1)), `the slider and the time say ${await text('preview-time-text')}`);
+    await waitFor(async () => query(await attr('preview-ink', 'src')).t === si.t && imgLoaded('preview-ink'), 'the paper view shows the ink at that time');
+    // Play at 4x from there: the stream from the slider's time; the slider runs to the end and stops.
+    await tid('preview-speed').selectOption('4');
+    const streamReq = previewReq('stream', 'the stream after Play');
+    // (A stream's first part fires load; the play may be over before a poll would see it.)
+    await tid('preview-img').evaluate((i) => {
+      window.__streamShown = false;
+      i.addEventListener('load', () => { if (/\/stream\?/.test(i.src) && i.naturalWidth > 0) window.__streamShown = true; });
+    });
+    await tid('preview-play').click();
+    const s1 = query((await streamReq).url());
+    check(Math.abs(+s1.from - tMid) < 0.11 && s1.speed === '4' && s1.az === '230', `Play asked for /stream?from=${s1.from}&speed=${s1.speed}`);
+    check((await attr('preview-play', 'aria-pressed')) === 'true' && (await text('preview-play')) === 'Pause', 'the button reads Pause while playing');
+    await waitFor(() => page.evaluate(() => window.__streamShown), 'the stream playing in the <img>');
+    await waitFor(async () => +(await tid('preview-time').inputValue()) > tMid + 0.3, 'the slider to move while playing');
+    check(true, 'the stream plays in the <img> and the slider moves');
+    await waitFor(async () => (await attr('preview-play', 'aria-pressed')) === 'false', 'playing to stop at the end', 15_000);
+    await waitFor(async () => { const p = await shownSrc(); return /\/frame\?/.test(await attr('preview-img', 'src')) && +p.t >= duration - 0.01 && imgLoaded('preview-img'); }, 'the last frame shown');
+    check(+(await tid('preview-time').inputValue()) === +(await attr('preview-time', 'max')) && (await text('preview-time-text')).startsWith(`${duration.toFixed(1)} /`),
+      `at the end it stopped with the slider at the end (${await text('preview-time-text')}) and showed the last frame`);
+    // Space on the view plays (from the start, at the end); dragging while playing shows frames,
+    // the release resumes the stream from there with the new camera; Space pauses.
+    await tid('preview-speed').selectOption('1');
+    await tid('preview-view').focus();
+    const fromStart = previewReq('stream', 'the stream from the start at 1x after Space', (p) => p.from === '0.00' && p.speed === '1');
+    await page.keyboard.press(' ');
+    await fromStart;
+    await page.waitForTimeout(300);
+    const dragWhilePlaying = previewReq('frame', 'frames while dragging during play', (p) => +p.t > 0 && +p.t < duration && p.az !== '230');
+    const resumed = previewReq('stream', 'the stream resumed after the drag (az 210)', (p) => +p.from > 0 && p.az === '210');
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    for (let i = 1; i <= 5; i++) await page.mouse.move(cx + 10 * i, cy);
+    await page.mouse.up();
+    await dragWhilePlaying;
+    const r1 = query((await resumed).url());
+    check((await attr('preview-play', 'aria-pressed')) === 'true', `dragging while playing showed frames, and the release resumed the stream from ${r1.from} s with az ${r1.az}`);
+    const pausedFrame = previewReq('frame', 'a frame after Space paused', (p) => +p.t > 0 && +p.t < duration);
+    await page.keyboard.press(' ');
+    await pausedFrame;
+    check((await attr('preview-play', 'aria-pressed')) === 'false', 'Space on the view paused it (a frame at the time reached)');
+  }
+  // The paper view: ink.png laid over the character's image, both in the input's frame.
+  await waitFor(async () => (await imgLoaded('preview-ink')) && (await imgLoaded('preview-paper-image')), 'the paper view\'s images to load');
+  const paperSizes = await page.evaluate(() => ['preview-paper-image', 'preview-ink'].map((id) => {
+    const i = document.querySelector(`[data-testid="${id}"]`); return [i.naturalWidth, i.naturalHeight, i.getAttribute('src')];
+  }));
+  check(paperSizes.every(([w, hh]) => w === input.width && hh === input.height) && /\/ink\.png\?t=/.test(paperSizes[1][2]) && paperSizes[0][2] === `/api/characters/${charId}/image`,
+    `the ink overlay and the character image load at the input's natural size (${paperSizes.map((x) => `${x[0]}x${x[1]}`).join(', ')}; input ${input.width}x${input.height})`);
+  check((await tid('preview-ink').evaluate((i) => getComputedStyle(i).mixBlendMode)) === 'multiply', 'the ink multiplies over the image');
+  await tid('preview-ink-only').check();
+  await waitFor(async () => !(await tid('preview-paper-image').isVisible()) && (await tid('preview-ink').isVisible()), 'Ink only to hide the image');
+  await tid('preview-ink-only').uncheck();
+  await waitFor(() => tid('preview-paper-image').isVisible(), 'the image back');
+  check(true, 'Ink only hides the character image and shows it again');
+  noErrors('after the preview');
   const jobGets = [];
   const onJobRequest = (r) => {
     const u = new URL(r.url());
     if (r.method() === 'GET' && /^\/api\/jobs\/[0-9a-f]{16}(\/events)?$/.test(u.pathname)) jobGets.push(u.pathname);
   };
   page.on('request', onJobRequest);
+  // While it runs the 3D view shows the live stream under a Live badge.
+  await tid('preview-live').evaluate((b) => {
+    window.__liveShown = !b.hidden;
+    new MutationObserver(() => { if (!b.hidden) window.__liveShown = true; }).observe(b, { attributes: true, attributeFilter: ['hidden'] });
+  });
+  const liveReq = renderInfo.available ? previewReq('live', 'the live stream during dispatch') : null;
   await tid('dispatch-button').click();
   await waitFor(async () => ['running', 'paused', 'done'].includes(await attr('job-state', 'data-state')), 'the job to start');
   check(true, `Write dispatched (state ${await attr('job-state', 'data-state')})`);
@@ -204,6 +338,13 @@ async function main() {
   check(jobGets.includes(`/api/jobs/${jobId1}/events`), `the Write page opened the job's Server-Sent Events (${jobGets.join(', ') || 'no job GETs'})`);
   check(!jobGets.includes(`/api/jobs/${jobId1}`), `and did not poll GET /api/jobs/{id} while they worked (${jobGets.join(', ')})`);
   check((await attr('job-progress', 'data-follow')) === 'stopped', 'following stopped once the job was done');
+  if (renderInfo.available) {
+    const lq = query((await liveReq).url());
+    check(lq.az === '210' && +lq.fps >= 1, `during dispatch the 3D view asked for the live stream (/live?fps=${lq.fps}&az=${lq.az})`);
+    check(await page.evaluate(() => window.__liveShown), 'the Live badge was shown while the job ran');
+    await waitFor(async () => (await attr('preview-view', 'data-mode')) === 'frame' && !(await tid('preview-live').isVisible()) && /\/frame\?/.test(await attr('preview-img', 'src')), 'the view back to frames once done');
+    check(!(await tid('preview-play').isDisabled()) && +(await tid('preview-time').inputValue()) === +(await attr('preview-time', 'max')), 'once done: the badge gone, a frame of the end, the controls back');
+  }
 
   // ---- the same with the event stream broken: the page falls back on polling
   await page.route('**/api/jobs/*/events', (route) => route.abort());
@@ -231,6 +372,35 @@ async function main() {
   const cellsAgain = await tid('board-svg').evaluate((svg) => [...svg.querySelectorAll('.cell-label')].map((t) => t.textContent));
   check(cellsAgain.length === 1 && cellsAgain[0].startsWith('(0, 0) mm · 80 mm'), `reopened, the board draws the server's cell, not a guess ("${cellsAgain.join(' | ')}")`);
   noErrors('after reopening the job');
+
+  // ---- the Preview without a renderer: /api/render unavailable (mocked), then a frame answering 503
+  {
+    const page2 = await context.newPage();
+    page2.setDefaultTimeout(T);
+    const errors2 = [];
+    page2.on('pageerror', (e) => errors2.push(e.message));
+    const asked3d = [];
+    page2.on('request', (r) => { if (/\/api\/jobs\/[0-9a-f]{16}\/(frame|stream|live)$/.test(new URL(r.url()).pathname)) asked3d.push(r.url()); });
+    const tid2 = (id) => page2.locator(`[data-testid="${id}"]`);
+    await page2.route('**/api/render', (route) => route.fulfill({ json: { available: false, error: 'no EGL here' } }));
+    await page2.goto(`${base}/#/write/${jobId1}`, { waitUntil: 'load' });
+    await waitFor(() => tid2('preview-notice').isVisible(), 'the no-3D notice on a page whose server has no renderer');
+    const notice = (await tid2('preview-notice').textContent()).trim();
+    check(/no EGL here/.test(notice), `the notice gives the server's reason ("${notice}")`);
+    check(!(await tid2('preview-view').isVisible()) && !(await tid2('preview-play').isVisible()), 'the 3D view and Play are hidden');
+    await waitFor(async () => (await tid2('board-svg').locator('[data-testid^="board-stroke-"]').count()) === 5, 'the board on that page');
+    check(await tid2('board-svg').isVisible(), 'the 2D board view remains as the preview');
+    await waitFor(() => tid2('preview-ink').evaluate((i) => i.complete && i.naturalWidth === i.ownerDocument.querySelector('[data-testid="preview-paper-image"]').naturalWidth && i.naturalWidth > 0), 'the paper view without a renderer');
+    check(true, 'the paper view still works');
+    check(asked3d.length === 0, `no 3D frame or stream was asked for (${asked3d.join(', ') || 'none'})`);
+    await page2.unroute('**/api/render');
+    await page2.route((u) => u.pathname.endsWith('/frame'), (route) => route.fulfill({ status: 503, json: { error: 'no 3D preview on this server: EGL went away' } }));
+    await page2.reload({ waitUntil: 'load' });
+    await waitFor(async () => /EGL went away/.test(await tid2('preview-notice').textContent()) && !(await tid2('preview-view').isVisible()), 'the notice after a frame answered 503');
+    check(true, `a frame answering 503 hides the 3D view too ("${(await tid2('preview-notice').textContent()).trim()}")`);
+    check(errors2.length === 0, `no page errors there${errors2.length ? `: ${errors2.join(' | ')}` : ''}`);
+    await page2.close();
+  }
 
   // ---- STOP
   const stopped = page.waitForResponse((r) => r.request().method() === 'POST' && r.url().endsWith('/api/stop'));
@@ -558,6 +728,11 @@ async function main() {
       await waitFor(() => tid(`page-${name}`).isVisible(), `the ${name} page at ${w}x${hgt}`);
       const [sw, cw] = await page.evaluate(() => [document.documentElement.scrollWidth, document.documentElement.clientWidth]);
       check(sw <= cw, `${name} fits ${w}x${hgt} without sideways scrolling (${sw} <= ${cw})`);
+      if (name === 'write' && renderInfo.available) {
+        const v = await tid('preview-view').boundingBox(); const p = await tid('preview-paper').boundingBox();
+        check(v && p && v.width >= 240 && v.height >= 150 && p.width >= 100 && v.x >= 0 && v.x + v.width <= w && p.x + p.width <= w,
+          `the 3D view (${v && `${Math.round(v.width)}x${Math.round(v.height)}`}) and the paper view (${p && `${Math.round(p.width)}x${Math.round(p.height)}`}) fit ${w}x${hgt}`);
+      }
       if (name === 'label') {
         const cols = await tid('page-label').evaluate((el) => getComputedStyle(el).gridTemplateColumns.split(' ').length);
         check(w > 900 ? cols === 3 : cols === 1, `Label has ${cols} column(s) at ${w} px`);

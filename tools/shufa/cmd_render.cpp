@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 constexpr const char* kUsage =
     "usage: shufa render (IMAGE | JOB.gcode) --out DIR [--fps N] [--size WxH]\n"
     "                    [--camera AZ,EL,DIST] [--style NAME] [--styles-dir DIR] [--arm FILE]\n"
-    "                    [--classifier FILE] [--cell-mm MM]\n"
+    "                    [--classifier FILE] [--cell-mm MM] [--anchors K]\n"
     "  Writes DIR/frame_NNNN.png, the arm writing seen by an orbiting camera (off-screen\n"
     "  OpenGL ES through EGL), --fps frames per second of the job (default 10; 0: none; the\n"
     "  last frame is the end), and\n"
@@ -102,6 +102,9 @@ RenderOptions parseOptions(int argc, char** argv) {
       options.classifier = value();
     } else if (arg == "--cell-mm") {
       options.plan.layout.cell_mm = requirePositiveNumber(arg, value());
+    } else if (arg == "--anchors") {
+      options.plan.style_anchors = requirePositiveInt(arg, value());
+      if (options.plan.style_anchors > 64) throw std::invalid_argument("--anchors at most 64");
     } else if (!arg.empty() && arg[0] == '-') {
       throw std::invalid_argument("unknown option '" + arg + "'");
     } else if (options.input.empty()) {

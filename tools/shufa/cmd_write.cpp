@@ -32,11 +32,14 @@ constexpr const char* kUsage =
     "usage: shufa write IMAGE [--style NAME] [--styles-dir DIR] [--arm FILE]\n"
     "                         [--dispatch URL | --gcode FILE] [--classifier FILE]\n"
     "                         [--cell-mm MM] [--at U,V] [--column] [--gamma G] [--phi P]\n"
-    "                         [--width input|style] [--rx-buffer BYTES] [--timeout S]\n"
+    "                         [--width input|style] [--anchors K] [--rx-buffer BYTES]\n"
+    "                         [--timeout S]\n"
     "  Decomposes every character of IMAGE, names its strokes, maps them onto the style's\n"
     "  strokes (default kai-mean), lays them out on the board (cells of --cell-mm, default\n"
     "  80, from board point --at U,V mm, default 0,0; a row, or a --column), solves the\n"
-    "  arm's joints (default the shipped paper-4dof arm) and checks the whole job. Then:\n"
+    "  arm's joints (default the shipped paper-4dof arm) and checks the whole job. Each style\n"
+    "  stroke is pinned to the detected skeleton at --anchors K points (default 4; 1: the\n"
+    "  paper's Eq. 6-7, start and end only). Then:\n"
     "    --dispatch URL  streams it (tcp://HOST:PORT or serial:///dev/ttyUSB0?baud=115200)\n"
     "                    with GRBL character counting; Ctrl-C stops the arm (soft reset)\n"
     "    --gcode FILE    writes it as G-code for another sender\n"
@@ -103,6 +106,9 @@ WriteOptions parseOptions(int argc, char** argv) {
       options.plan.gamma = requirePositiveNumber(arg, value());
     } else if (arg == "--phi") {
       options.plan.phi = requirePositiveNumber(arg, value());
+    } else if (arg == "--anchors") {
+      options.plan.style_anchors = requirePositiveInt(arg, value());
+      if (options.plan.style_anchors > 64) throw std::invalid_argument("--anchors at most 64");
     } else if (arg == "--width") {
       const std::string from = value();
       if (from != "input" && from != "style") {

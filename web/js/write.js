@@ -1,6 +1,7 @@
 // The Write page: plan a job for the current character (style, arm, cell), show its preflight,
 // duration, lines and the board, dispatch it, follow it (its Server-Sent Events, else polling
-// every 300 ms), pause/resume/cancel.
+// every 300 ms), pause/resume/cancel; the Preview panel (preview.js) shows the planned job in 3D
+// and on paper, and the arm live while it writes.
 import { h, clear, byTestId } from './dom.js';
 import { get, post, isId } from './api.js';
 import { settings } from './settings.js';
@@ -8,6 +9,7 @@ import { showError, clearError, say } from './notify.js';
 import { current, loadCharacter, onCharacter, strokesOf } from './state.js';
 import { Board } from './board.js';
 import { follow } from './follow.js';
+import { initPreview } from './preview.js';
 
 const POLL_MS = 300;
 const LIVE = ['running', 'paused'];
@@ -43,6 +45,7 @@ export function initWrite() {
   const jobId = el('job-id');
 
   const board = new Board(boardHost);
+  const preview = initPreview();
   let job = null;
   let catalogs = null;
   let armsSeen = []; // the last GET /api/arms, for the pen curves
@@ -250,6 +253,7 @@ export function initWrite() {
       shownBoard = b;
       board.show(job, job ? layouts[job.id] || null : null, job ? penOf(job.arm) : null);
     }
+    preview.update(job);
     const st = job ? job.state : null;
     stateEl.textContent = st ? STATE_TEXT[st] || st : '—';
     stateEl.dataset.state = st || 'none';
@@ -275,6 +279,7 @@ export function initWrite() {
 
   async function enter(id) {
     active = true;
+    preview.enter();
     renderCharacter();
     renderJob();
     loadCatalogs().catch((e) => showError(e, 'Styles and arms'));
@@ -299,7 +304,7 @@ export function initWrite() {
     renderCharacter();
     renderJob();
   }
-  function leave() { active = false; stopPoll(); }
+  function leave() { active = false; stopPoll(); preview.leave(); }
 
   return { enter, leave, refresh, get job() { return job; } };
 }
