@@ -246,10 +246,27 @@ async function main() {
     await page.keyboard.press('+');
     await plusFrame;
     check(true, 'on the focused view ArrowLeft turns 5 degrees (az 203) and + zooms in (dist 1238)');
+    // Pan: Shift+drag moves the camera's target (tx ty tz), not its angles.
+    const panFrame = previewReq('frame', 'a frame panned by Shift+drag', (p) => p.tx !== undefined && (p.tx !== '440' || p.ty !== '40' || p.tz !== '0'));
+    await page.keyboard.down('Shift');
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    for (let i = 1; i <= 4; i++) await page.mouse.move(cx + 10 * i, cy + 5 * i);
+    await page.mouse.up();
+    await page.keyboard.up('Shift');
+    const pan1 = query((await panFrame).url());
+    check(pan1.az === '203' && pan1.dist === '1238' && `${pan1.tx},${pan1.ty},${pan1.tz}` !== '440,40,0',
+      `Shift+drag panned the target to (${pan1.tx}, ${pan1.ty}, ${pan1.tz}) and kept az ${pan1.az}, dist ${pan1.dist}`);
+    await page.waitForTimeout(300); // the drag's last frame
+    const settled = (await attr('preview-view', 'data-target')).split(',').map(Number);
+    const keyPan = previewReq('frame', 'a frame panned by Shift+ArrowUp', (p) => Math.abs(+p.tz - settled[2]) > 5);
+    await page.keyboard.press('Shift+ArrowUp');
+    const pan2 = query((await keyPan).url());
+    check(Math.abs(+pan2.tz - settled[2]) < 25 && pan2.az === '203', `Shift+ArrowUp panned the target by up to 20 mm (tz ${settled[2]} -> ${pan2.tz})`);
     // (The browser may take that frame from its image cache: it is the first one again.)
     await tid('preview-reset').click();
-    await waitFor(async () => { const p = await shownSrc(); return p.az === '230' && p.el === '22' && p.dist === '1250' && imgLoaded('preview-img'); }, 'the default camera\'s frame');
-    check(true, 'Reset view shows the default camera again (az 230, el 22, dist 1250)');
+    await waitFor(async () => { const p = await shownSrc(); return p.az === '230' && p.el === '22' && p.dist === '1250' && p.tx === '440' && p.ty === '40' && p.tz === '0' && imgLoaded('preview-img'); }, 'the default camera\'s frame');
+    check(true, 'Reset view shows the default camera again (az 230, el 22, dist 1250, target 440,40,0)');
     // Scrub: click the middle of the slider.
     const sb = await tid('preview-time').boundingBox();
     const near = (p, key) => Math.abs(+p[key] - duration / 2) < duration * 0.08;

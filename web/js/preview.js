@@ -11,7 +11,10 @@ import { api, get, isId } from './api.js';
 import { settings } from './settings.js';
 import { showError } from './notify.js';
 
-const DEFAULT_CAMERA = Object.freeze({ az: 230, el: 22, dist: 1250 }); // the server's render::Camera
+// The server's render::Camera: orbit angles, distance and the target (base frame, mm).
+const DEFAULT_CAMERA = Object.freeze({ az: 230, el: 22, dist: 1250, tx: 440, ty: 40, tz: 0 });
+const FOV_DEG = 40;
+const KEY_PAN_MM = 20;
 const SPEEDS = [0.5, 1, 2, 4];
 const DEG_PER_PX = 0.4;
 const KEY_DEG = 5;
@@ -92,6 +95,7 @@ export function initPreview() {
   if (Number.isFinite(+saved.az)) cam.az = +saved.az;
   if (Number.isFinite(+saved.el)) cam.el = clamp(+saved.el, EL_MIN, EL_MAX);
   if (Number.isFinite(+saved.dist)) cam.dist = clamp(+saved.dist, DIST_MIN, DIST_MAX);
+  for (const k of ['tx', 'ty', 'tz']) if (Number.isFinite(+saved[k])) cam[k] = clamp(+saved[k], -5000, 5000);
   let speed = SPEEDS.includes(+saved.speed) ? +saved.speed : 1;
   speedSelect.value = String(speed);
   inkOnly.checked = !!saved.inkOnly;
@@ -187,7 +191,8 @@ export function initPreview() {
   }
   function cameraQuery() {
     const [w, hh] = pixels();
-    return `az=${round1(cam.az)}&el=${round1(cam.el)}&dist=${Math.round(cam.dist)}&w=${w}&h=${hh}`;
+    return `az=${round1(cam.az)}&el=${round1(cam.el)}&dist=${Math.round(cam.dist)}` +
+      `&tx=${Math.round(cam.tx)}&ty=${Math.round(cam.ty)}&tz=${Math.round(cam.tz)}&w=${w}&h=${hh}`;
   }
   /** t for a URL: in hundredths; the end rounded up, so that nothing is left out. */
   function tq(x) {
@@ -316,22 +321,37 @@ export function initPreview() {
   }
   function zoom(k) { cam.dist *= k; cameraChanged(); }
   function orbit(dAz, dEl) { cam.az += dAz; cam.el += dEl; cameraChanged(); }
+  /** Moves the target so that the scene follows the pointer by (dx, dy) CSS pixels. */
+  function panBy(base, dx, dy) {
+    const az = cam.az * Math.PI / 180, el = cam.el * Math.PI / 180;
+    const f = [-Math.cos(el) * Math.cos(az), -Math.cos(el) * Math.sin(az), -Math.sin(el)]; // eye -> target
+    const r = [-Math.sin(az), Math.cos(az), 0]; // right: forward x z
+    const u = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]; // up: right x forward
+    const mmPerPx = (2 * cam.dist * Math.tan(FOV_DEG * Math.PI / 360)) / Math.max(1, view.getBoundingClientRect().height);
+    cam.tx = clamp(base.tx - (r[0] * dx - u[0] * dy) * mmPerPx, -5000, 5000);
+    cam.ty = clamp(base.ty - (r[1] * dx - u[1] * dy) * mmPerPx, -5000, 5000);
+    cam.tz = clamp(base.tz - (r[2] * dx - u[2] * dy) * mmPerPx, -5000, 5000);
+    cameraChanged();
+  }
   zoomIn.addEventListener('click', () => zoom(ZOOM_IN));
   zoomOut.addEventListener('click', () => zoom(ZOOM_OUT));
   resetButton.addEventListener('click', () => { Object.assign(cam, DEFAULT_CAMERA); cameraChanged(); say('The view is reset.'); });
 
   view.addEventListener('pointerdown', (e) => {
-    if (e.button !== 0 || drag || !job || !has3d()) return;
+    // Left drag orbits; Shift+drag, the middle or the right button pans.
+    if (e.button > 2 || drag || !job || !has3d()) return;
     e.preventDefault();
     view.focus({ preventScroll: true });
     try { view.setPointerCapture(e.pointerId); } catch { /* the pointer is gone */ }
     const resume = !!playing;
     if (playing) stopPlaying(); // the clock stops while the camera turns
-    drag = { id: e.pointerId, x: e.clientX, y: e.clientY, az: cam.az, el: cam.el, resume };
+    const pan = e.shiftKey || e.button === 1 || e.button === 2;
+    drag = { id: e.pointerId, x: e.clientX, y: e.clientY, az: cam.az, el: cam.el, tx: cam.tx, ty: cam.ty, tz: cam.tz, pan, resume };
     view.classList.add('dragging');
   });
   view.addEventListener('pointermove', (e) => {
     if (!drag || e.pointerId !== drag.id) return;
+    if (drag.pan) { panBy(drag, e.clientX - drag.x, e.clientY - drag.y); return; }
     cam.az = drag.az - (e.clientX - drag.x) * DEG_PER_PX;
     cam.el = clamp(drag.el + (e.clientY - drag.y) * DEG_PER_PX, EL_MIN, EL_MAX);
     cameraChanged();
@@ -346,6 +366,7 @@ export function initPreview() {
     else showFrame();
   };
   view.addEventListener('pointerup', endDrag);
+  view.addEventListener('contextmenu', (e) => { if (job && has3d()) e.preventDefault(); }); // right-drag pans
   view.addEventListener('pointercancel', endDrag);
   view.addEventListener('lostpointercapture', endDrag);
   view.addEventListener('wheel', (e) => {
@@ -359,6 +380,13 @@ export function initPreview() {
   view.addEventListener('keydown', (e) => {
     if (!job || !has3d() || e.altKey || e.ctrlKey || e.metaKey) return;
     const k = e.key;
+    const panKeys = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, -1], ArrowDown: [0, 1] };
+    if (e.shiftKey && panKeys[k]) {
+      const mmPerPx = (2 * cam.dist * Math.tan(FOV_DEG * Math.PI / 360)) / Math.max(1, view.getBoundingClientRect().height);
+      panBy({ ...cam }, panKeys[k][0] * KEY_PAN_MM / mmPerPx, panKeys[k][1] * KEY_PAN_MM / mmPerPx);
+      e.preventDefault();
+      return;
+    }
     if (k === 'ArrowLeft') orbit(KEY_DEG, 0);
     else if (k === 'ArrowRight') orbit(-KEY_DEG, 0);
     else if (k === 'ArrowUp') orbit(0, KEY_DEG);
@@ -379,13 +407,17 @@ export function initPreview() {
   paper.classList.toggle('ink-only', inkOnly.checked);
 
   // ---- rendering the controls
-  function save() { settings.setJSON('preview', { az: round1(cam.az), el: round1(cam.el), dist: Math.round(cam.dist), speed, inkOnly: inkOnly.checked }); }
+  function save() {
+    settings.setJSON('preview', { az: round1(cam.az), el: round1(cam.el), dist: Math.round(cam.dist),
+      tx: Math.round(cam.tx), ty: Math.round(cam.ty), tz: Math.round(cam.tz), speed, inkOnly: inkOnly.checked });
+  }
   function say(msg) { status.textContent = msg; }
   function renderCamera() {
     cameraText.textContent = has3d() && job ? `az ${Math.round(cam.az)}° · el ${Math.round(cam.el)}° · ${Math.round(cam.dist)} mm` : '';
     view.dataset.az = String(round1(cam.az));
     view.dataset.el = String(round1(cam.el));
     view.dataset.dist = String(Math.round(cam.dist));
+    view.dataset.target = `${Math.round(cam.tx)},${Math.round(cam.ty)},${Math.round(cam.tz)}`;
   }
   function renderTime() {
     const d = job ? job.duration : 0;
