@@ -131,6 +131,26 @@ void App::Impl::activateModel(const std::string& id, const std::string& path) {
   active_model_ = id;
 }
 
+void App::Impl::stream(httplib::Response& response, const std::string& content_type,
+                       std::function<bool(httplib::DataSink&)> next) {
+  if (open_streams_->fetch_add(1) >= kMaxStreams) {
+    open_streams_->fetch_sub(1);
+    throw HttpError(503, "too many open streams (" + std::to_string(kMaxStreams) +
+                             "): close a preview or an event stream and try again");
+  }
+  response.set_header("Cache-Control", "no-cache");
+  response.set_chunked_content_provider(
+      content_type,
+      [next = std::move(next)](size_t, httplib::DataSink& sink) {
+        try {
+          return next(sink);
+        } catch (...) {
+          return false;  // httplib does not catch here: a throw would end the process
+        }
+      },
+      [open = open_streams_](bool) { open->fetch_sub(1); });
+}
+
 void App::Impl::guard(Method method, const std::string& pattern, Handler handler) {
   auto wrapped = [handler](const httplib::Request& request, httplib::Response& response) {
     try {
@@ -163,6 +183,7 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
 
 void App::Impl::addSystemRoutes() {
   http.set_payload_max_length(options.max_upload_bytes);
+  http.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
   http.set_logger([](const httplib::Request& request, const httplib::Response& response) {
     std::cerr << request.method << " " << request.path << " " << response.status << "\n";
   });

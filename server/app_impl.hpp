@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -53,6 +54,15 @@ struct App::Impl {
   /// Registers a handler that answers HttpError, engine and storage errors as JSON.
   void guard(Method method, const std::string& pattern, Handler handler);
 
+  /// Answers with a long-lived stream (Server-Sent Events, MJPEG): `next` writes the next
+  /// part and returns false to end it. At most kMaxStreams are open at once (HttpError 503
+  /// beyond), so that short requests, STOP above all, always find a worker thread; an
+  /// exception inside ends the stream, not the process.
+  static constexpr int kMaxStreams = 16;
+  static constexpr int kWorkerThreads = 32;
+  void stream(httplib::Response& response, const std::string& content_type,
+              std::function<bool(httplib::DataSink&)> next);
+
   /// The classifier new decompositions use (the active model), or null when there is none.
   std::shared_ptr<const learn::StrokeClassifier> classifier() const;
   std::string activeModelId() const;
@@ -82,6 +92,7 @@ struct App::Impl {
   nlohmann::json characterJson(const std::string& id);
 
  private:
+  std::shared_ptr<std::atomic<int>> open_streams_ = std::make_shared<std::atomic<int>>(0);
   mutable std::mutex classifier_mutex_;
   std::shared_ptr<const learn::StrokeClassifier> classifier_;
   std::string active_model_ = "default";

@@ -12,9 +12,26 @@ namespace shufa::server {
 
 using nlohmann::json;
 
+std::string dumpJson(const json& value) {
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 void sendJson(httplib::Response& response, const json& body, int status) {
   response.status = status;
-  response.set_content(body.dump(), "application/json");
+  response.set_content(dumpJson(body), "application/json");
+}
+
+json parseUserJson(const std::string& text, const std::string& what) {
+  constexpr int kMaxDepth = 64;
+  try {
+    return json::parse(text, [&](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth)
+        throw HttpError(400, what + " is nested deeper than " + std::to_string(kMaxDepth));
+      return true;
+    });
+  } catch (const json::exception& error) {
+    throw HttpError(400, "malformed JSON in " + what + ": " + error.what());
+  }
 }
 
 void sendError(httplib::Response& response, int status, const std::string& message) {
@@ -23,13 +40,9 @@ void sendError(httplib::Response& response, int status, const std::string& messa
 
 json parseBody(const httplib::Request& request) {
   if (request.body.empty()) return json::object();
-  try {
-    json body = json::parse(request.body);
-    if (!body.is_object()) throw HttpError(400, "the request body must be a JSON object");
-    return body;
-  } catch (const json::parse_error& error) {
-    throw HttpError(400, std::string("malformed JSON: ") + error.what());
-  }
+  json body = parseUserJson(request.body, "the request body");
+  if (!body.is_object()) throw HttpError(400, "the request body must be a JSON object");
+  return body;
 }
 
 std::string stringField(const json& body, const char* key, const std::string& fallback) {
@@ -64,6 +77,31 @@ int intParam(const httplib::Request& request, const char* name, int fallback, in
 std::string readFileBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+bool isValidUtf8(const std::string& text) {
+  size_t i = 0;
+  while (i < text.size()) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    const int length = c < 0x80         ? 1
+                       : (c >> 5) == 6  ? 2
+                       : (c >> 4) == 14 ? 3
+                       : (c >> 3) == 30 ? 4
+                                        : 0;
+    if (length == 0 || i + length > text.size()) return false;
+    for (int k = 1; k < length; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 2) return false;
+    i += length;
+  }
+  return true;
+}
+
+std::string safeFileName(const std::string& name) {
+  std::string safe;
+  for (const char c : name.substr(0, 100))
+    safe.push_back(
+        static_cast<unsigned char>(c) >= 0x20 && static_cast<unsigned char>(c) < 0x7f ? c : '_');
+  return safe;
 }
 
 bool constantTimeEqual(const std::string& a, const std::string& b) {

@@ -26,8 +26,14 @@ inline constexpr const char* kIdPattern = "([0-9a-f]{16})";
 void sendJson(httplib::Response& response, const nlohmann::json& body, int status = 200);
 void sendError(httplib::Response& response, int status, const std::string& message);
 
+/// JSON from a client: HttpError 400 for malformed text, numbers out of range, and nesting
+/// deeper than 64 (serializing deeper documents would recurse past the stack). `what` names
+/// the text in the message.
+nlohmann::json parseUserJson(const std::string& text, const std::string& what);
 /// The body as a JSON object ({} when empty); HttpError 400 for anything else.
 nlohmann::json parseBody(const httplib::Request& request);
+/// JSON text for a client; invalid UTF-8 in stored strings comes out replaced, not thrown.
+std::string dumpJson(const nlohmann::json& value);
 /// body[key] as a string, `fallback` when absent or null; HttpError 400 for another type.
 std::string stringField(const nlohmann::json& body, const char* key, const std::string& fallback);
 /// body[key] as a number in [low, high], `fallback` when absent; HttpError 400 otherwise.
@@ -39,6 +45,10 @@ std::string formField(const httplib::Request& request, const char* name);
 int intParam(const httplib::Request& request, const char* name, int fallback, int low, int high);
 
 std::string readFileBytes(const std::filesystem::path& path);
+/// Whether the bytes are valid UTF-8 (multipart fields arrive unchecked).
+bool isValidUtf8(const std::string& text);
+/// A file name a client sent, kept to printable ASCII (others become '_'), at most 100 bytes.
+std::string safeFileName(const std::string& name);
 bool constantTimeEqual(const std::string& a, const std::string& b);
 
 }  // namespace shufa::server

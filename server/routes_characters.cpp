@@ -189,7 +189,7 @@ void App::Impl::addCharacterRoutes() {
   // The teacher's work list: unlabelled strokes of every character, least confident first.
   guard(Method::kGet, "/api/labeling",
         [this](const httplib::Request& request, httplib::Response& response) {
-          const int limit = intParam(request, "limit", 20, 1, 500);
+          const int limit = intParam(request, "limit", 20, 0, 500);
           std::set<std::pair<std::string, int>> labelled;
           for (const auto& label : store.allLabels())
             labelled.insert({label.character_id, label.stroke});
@@ -205,13 +205,16 @@ void App::Impl::addCharacterRoutes() {
                 continue;
               }
               const std::string base = "/api/characters/" + row.id;
-              queue.push_back({{"character", row.id},
-                               {"index", index},
-                               {"type", stroke.value("type", json())},
-                               {"label", stroke.value("label", json())},
-                               {"confidence", stroke.value("confidence", 0.0)},
-                               {"mask", base + "/files/" + stroke.value("mask", "")},
-                               {"image", base + "/image"}});
+              queue.push_back(
+                  {{"character", row.id},
+                   {"index", index},
+                   {"type", stroke.value("type", json())},
+                   {"label", stroke.value("label", json())},
+                   // No classifier: no type, no confidence.
+                   {"confidence",
+                    stroke["confidence"].is_number() ? stroke["confidence"].get<double>() : 0.0},
+                   {"mask", base + "/files/" + stroke.value("mask", "")},
+                   {"image", base + "/image"}});
             }
           }
           std::stable_sort(queue.begin(), queue.end(), [](const json& a, const json& b) {

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <numbers>
 #include <set>
+#include <thread>
 
 #include "control/kinematics.hpp"
 #include "dispatch/dispatch.hpp"
@@ -76,7 +77,13 @@ void App::Impl::addControllerRoutes() {
             throw HttpError(409, "\"" + name + "\" is a built-in arm: choose another name");
           fs::create_directories(armsDir());
           const fs::path target = armsDir() / (name + ".json");
-          const fs::path temporary = armsDir() / ("." + name + ".json.tmp");
+          // Unique, so that two uploads of one name never share a half-written file.
+          const fs::path temporary =
+              armsDir() /
+              ("." + name + "." +
+               std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id())) + "." +
+               std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) +
+               ".json.tmp");
           {
             std::ofstream out(temporary);
             out << body.dump(2) << "\n";
@@ -85,6 +92,10 @@ void App::Impl::addControllerRoutes() {
           control::Arm arm;
           try {
             arm = control::readArm(temporary.string());
+            if (arm.joints.size() > 6)
+              throw std::runtime_error(temporary.string() + ": " +
+                                       std::to_string(arm.joints.size()) +
+                                       " joints; G-code carries at most 6 (X Y Z A B C)");
           } catch (const std::exception& error) {
             fs::remove(temporary);
             std::string message = error.what();

@@ -4,6 +4,7 @@
 #include <numbers>
 #include <thread>
 
+#include "render/render.hpp"
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
@@ -17,6 +18,7 @@ using nlohmann::json;
 json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   json plan = row.plan_json.empty() ? json::object() : json::parse(row.plan_json);
   plan.erase("gcode");
+  plan.erase("arm_file");
   plan.erase("first_q_deg");
   plan["id"] = row.id;
   plan["character"] = row.character_id;
@@ -91,9 +93,9 @@ json planJob(App::Impl& impl, const json& body) {
     const json& layout = body["layout"];
     if (!layout.is_object()) throw HttpError(400, "\"layout\" must be an object");
     if (layout.contains("cell_mm")) {
-      if (!layout["cell_mm"].is_number() || !(layout["cell_mm"].get<double>() > 0) ||
+      if (!layout["cell_mm"].is_number() || !(layout["cell_mm"].get<double>() >= 5) ||
           layout["cell_mm"].get<double>() > 2000) {
-        throw HttpError(400, "layout.cell_mm must be a number in (0, 2000]");
+        throw HttpError(400, "layout.cell_mm must be a number in [5, 2000]");
       }
       params.layout.cell_mm = layout["cell_mm"].get<double>();
     }
@@ -164,6 +166,8 @@ json planJob(App::Impl& impl, const json& body) {
   job.character_id = character_id;
   job.style = style_name;
   job.arm = arm_name;
+  // The arm file as planned with: dispatch refuses the job if it has changed since.
+  stored["arm_file"] = readFileBytes(arm_file);
   job.plan_json = stored.dump();
   const std::string id = impl.store.addJob(job);
   const auto saved = impl.store.job(id);
@@ -196,31 +200,30 @@ void App::Impl::addJobRoutes() {
           if (!store.job(id)) throw HttpError(404, "no job " + id);
           auto last = std::make_shared<std::string>();
           auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
-          response.set_header("Cache-Control", "no-cache");
-          response.set_chunked_content_provider(
-              "text/event-stream", [this, id, last, quiet_since](size_t, httplib::DataSink& sink) {
-                for (;;) {
-                  const auto row = store.job(id);
-                  if (!row) return false;
-                  const json job = jobJson(*row, runner->status(id));
-                  std::string state = job.value("state", "");
-                  std::string text = job.dump();
-                  const auto now = std::chrono::steady_clock::now();
-                  if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
-                    *last = text;
-                    *quiet_since = now;
-                    const std::string event = "event: job\ndata: " + text + "\n\n";
-                    if (!sink.write(event.data(), event.size())) return false;
-                    if (state == "done" || state == "failed" || state == "cancelled") {
-                      sink.done();
-                      return true;
-                    }
-                    return true;  // called again for the next event
-                  }
-                  if (!sink.is_writable()) return false;
-                  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-                }
-              });
+          stream(response, "text/event-stream",
+                 [this, id, last, quiet_since](httplib::DataSink& sink) {
+                   for (;;) {
+                     const auto row = store.job(id);
+                     if (!row) return false;
+                     const json job = jobJson(*row, runner->status(id));
+                     std::string state = job.value("state", "");
+                     std::string text = dumpJson(job);
+                     const auto now = std::chrono::steady_clock::now();
+                     if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
+                       *last = text;
+                       *quiet_since = now;
+                       const std::string event = "event: job\ndata: " + text + "\n\n";
+                       if (!sink.write(event.data(), event.size())) return false;
+                       if (state == "done" || state == "failed" || state == "cancelled") {
+                         sink.done();
+                         return true;
+                       }
+                       return true;  // called again for the next event
+                     }
+                     if (!sink.is_writable()) return false;
+                     std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                   }
+                 });
         });
   guard(Method::kPost, std::string("/api/jobs/") + kIdPattern + "/(dispatch|pause|resume|cancel)",
         [this](const httplib::Request& request, httplib::Response& response) {
@@ -239,7 +242,18 @@ void App::Impl::addJobRoutes() {
             const fs::path arm_file = armFile(row->arm);
             if (arm_file.empty())
               throw HttpError(409, "the job's arm " + row->arm + " is gone: plan the job again");
+            if (!plan.contains("arm_file") || readFileBytes(arm_file) != plan["arm_file"]) {
+              throw HttpError(409, "the arm file " + row->arm +
+                                       " has changed since the job was planned: plan it again");
+            }
             const control::Arm arm = control::readArm(arm_file.string());
+            // What goes out is checked against the arm once more, whole, before the first line.
+            const auto lines = plan["gcode"].get<std::vector<std::string>>();
+            for (const auto& waypoint : render::programFromGcode(lines, arm).waypoints) {
+              if (!control::withinLimits(arm, waypoint.q_rad))
+                throw HttpError(409, "the job has a joint value beyond arm " + row->arm +
+                                         "'s limits: plan it again");
+            }
             control::JointProgram first;
             first.waypoints.resize(1);
             for (double deg : plan.at("first_q_deg")) {

@@ -15,6 +15,9 @@ using nlohmann::json;
 
 constexpr const char* kTeacher = "teacher";
 constexpr int kModelsListed = 100;
+constexpr size_t kMaxDatasetsPerModel = 32;
+constexpr int kMaxQueuedModels = 3;
+constexpr size_t kMaxTrainingStrokes = 300000;  // the corpus set is 32,284
 
 void requireKnownTypes(const std::vector<learn::LabeledStroke>& strokes) {
   const auto& known = style::knownTypes();
@@ -138,28 +141,19 @@ void App::Impl::addLearnRoutes() {
             throw HttpError(400, "send the data set as multipart field \"file\"");
           const auto file = request.get_file_value("file");
           std::string name = formField(request, "name");
-          if (name.empty()) name = file.filename.empty() ? "imported" : file.filename;
+          if (name.empty()) name = file.filename.empty() ? "imported" : safeFileName(file.filename);
           if (name.size() > 200) throw HttpError(400, "\"name\" is at most 200 bytes");
+          if (!isValidUtf8(name)) throw HttpError(400, "\"name\" must be UTF-8 text");
           std::vector<learn::LabeledStroke> strokes;
           try {
             const std::string classes_text = formField(request, "classes");
             if (classes_text.empty()) {
-              json document;
-              try {
-                document = json::parse(file.content);
-              } catch (const json::parse_error& error) {
-                throw HttpError(400, std::string("the file is not JSON (for libsvm text, send "
-                                                 "\"classes\" too): ") +
-                                         error.what());
-              }
+              const json document = parseUserJson(
+                  file.content, "the data set file (for libsvm text, send \"classes\" too)");
               strokes = learn::datasetFromJson(document, name);
               for (auto& s : strokes) s.source = "import";
             } else {
-              json classes;
-              try {
-                classes = json::parse(classes_text);
-              } catch (const json::parse_error&) {
-              }
+              const json classes = parseUserJson(classes_text, "\"classes\"");
               if (!classes.is_array() || classes.empty())
                 throw HttpError(400, "\"classes\" must be a JSON array of stroke type names");
               for (const auto& c : classes)
@@ -199,75 +193,87 @@ void App::Impl::addLearnRoutes() {
     if (!row) throw HttpError(404, "no model " + id);
     return modelJson(*row, activeModelId() == id);
   };
-  guard(Method::kPost, "/api/models",
-        [this, datasetStrokes](const httplib::Request& request, httplib::Response& response) {
-          const json body = parseBody(request);
-          TrainingRequest training;
-          const std::string labels = stringField(body, "labels", "full");
-          try {
-            training.labels = learn::parseLabelSet(labels);
-          } catch (const learn::ClassifyError& error) {
-            throw HttpError(400, error.what());
-          }
-          training.svm.c = numberField(body, "c", 32, 1e-6, 1e6);
-          training.svm.gamma = numberField(body, "gamma", 16, 1e-6, 1e6);
-          training.folds = static_cast<int>(numberField(body, "folds", 5, 0, 10));
-          const std::string base = stringField(body, "base", "corpus");
-          if (base != "corpus" && base != "none")
-            throw HttpError(400, "\"base\" is corpus or none");
-          std::vector<std::string> datasets = {kTeacher};
-          if (body.contains("datasets")) {
-            if (!body["datasets"].is_array())
-              throw HttpError(400, "\"datasets\" is an array of ids");
-            datasets.clear();
-            for (const auto& d : body["datasets"]) {
-              if (!d.is_string()) throw HttpError(400, "\"datasets\" is an array of ids");
+  guard(
+      Method::kPost, "/api/models",
+      [this, datasetStrokes](const httplib::Request& request, httplib::Response& response) {
+        const json body = parseBody(request);
+        TrainingRequest training;
+        const std::string labels = stringField(body, "labels", "full");
+        try {
+          training.labels = learn::parseLabelSet(labels);
+        } catch (const learn::ClassifyError& error) {
+          throw HttpError(400, error.what());
+        }
+        training.svm.c = numberField(body, "c", 32, 1e-6, 1e6);
+        training.svm.gamma = numberField(body, "gamma", 16, 1e-6, 1e6);
+        training.folds = static_cast<int>(numberField(body, "folds", 5, 0, 10));
+        const std::string base = stringField(body, "base", "corpus");
+        if (base != "corpus" && base != "none") throw HttpError(400, "\"base\" is corpus or none");
+        std::vector<std::string> datasets = {kTeacher};
+        if (body.contains("datasets")) {
+          if (!body["datasets"].is_array()) throw HttpError(400, "\"datasets\" is an array of ids");
+          datasets.clear();
+          for (const auto& d : body["datasets"]) {
+            if (!d.is_string()) throw HttpError(400, "\"datasets\" is an array of ids");
+            if (std::find(datasets.begin(), datasets.end(), d.get<std::string>()) == datasets.end())
               datasets.push_back(d.get<std::string>());
-            }
           }
-          std::string name = stringField(body, "name", "");
-          if (name.size() > 200) throw HttpError(400, "\"name\" is at most 200 bytes");
-          // Read now, on this thread, so that the training thread holds no reference to the
-          // store; the corpus set (a large file) is read there.
-          std::vector<learn::LabeledStroke> strokes;
-          for (const auto& id : datasets) {
-            const auto more = datasetStrokes(id);
-            strokes.insert(strokes.end(), more.begin(), more.end());
+          if (datasets.size() > kMaxDatasetsPerModel)
+            throw HttpError(400, "at most " + std::to_string(kMaxDatasetsPerModel) + " data sets");
+        }
+        std::string name = stringField(body, "name", "");
+        if (name.size() > 200) throw HttpError(400, "\"name\" is at most 200 bytes");
+        // Trainings run one at a time and a libsvm solve cannot be interrupted: a bounded queue.
+        int waiting = 0;
+        for (const auto& row : store.models(kModelsListed))
+          waiting += row.state == "queued" || row.state == "training";
+        if (waiting >= kMaxQueuedModels)
+          throw HttpError(
+              409, std::to_string(waiting) + " models are queued or training: wait, or cancel one");
+        // Read now, on this thread, so that the training thread holds no reference to the
+        // store; the corpus set (a large file) is read there.
+        std::vector<learn::LabeledStroke> strokes;
+        for (const auto& id : datasets) {
+          const auto more = datasetStrokes(id);
+          strokes.insert(strokes.end(), more.begin(), more.end());
+        }
+        if (strokes.size() > kMaxTrainingStrokes)
+          throw HttpError(422, std::to_string(strokes.size()) + " strokes: at most " +
+                                   std::to_string(kMaxTrainingStrokes) + " are trained on");
+        const std::string corpus_file = learn::defaultCorpusDatasetPath();
+        if (base == "corpus" && !fs::exists(corpus_file))
+          throw HttpError(409, "the build's corpus data set is missing (" + corpus_file +
+                                   "): train with \"base\": \"none\"");
+        if (base == "none" &&
+            learn::datasetClasses(learn::withLabels(strokes, training.labels)).size() < 2)
+          throw HttpError(422,
+                          "training needs labelled strokes of at least two types; label more "
+                          "strokes or add the corpus (\"base\": \"corpus\")");
+        if (name.empty())
+          name =
+              (base == "corpus" ? "corpus + " : "") + std::to_string(strokes.size()) + " strokes";
+        ModelRow row;
+        row.name = name;
+        row.params_json =
+            json{{"labels", labels},        {"c", training.svm.c}, {"gamma", training.svm.gamma},
+                 {"folds", training.folds}, {"base", base},        {"datasets", datasets}}
+                .dump();
+        row.stage = "queued";
+        row.id = store.addModel(row);
+        training.model_id = row.id;
+        training.model_path = modelsDir() / (row.id + ".model");
+        training.gather = [strokes = std::move(strokes), corpus_file, base] {
+          std::vector<learn::LabeledStroke> all = strokes;
+          if (base == "corpus") {
+            std::ifstream in(corpus_file);
+            const auto corpus = learn::datasetFromJson(json::parse(in), corpus_file);
+            all.insert(all.end(), corpus.begin(), corpus.end());
           }
-          const std::string corpus_file = learn::defaultCorpusDatasetPath();
-          if (base == "corpus" && !fs::exists(corpus_file))
-            throw HttpError(409, "the build's corpus data set is missing (" + corpus_file +
-                                     "): train with \"base\": \"none\"");
-          if (base == "none" &&
-              learn::datasetClasses(learn::withLabels(strokes, training.labels)).size() < 2)
-            throw HttpError(422,
-                            "training needs labelled strokes of at least two types; label more "
-                            "strokes or add the corpus (\"base\": \"corpus\")");
-          if (name.empty())
-            name =
-                (base == "corpus" ? "corpus + " : "") + std::to_string(strokes.size()) + " strokes";
-          ModelRow row;
-          row.name = name;
-          row.params_json =
-              json{{"labels", labels},        {"c", training.svm.c}, {"gamma", training.svm.gamma},
-                   {"folds", training.folds}, {"base", base},        {"datasets", datasets}}
-                  .dump();
-          row.stage = "queued";
-          row.id = store.addModel(row);
-          training.model_id = row.id;
-          training.model_path = modelsDir() / (row.id + ".model");
-          training.gather = [strokes = std::move(strokes), corpus_file, base] {
-            std::vector<learn::LabeledStroke> all = strokes;
-            if (base == "corpus") {
-              std::ifstream in(corpus_file);
-              const auto corpus = learn::datasetFromJson(json::parse(in), corpus_file);
-              all.insert(all.end(), corpus.begin(), corpus.end());
-            }
-            return all;
-          };
-          trainer->enqueue(std::move(training));
-          sendJson(response, modelJson(*store.model(row.id), false), 202);
-        });
+          return all;
+        };
+        trainer->enqueue(std::move(training));
+        sendJson(response, modelJson(*store.model(row.id), false), 202);
+      });
   guard(Method::kGet, "/api/models", [this](const httplib::Request&, httplib::Response& response) {
     const std::string active = activeModelId();
     json list = json::array();
@@ -286,32 +292,31 @@ void App::Impl::addLearnRoutes() {
           if (!store.model(id)) throw HttpError(404, "no model " + id);
           auto last = std::make_shared<std::string>();
           auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
-          response.set_header("Cache-Control", "no-cache");
-          response.set_chunked_content_provider(
-              "text/event-stream",
-              [modelAnswer, id, last, quiet_since](size_t, httplib::DataSink& sink) {
-                for (;;) {
-                  json model;
-                  try {
-                    model = modelAnswer(id);
-                  } catch (const std::exception&) {
-                    return false;
-                  }
-                  const std::string state = model.value("state", "");
-                  const std::string text = model.dump();
-                  const auto now = std::chrono::steady_clock::now();
-                  if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
-                    *last = text;
-                    *quiet_since = now;
-                    const std::string event = "event: model\ndata: " + text + "\n\n";
-                    if (!sink.write(event.data(), event.size())) return false;
-                    if (state == "done" || state == "failed" || state == "cancelled") sink.done();
-                    return true;
-                  }
-                  if (!sink.is_writable()) return false;
-                  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-                }
-              });
+          stream(response, "text/event-stream",
+                 [modelAnswer, id, last, quiet_since](httplib::DataSink& sink) {
+                   for (;;) {
+                     json model;
+                     try {
+                       model = modelAnswer(id);
+                     } catch (const std::exception&) {
+                       return false;
+                     }
+                     const std::string state = model.value("state", "");
+                     const std::string text = dumpJson(model);
+                     const auto now = std::chrono::steady_clock::now();
+                     if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
+                       *last = text;
+                       *quiet_since = now;
+                       const std::string event = "event: model\ndata: " + text + "\n\n";
+                       if (!sink.write(event.data(), event.size())) return false;
+                       if (state == "done" || state == "failed" || state == "cancelled")
+                         sink.done();
+                       return true;
+                     }
+                     if (!sink.is_writable()) return false;
+                     std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                   }
+                 });
         });
   guard(Method::kPost, std::string("/api/models/(default|[0-9a-f]{16})/activate"),
         [this, modelAnswer](const httplib::Request& request, httplib::Response& response) {

@@ -104,7 +104,12 @@ std::shared_ptr<const JobPreview> App::Impl::jobPreview(const std::string& job_i
   auto preview = std::make_shared<JobPreview>();
   preview->arm = control::readArm(arm_file.string());
   const auto lines = plan["gcode"].get<std::vector<std::string>>();
-  preview->program = render::programFromGcode(lines, preview->arm);
+  try {
+    preview->program = render::programFromGcode(lines, preview->arm);
+  } catch (const render::RenderError& error) {
+    throw HttpError(
+        409, "job " + job_id + " cannot be shown with arm " + row->arm + ": " + error.what());
+  }
   preview->times_s = render::waypointTimes(preview->program);
   int waypoint = -1;
   for (const auto& line : lines) {
@@ -177,44 +182,42 @@ void App::Impl::addRenderRoutes() {
         });
   // The whole writing from `from` (s) to the end at `speed` times real time, `fps` frames a
   // second of wall time, as multipart/x-mixed-replace JPEG (an <img> plays it).
-  guard(
-      Method::kGet, std::string("/api/jobs/") + kIdPattern + "/stream",
-      [this, renderOrUnavailable](const httplib::Request& request, httplib::Response& response) {
-        const auto preview = jobPreview(request.matches[1]);
-        const double from = param(request, "from", 0, 0, 1e6);
-        const double fps = param(request, "fps", 15, 1, kMaxFps);
-        const double speed = param(request, "speed", 1, 0.05, 20);
-        const render::Camera camera = cameraOf(request);
-        const render::RenderParams params = frameOf(request);
-        // The first frame now, so that a missing renderer is a 503, not a broken stream.
-        auto first =
-            std::make_shared<cv::Mat>(renderOrUnavailable(sceneAt(*preview, from), camera, params));
-        const auto start = std::make_shared<Clock::time_point>(Clock::now());
-        auto frames = std::make_shared<long>(0);
-        response.set_header("Cache-Control", "no-cache");
-        response.set_chunked_content_provider(
-            "multipart/x-mixed-replace; boundary=shufa-frame",
-            [this, preview, from, fps, speed, camera, params, first, start, frames](
-                size_t, httplib::DataSink& sink) {
-              const double end = preview->program.duration_s;
-              const auto due = *start + std::chrono::duration<double>(*frames / fps);
-              std::this_thread::sleep_until(due);
-              const double t = std::min(end, from + (*frames / fps) * speed);
-              cv::Mat frame;
-              try {
-                frame = first->empty() ? render_worker->render(sceneAt(*preview, t), camera, params)
-                                       : *first;
-              } catch (const std::exception&) {
-                return false;
-              }
-              first->release();
-              const std::string part = multipartFrame(encode(frame, "jpeg"));
-              if (!sink.write(part.data(), part.size())) return false;
-              ++*frames;
-              if (t >= end) sink.done();
-              return true;
-            });
-      });
+  guard(Method::kGet, std::string("/api/jobs/") + kIdPattern + "/stream",
+        [this, renderOrUnavailable](const httplib::Request& request, httplib::Response& response) {
+          const auto preview = jobPreview(request.matches[1]);
+          const double from = param(request, "from", 0, 0, 1e6);
+          const double fps = param(request, "fps", 15, 1, kMaxFps);
+          const double speed = param(request, "speed", 1, 0.05, 20);
+          const render::Camera camera = cameraOf(request);
+          const render::RenderParams params = frameOf(request);
+          // The first frame now, so that a missing renderer is a 503, not a broken stream.
+          auto first = std::make_shared<cv::Mat>(
+              renderOrUnavailable(sceneAt(*preview, from), camera, params));
+          const auto start = std::make_shared<Clock::time_point>(Clock::now());
+          auto frames = std::make_shared<long>(0);
+          stream(response, "multipart/x-mixed-replace; boundary=shufa-frame",
+                 [this, preview, from, fps, speed, camera, params, first, start,
+                  frames](httplib::DataSink& sink) {
+                   const double end = preview->program.duration_s;
+                   const auto due = *start + std::chrono::duration<double>(*frames / fps);
+                   std::this_thread::sleep_until(due);
+                   const double t = std::min(end, from + (*frames / fps) * speed);
+                   cv::Mat frame;
+                   try {
+                     frame = first->empty()
+                                 ? render_worker->render(sceneAt(*preview, t), camera, params)
+                                 : *first;
+                   } catch (const std::exception&) {
+                     return false;
+                   }
+                   first->release();
+                   const std::string part = multipartFrame(encode(frame, "jpeg"));
+                   if (!sink.write(part.data(), part.size())) return false;
+                   ++*frames;
+                   if (t >= end) sink.done();
+                   return true;
+                 });
+        });
   // The arm where the controller says it is, and the ink of the lines it has acknowledged,
   // while the job runs; one last frame when it has ended.
   guard(Method::kGet, std::string("/api/jobs/") + kIdPattern + "/live",
@@ -247,30 +250,28 @@ void App::Impl::addRenderRoutes() {
           };
           auto first =
               std::make_shared<cv::Mat>(renderOrUnavailable(liveScene().first, camera, params));
-          response.set_header("Cache-Control", "no-cache");
-          response.set_chunked_content_provider(
-              "multipart/x-mixed-replace; boundary=shufa-frame",
-              [this, liveScene, fps, camera, params, first](size_t, httplib::DataSink& sink) {
-                cv::Mat frame;
-                bool running = true;
-                try {
-                  if (!first->empty()) {
-                    frame = *first;
-                    first->release();
-                  } else {
-                    std::this_thread::sleep_for(std::chrono::duration<double>(1 / fps));
-                    auto [scene, still] = liveScene();
-                    running = still;
-                    frame = render_worker->render(scene, camera, params);
-                  }
-                } catch (const std::exception&) {
-                  return false;
-                }
-                const std::string part = multipartFrame(encode(frame, "jpeg"));
-                if (!sink.write(part.data(), part.size())) return false;
-                if (!running) sink.done();
-                return true;
-              });
+          stream(response, "multipart/x-mixed-replace; boundary=shufa-frame",
+                 [this, liveScene, fps, camera, params, first](httplib::DataSink& sink) {
+                   cv::Mat frame;
+                   bool running = true;
+                   try {
+                     if (!first->empty()) {
+                       frame = *first;
+                       first->release();
+                     } else {
+                       std::this_thread::sleep_for(std::chrono::duration<double>(1 / fps));
+                       auto [scene, still] = liveScene();
+                       running = still;
+                       frame = render_worker->render(scene, camera, params);
+                     }
+                   } catch (const std::exception&) {
+                     return false;
+                   }
+                   const std::string part = multipartFrame(encode(frame, "jpeg"));
+                   if (!sink.write(part.data(), part.size())) return false;
+                   if (!running) sink.done();
+                   return true;
+                 });
         });
 }
 

@@ -102,8 +102,9 @@ void App::Impl::addStyleRoutes() {
     } remove_temporary{temporary};
     try {
       const gesture::Trajectory trajectory = gesture::importFile(temporary.string());
-      const std::string source = (file.filename.empty() ? std::string("upload") : file.filename) +
-                                 " (" + trajectory.source + ")";
+      const std::string source =
+          (file.filename.empty() ? std::string("upload") : safeFileName(file.filename)) + " (" +
+          trajectory.source + ")";
       const std::vector<cv::Point2d> path = gesture::planarPath(trajectory);
       std::lock_guard lock(styles_mutex);
       const style::Style stored = style::storeDemonstratedStroke(stylesDir().string(), style_name,

@@ -135,7 +135,8 @@ struct BuildInfo {
 BuildInfo parseBuildInfo(const std::vector<std::string>& lines);
 
 /// Splits a byte stream into lines (LF ends one, CR is dropped); a line longer than
-/// `max_line_bytes` is cut there so that garbage cannot grow memory.
+/// `max_line_bytes` is cut there so that garbage cannot grow memory. Bytes that are not
+/// printable ASCII come out escaped as \xNN.
 class LineSplitter {
  public:
   explicit LineSplitter(std::size_t max_line_bytes = 1024) : max_line_bytes_(max_line_bytes) {}

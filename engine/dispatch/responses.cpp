@@ -318,6 +318,11 @@ std::vector<std::string> LineSplitter::feed(std::string_view bytes) {
       continue;
     } else if (partial_.size() >= max_line_bytes_) {
       overlong_ = true;  // keep the head, drop the rest of this line
+    } else if (const auto c = static_cast<unsigned char>(byte); c < 0x20 || c >= 0x7f) {
+      // GRBL speaks printable ASCII; anything else (a wrong baud rate, line noise) is shown
+      // escaped, so that the text stays valid wherever it goes (logs, JSON, the database).
+      static constexpr char kHex[] = "0123456789abcdef";
+      partial_ += {'\\', 'x', kHex[c >> 4], kHex[c & 15]};
     } else {
       partial_.push_back(byte);
     }

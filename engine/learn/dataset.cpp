@@ -51,7 +51,10 @@ std::vector<LabeledStroke> datasetFromJson(const json& document, const std::stri
     throw ClassifyError(origin + ": a data set is an object with a \"strokes\" array");
   }
   if (document.contains("format") && document["format"] != "shufa-strokes/1") {
-    throw ClassifyError(origin + ": unknown format " + document["format"].dump() +
+    const std::string given = document["format"].is_string()
+                                  ? "\"" + document["format"].get<std::string>() + "\""
+                                  : std::string("of type ") + document["format"].type_name();
+    throw ClassifyError(origin + ": unknown format " + given +
                         " (this build reads shufa-strokes/1)");
   }
   const size_t width = featureCount(params);

@@ -9,6 +9,7 @@ namespace shufa::render {
 namespace {
 
 constexpr double kRad = std::numbers::pi / 180;
+constexpr double kLongestMove_s = 3600;
 
 std::string where(size_t line) { return "G-code line " + std::to_string(line + 1) + ": "; }
 
@@ -61,7 +62,7 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
           inverse_time = true;
         else if (value == 94)
           inverse_time = false;
-        else if (value == 1 || value == 0)
+        else if (value == 1)
           is_motion = true;
         else if (value != 21 && value != 90)
           throw RenderError(where(n) + "unsupported " + word);
@@ -97,6 +98,7 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
       if (!motion.feed || !(*motion.feed > 0))
         throw RenderError(where(n) + "a G93 move needs F > 0");
       w.duration_s = 60 / *motion.feed;
+      if (w.duration_s > kLongestMove_s) throw RenderError(where(n) + "a move longer than an hour");
       program.duration_s += w.duration_s;
     }
     w.tip_mm = control::forwardKinematics(arm, w.q_rad).translation();

@@ -70,16 +70,26 @@ void drawInk(cv::Mat& image, const std::vector<InkStroke>& ink, const BoardToIma
     return cv::Point(cvRound(p.x * (1 << kShift)), cvRound(p.y * (1 << kShift)));
   };
   const cv::Scalar black(0);
+  // Far beyond any image: fixed-point coordinates would overflow, so such points are skipped.
+  const double limit_px = 1e6;
+  const auto inside = [&](const cv::Point2d& p, double r) {
+    return std::isfinite(p.x) && std::isfinite(p.y) && std::abs(p.x) < limit_px &&
+           std::abs(p.y) < limit_px && std::isfinite(r) && r < limit_px;
+  };
   for (const auto& stroke : ink) {
     const auto& points = stroke.points_mm;
+    if (stroke.width_mm.size() != points.size())
+      throw RenderError("ink widths do not match points");
     for (size_t i = 0; i < points.size(); ++i) {
       const cv::Point2d p = map(points[i]);
       const double r = std::max(0.5, stroke.width_mm[i] * map.px_per_mm / 2);
+      if (!inside(p, r)) continue;
       cv::circle(image, fixed(p), cvRound(r * (1 << kShift)), black, cv::FILLED, cv::LINE_AA,
                  kShift);
       if (i == 0) continue;
       const cv::Point2d q = map(points[i - 1]);
       const double rq = std::max(0.5, stroke.width_mm[i - 1] * map.px_per_mm / 2);
+      if (!inside(q, rq)) continue;
       const cv::Point2d d = p - q;
       const double length = std::hypot(d.x, d.y);
       if (length < 1e-9) continue;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "decompose/steps.hpp"
 #include "learn/classify.hpp"
@@ -247,25 +248,32 @@ void writeStyle(const Style& style, const std::string& path) {
   // Never write a file that readStyle would refuse.
   fromJson(toJson(style), path);
   const std::filesystem::path target(path);
+  // Text as the file will hold it, made before any file exists (invalid UTF-8 in a source,
+  // such as a file name, is replaced rather than refused); one line per field of a stroke,
+  // so that a person can find and edit a stroke.
+  const auto text = [](const nlohmann::json& value) {
+    return value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  };
+  const nlohmann::json json = toJson(style);
+  std::ostringstream content;
+  content << "{\n  \"name\": " << text(json["name"])
+          << ",\n  \"description\": " << text(json["description"])
+          << ",\n  \"units\": \"character\",\n  \"strokes\": {";
+  bool first = true;
+  for (const auto& [type, stroke] : json["strokes"].items()) {
+    content << (first ? "\n" : ",\n") << "    " << text(nlohmann::json(type)) << ": {\n"
+            << "      \"source\": " << text(stroke["source"]) << ",\n"
+            << "      \"points\": " << stroke["points"].dump() << ",\n"
+            << "      \"width\": " << stroke["width"].dump() << "\n    }";
+    first = false;
+  }
+  content << "\n  }\n}\n";
   std::random_device seed;
   const std::filesystem::path temporary =
       target.string() + ".tmp" + std::to_string(seed() % 1000000);
   {
-    // One line per field of a stroke, so that a person can find and edit a stroke.
-    const nlohmann::json json = toJson(style);
     std::ofstream out(temporary);
-    out << "{\n  \"name\": " << json["name"].dump()
-        << ",\n  \"description\": " << json["description"].dump()
-        << ",\n  \"units\": \"character\",\n  \"strokes\": {";
-    bool first = true;
-    for (const auto& [type, stroke] : json["strokes"].items()) {
-      out << (first ? "\n" : ",\n") << "    " << nlohmann::json(type).dump() << ": {\n"
-          << "      \"source\": " << stroke["source"].dump() << ",\n"
-          << "      \"points\": " << stroke["points"].dump() << ",\n"
-          << "      \"width\": " << stroke["width"].dump() << "\n    }";
-      first = false;
-    }
-    out << "\n  }\n}\n";
+    out << content.str();
     if (!out) {
       out.close();
       std::filesystem::remove(temporary);

@@ -170,6 +170,14 @@ TEST(DispatchLineSplitter, SplitsAcrossReadsAndDropsCarriageReturns) {
             (std::vector<std::string>{"error:22", "", "Grbl 1.1h ['$' for help]"}));
 }
 
+TEST(DispatchLineSplitter, EscapesBytesThatAreNotPrintableAscii) {
+  LineSplitter splitter;
+  // A wrong baud rate: bytes that are not text, and would not be valid UTF-8 in JSON.
+  const auto lines = splitter.feed(std::string("\xff\xfe ok\x01\tend\n"));
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0], "\\xff\\xfe ok\\x01\\x09end");
+}
+
 TEST(DispatchLineSplitter, CutsOverlongLines) {
   LineSplitter splitter(8);
   const auto lines = splitter.feed(std::string(100'000, 'x') + "\nok\n");

@@ -171,6 +171,8 @@ TEST(RenderGcode, RefusesWhatItCannotRunNamingTheLine) {
   refused({"G21 G90 G94", first, "G93", "G1 X1"}, "line 4: a G93 move needs F > 0");
   refused({"G21 G90 G94", first, "G93", "G1 X1 B5 F10"}, "line 4: axis for a joint");
   refused({"G21 G90 G94", "G28"}, "line 2: unsupported G28");
+  refused({"G21 G90 G94", "G0 X0 Y-60 Z90 A-30"}, "line 2: unsupported G0");
+  refused({"G21 G90 G94", first, "G93", "G1 X1 F0.001"}, "line 4: a move longer than an hour");
   refused({"G21 G90 G94", "S1000"}, "line 2: unsupported word");
   refused({"G21 G90 G94", "G1 Xabc"}, "line 2: cannot read");
   refused({"G21"}, "no moves");

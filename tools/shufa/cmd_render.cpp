@@ -102,6 +102,7 @@ RenderOptions parseOptions(int argc, char** argv) {
       options.classifier = value();
     } else if (arg == "--cell-mm") {
       options.plan.layout.cell_mm = requirePositiveNumber(arg, value());
+      if (options.plan.layout.cell_mm < 5) throw std::invalid_argument("--cell-mm at least 5");
     } else if (arg == "--anchors") {
       options.plan.style_anchors = requirePositiveInt(arg, value());
       if (options.plan.style_anchors > 64) throw std::invalid_argument("--anchors at most 64");
@@ -216,7 +217,14 @@ int runRender(int argc, char** argv) {
     scene.arm = &arm;
     scene.board = program.board;
     // Every 1/fps s from the start, and the last at the end: the written character.
-    const int frames = static_cast<int>(std::ceil(program.duration_s * options.fps - 1e-9)) + 1;
+    constexpr double kMaxFrames = 100000;
+    const double wanted = std::ceil(program.duration_s * options.fps - 1e-9) + 1;
+    if (!(wanted <= kMaxFrames)) {
+      std::cerr << "shufa render: " << wanted
+                << " frames are too many (at most 100000): lower --fps\n";
+      return 1;
+    }
+    const int frames = static_cast<int>(wanted);
     for (int k = 0; k < frames; ++k) {
       const double t = std::min(program.duration_s, k / options.fps);
       scene.q_rad = render::jointsAt(program, t);

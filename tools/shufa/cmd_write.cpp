@@ -98,6 +98,7 @@ WriteOptions parseOptions(int argc, char** argv) {
       options.classifier = value();
     } else if (arg == "--cell-mm") {
       options.plan.layout.cell_mm = requirePositiveNumber(arg, value());
+      if (options.plan.layout.cell_mm < 5) throw std::invalid_argument("--cell-mm at least 5");
     } else if (arg == "--at") {
       options.plan.layout.first_cell_mm = parsePoint(arg, value());
     } else if (arg == "--column") {

@@ -1,0 +1,167 @@
+// What a careless or hostile client, or a controller talking garbage, must not do to the
+// server: crash it, wedge it, or get joint values past an arm's limits.
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+
+#include "server/running_server.hpp"
+
+namespace shufa::server {
+namespace {
+
+using nlohmann::json;
+using test_support::kYongPng;
+using test_support::readFile;
+using test_support::RunningServer;
+using test_support::ServerTest;
+
+/// A "controller" on a free loopback port that answers everything with bytes that are not
+/// text (a serial line at the wrong baud rate).
+class GarbageController {
+ public:
+  GarbageController() {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address);
+    ::listen(fd_, 4);
+    socklen_t length = sizeof address;
+    ::getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length);
+    port_ = ntohs(address.sin_port);
+    thread_ = std::thread([this] {
+      while (!stop_) {
+        const int client = ::accept(fd_, nullptr, nullptr);
+        if (client < 0) return;
+        for (int i = 0; i < 50 && !stop_; ++i) {
+          const char noise[] = "\xff\xfe\x80 wrong baud\r\n";
+          if (::send(client, noise, sizeof noise - 1, MSG_NOSIGNAL) < 0) break;
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        ::close(client);
+      }
+    });
+  }
+  ~GarbageController() {
+    stop_ = true;
+    ::shutdown(fd_, SHUT_RDWR);
+    ::close(fd_);
+    thread_.join();
+  }
+  int port() const { return port_; }
+
+ private:
+  int fd_ = -1, port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TEST_F(ServerTest, AControllerTalkingGarbageFailsTheJobAndNothingElse) {
+  GarbageController garbage;
+  RunningServer server(data_dir_);
+  server.put("/api/controller", {{"url", "tcp://127.0.0.1:" + std::to_string(garbage.port())}},
+             200);
+  const json test = server.post("/api/controller/test", json::object(), 200);
+  EXPECT_EQ(test["ok"], false);
+  const std::string character = server.upload(kYongPng)["id"];
+  const std::string job = server.post("/api/jobs", {{"character", character}}, 201)["id"];
+  server.post("/api/jobs/" + job + "/dispatch", json::object(), 202);
+  const json failed = server.waitForJob(job, "failed", 30);
+  ASSERT_EQ(failed["state"], "failed") << failed;
+  EXPECT_EQ(failed["last_acked_line"], -1);  // nothing was acknowledged
+  // The job list and the job's events still answer, as JSON.
+  EXPECT_EQ(server.get("/api/jobs")["jobs"].size(), 1u);
+  auto events = server.client().Get(("/api/jobs/" + job + "/events").c_str());
+  ASSERT_TRUE(events);
+  EXPECT_NE(events->body.find("\"state\":\"failed\""), std::string::npos);
+  EXPECT_EQ(server.get("/api/health")["ok"], true);
+}
+
+TEST_F(ServerTest, DeeplyNestedJsonIsRefusedNotACrash) {
+  RunningServer server(data_dir_);
+  const std::string deep =
+      "{\"name\": \"deep\", \"pad\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+  for (const std::string route : {"/api/arms", "/api/jobs", "/api/models"}) {
+    auto result = server.client().Post(route.c_str(), server.auth(), deep, "application/json");
+    ASSERT_TRUE(result) << route;
+    EXPECT_EQ(result->status, 400) << route << ": " << result->body.substr(0, 200);
+  }
+  httplib::MultipartFormDataItems items = {{"file", deep, "deep.json", "application/json"}};
+  auto result = server.client().Post("/api/datasets", server.auth(), items);
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 400);
+  // Numbers beyond a double are bad input too.
+  result = server.client().Post("/api/jobs", server.auth(), "{\"character\": 1e400}",
+                                "application/json");
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 400);
+  EXPECT_EQ(server.get("/api/health")["ok"], true);
+}
+
+TEST_F(ServerTest, AJobIsNotDispatchedWhenItsArmFileChangedSincePlanning) {
+  RunningServer server(data_dir_);
+  json arm = json::parse(readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json"));
+  arm["name"] = "my-arm";
+  server.post("/api/arms", arm, 201);
+  const std::string character = server.upload(kYongPng)["id"];
+  const std::string job =
+      server.post("/api/jobs", {{"character", character}, {"arm", "my-arm"}}, 201)["id"];
+  // Now joint 1 may not pass 5 degrees: the planned job's base turns further than that.
+  arm["joints"][0]["min_deg"] = -5;
+  arm["joints"][0]["max_deg"] = 5;
+  server.post("/api/arms", arm, 201);
+  const json refused = server.post("/api/jobs/" + job + "/dispatch", json::object(), 409);
+  EXPECT_NE(refused["error"].get<std::string>().find("changed"), std::string::npos) << refused;
+  EXPECT_EQ(server.get("/api/jobs/" + job)["state"], "planned");
+  // More joints than G-code carries are refused when the arm is given.
+  json seven = arm;
+  seven["name"] = "seven";
+  seven["joints"][0]["min_deg"] = -120;
+  seven["joints"][0]["max_deg"] = 120;
+  while (seven["joints"].size() < 7) seven["joints"].push_back(seven["joints"][3]);
+  seven["home_deg"] = {0, -60, 90, -30, -30, -30, -30};
+  const json too_many = server.post("/api/arms", seven, 400);
+  EXPECT_NE(too_many["error"].get<std::string>().find("at most 6"), std::string::npos) << too_many;
+}
+
+TEST_F(ServerTest, OpenStreamsAreBoundedAndStopStillAnswers) {
+  RunningServer server(data_dir_);
+  const std::string character = server.upload(kYongPng)["id"];
+  const std::string job = server.post("/api/jobs", {{"character", character}}, 201)["id"];
+  // Event streams of a planned job stay open; open as many as the server allows.
+  std::atomic<bool> hang_up{false};
+  std::atomic<int> open{0};
+  std::vector<std::thread> clients;
+  for (int i = 0; i < 16; ++i) {
+    clients.emplace_back([&] {
+      httplib::Client client("127.0.0.1", server.port());
+      client.Get(("/api/jobs/" + job + "/events").c_str(), [&](const char*, size_t) {
+        static thread_local bool counted = false;
+        if (!counted) {
+          counted = true;
+          ++open;
+        }
+        return !hang_up;
+      });
+    });
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (open < 16 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(open, 16);
+  auto one_more = server.client().Get(("/api/jobs/" + job + "/events").c_str());
+  ASSERT_TRUE(one_more);
+  EXPECT_EQ(one_more->status, 503);
+  EXPECT_TRUE(json::parse(one_more->body).contains("error"));
+  // Short requests still find a worker: STOP above all.
+  const auto before = std::chrono::steady_clock::now();
+  server.post("/api/stop", json::object(), 200);
+  EXPECT_LT(std::chrono::steady_clock::now() - before, std::chrono::seconds(5));
+  hang_up = true;
+  for (auto& client : clients) client.join();
+}
+
+}  // namespace
+}  // namespace shufa::server
