@@ -1,3 +1,4 @@
+#include <cstdio>
 #include <iostream>
 
 #include "app_impl.hpp"
@@ -184,8 +185,15 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
 void App::Impl::addSystemRoutes() {
   http.set_payload_max_length(options.max_upload_bytes);
   http.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
+  // Answers leave in two writes; without TCP_NODELAY Nagle holds the second until the
+  // client's delayed ACK (~40 ms on every kept-alive request).
+  http.set_tcp_nodelay(true);
+  http.set_keep_alive_max_count(1000);  // httplib's 5 makes busy clients reconnect
   http.set_logger([](const httplib::Request& request, const httplib::Response& response) {
-    std::cerr << request.method << " " << request.path << " " << response.status << "\n";
+    // One write per line: the worker threads' lines never interleave.
+    const std::string line =
+        request.method + " " + request.path + " " + std::to_string(response.status) + "\n";
+    std::fwrite(line.data(), 1, line.size(), stderr);
   });
   http.set_exception_handler(
       [](const httplib::Request&, httplib::Response& response, std::exception_ptr) {

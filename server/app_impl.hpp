@@ -4,13 +4,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <semaphore>
 #include <string>
+#include <thread>
 
 #include "app.hpp"
 #include "armsim/simulator.hpp"
@@ -44,8 +47,11 @@ struct App::Impl {
   std::unique_ptr<ModelTrainer> trainer;
   std::unique_ptr<RenderWorker> render_worker;
   httplib::Server http;
-  std::mutex decompose_mutex;  // one decomposition at a time: bounds memory on 2 cores
-  std::mutex styles_mutex;     // style files are read, changed and written whole
+  // Decompositions at once: one per core (at most 4), which bounds memory; more would only
+  // queue inside the CPU.
+  std::counting_semaphore<4> decompose_slots{
+      static_cast<std::ptrdiff_t>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u))};
+  std::mutex styles_mutex;  // style files are read, changed and written whole
 
   explicit Impl(ServerOptions given);
   ~Impl();

@@ -86,7 +86,11 @@ void App::Impl::addCharacterRoutes() {
     }
     const std::vector<unsigned char> data(bytes.begin(), bytes.end());
     const auto model = classifier();
-    std::lock_guard lock(decompose_mutex);
+    decompose_slots.acquire();
+    struct Release {
+      std::counting_semaphore<4>& slots;
+      ~Release() { slots.release(); }
+    } release{decompose_slots};
     decompose::DecomposeParams params;
     cv::Mat image;
     try {
