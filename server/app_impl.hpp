@@ -71,6 +71,9 @@ struct App::Impl {
 
   /// The classifier new decompositions use (the active model), or null when there is none.
   std::shared_ptr<const learn::StrokeClassifier> classifier() const;
+  /// The classifier and its model id, read together (an activation may land between two
+  /// separate reads).
+  std::pair<std::shared_ptr<const learn::StrokeClassifier>, std::string> activeClassifier() const;
   std::string activeModelId() const;
   /// Loads a model file and makes it the one in use; throws on a bad file.
   void activateModel(const std::string& id, const std::string& path);

@@ -85,7 +85,7 @@ void App::Impl::addCharacterRoutes() {
       throw HttpError(400, "no image: send it as multipart field \"image\" or as the raw body");
     }
     const std::vector<unsigned char> data(bytes.begin(), bytes.end());
-    const auto model = classifier();
+    const auto [model, model_id] = activeClassifier();
     decompose_slots.acquire();
     struct Release {
       std::counting_semaphore<4>& slots;
@@ -119,7 +119,7 @@ void App::Impl::addCharacterRoutes() {
         learn::pageJson(page, predictions, [](const std::string& name) { return name; });
     document["method"] = "bridges";
     document["order"] = "model";
-    document["model"] = activeModelId();
+    document["model"] = model_id;
     // The classifier's features, kept so that teacher labels become training data.
     if (!features.empty()) {
       for (size_t s = 0; s < document["strokes"].size() && s < features[0].size(); ++s)
