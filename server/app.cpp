@@ -119,8 +119,8 @@ std::shared_ptr<const learn::StrokeClassifier> App::Impl::classifier() const {
   return classifier_;
 }
 
-std::pair<std::shared_ptr<const learn::StrokeClassifier>, std::string>
-App::Impl::activeClassifier() const {
+std::pair<std::shared_ptr<const learn::StrokeClassifier>, std::string> App::Impl::activeClassifier()
+    const {
   std::lock_guard lock(classifier_mutex_);
   return {classifier_, active_model_};
 }
