@@ -1,3 +1,4 @@
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 
@@ -156,6 +157,31 @@ void App::Impl::stream(httplib::Response& response, const std::string& content_t
         }
       },
       [open = open_streams_](bool) { open->fetch_sub(1); });
+}
+
+void App::Impl::eventStream(httplib::Response& response, const std::string& name,
+                            std::function<json()> snapshot) {
+  auto last = std::make_shared<std::string>();
+  auto sent_at = std::make_shared<std::chrono::steady_clock::time_point>();
+  stream(response, "text/event-stream",
+         [name, snapshot = std::move(snapshot), last, sent_at](httplib::DataSink& sink) {
+           for (;;) {
+             const json now_json = snapshot();
+             const std::string text = dumpJson(now_json);
+             const auto now = std::chrono::steady_clock::now();
+             if (text != *last || now - *sent_at > std::chrono::seconds(5)) {
+               *last = text;
+               *sent_at = now;
+               const std::string event = "event: " + name + "\ndata: " + text + "\n\n";
+               if (!sink.write(event.data(), event.size())) return false;
+               const std::string state = now_json.value("state", "");
+               if (state == "done" || state == "failed" || state == "cancelled") sink.done();
+               return true;  // called again for the next event
+             }
+             if (!sink.is_writable()) return false;
+             std::this_thread::sleep_for(std::chrono::milliseconds(200));
+           }
+         });
 }
 
 void App::Impl::guard(Method method, const std::string& pattern, Handler handler) {

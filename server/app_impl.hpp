@@ -69,6 +69,12 @@ struct App::Impl {
   void stream(httplib::Response& response, const std::string& content_type,
               std::function<bool(httplib::DataSink&)> next);
 
+  /// Server-Sent Events (`event: NAME`, data the snapshot's JSON) whenever `snapshot()`
+  /// changes (looked at every 0.2 s; sent again every 5 s as a heartbeat), until its "state"
+  /// is done, failed or cancelled. A snapshot that throws ends the stream.
+  void eventStream(httplib::Response& response, const std::string& name,
+                   std::function<nlohmann::json()> snapshot);
+
   /// The classifier new decompositions use (the active model), or null when there is none.
   std::shared_ptr<const learn::StrokeClassifier> classifier() const;
   /// The classifier and its model id, read together (an activation may land between two

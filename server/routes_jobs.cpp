@@ -198,32 +198,11 @@ void App::Impl::addJobRoutes() {
         [this](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1];
           if (!store.job(id)) throw HttpError(404, "no job " + id);
-          auto last = std::make_shared<std::string>();
-          auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
-          stream(response, "text/event-stream",
-                 [this, id, last, quiet_since](httplib::DataSink& sink) {
-                   for (;;) {
-                     const auto row = store.job(id);
-                     if (!row) return false;
-                     const json job = jobJson(*row, runner->status(id));
-                     std::string state = job.value("state", "");
-                     std::string text = dumpJson(job);
-                     const auto now = std::chrono::steady_clock::now();
-                     if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
-                       *last = text;
-                       *quiet_since = now;
-                       const std::string event = "event: job\ndata: " + text + "\n\n";
-                       if (!sink.write(event.data(), event.size())) return false;
-                       if (state == "done" || state == "failed" || state == "cancelled") {
-                         sink.done();
-                         return true;
-                       }
-                       return true;  // called again for the next event
-                     }
-                     if (!sink.is_writable()) return false;
-                     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-                   }
-                 });
+          eventStream(response, "job", [this, id] {
+            const auto row = store.job(id);
+            if (!row) throw std::runtime_error("the job is gone");
+            return jobJson(*row, runner->status(id));
+          });
         });
   guard(Method::kPost, std::string("/api/jobs/") + kIdPattern + "/(dispatch|pause|resume|cancel)",
         [this](const httplib::Request& request, httplib::Response& response) {

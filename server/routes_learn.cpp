@@ -290,33 +290,7 @@ void App::Impl::addLearnRoutes() {
         [this, modelAnswer](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1];
           if (!store.model(id)) throw HttpError(404, "no model " + id);
-          auto last = std::make_shared<std::string>();
-          auto quiet_since = std::make_shared<std::chrono::steady_clock::time_point>();
-          stream(response, "text/event-stream",
-                 [modelAnswer, id, last, quiet_since](httplib::DataSink& sink) {
-                   for (;;) {
-                     json model;
-                     try {
-                       model = modelAnswer(id);
-                     } catch (const std::exception&) {
-                       return false;
-                     }
-                     const std::string state = model.value("state", "");
-                     const std::string text = dumpJson(model);
-                     const auto now = std::chrono::steady_clock::now();
-                     if (text != *last || now - *quiet_since > std::chrono::seconds(5)) {
-                       *last = text;
-                       *quiet_since = now;
-                       const std::string event = "event: model\ndata: " + text + "\n\n";
-                       if (!sink.write(event.data(), event.size())) return false;
-                       if (state == "done" || state == "failed" || state == "cancelled")
-                         sink.done();
-                       return true;
-                     }
-                     if (!sink.is_writable()) return false;
-                     std::this_thread::sleep_for(std::chrono::milliseconds(200));
-                   }
-                 });
+          eventStream(response, "model", [modelAnswer, id] { return modelAnswer(id); });
         });
   guard(Method::kPost, std::string("/api/models/(default|[0-9a-f]{16})/activate"),
         [this, modelAnswer](const httplib::Request& request, httplib::Response& response) {

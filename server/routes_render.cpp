@@ -105,17 +105,13 @@ std::shared_ptr<const JobPreview> App::Impl::jobPreview(const std::string& job_i
   preview->arm = control::readArm(arm_file.string());
   const auto lines = plan["gcode"].get<std::vector<std::string>>();
   try {
-    preview->program = render::programFromGcode(lines, preview->arm);
+    preview->program =
+        render::programFromGcode(lines, preview->arm, {}, &preview->waypoint_of_line);
   } catch (const render::RenderError& error) {
     throw HttpError(
         409, "job " + job_id + " cannot be shown with arm " + row->arm + ": " + error.what());
   }
   preview->times_s = render::waypointTimes(preview->program);
-  int waypoint = -1;
-  for (const auto& line : lines) {
-    if (line.rfind("G1 ", 0) == 0) ++waypoint;
-    preview->waypoint_of_line.push_back(waypoint);
-  }
   if (plan.contains("layout")) {
     const json& layout = plan["layout"];
     preview->layout.cell_mm = layout.value("cell_mm", preview->layout.cell_mm);

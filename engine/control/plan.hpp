@@ -67,6 +67,19 @@ struct TipSpeeds {
 /// Board (u, v) of the top-left corner of character `index`'s cell.
 cv::Point2d cellCorner(const Layout& layout, int index);
 
+/// How a character's ink box (input pixels) is fitted into its cell: the box's longer side
+/// spans the cell inside its margins, centre on centre.
+struct CellMapping {
+  cv::Point2d cell_centre_mm;
+  cv::Point2d box_centre_px;
+  double mm_per_px = 1;
+  double character_mm = 1;  ///< One character unit (the box's longer side) on the board.
+  cv::Point2d toBoard(const cv::Point2d& p) const {
+    return cell_centre_mm + (p - box_centre_px) * mm_per_px;
+  }
+};
+CellMapping cellMapping(const cv::Rect2d& box_px, int index, const Layout& layout);
+
 /// How strokes are made, sampled and timed.
 struct PlanParams {
   TipSpeeds tip_speeds;

@@ -48,29 +48,6 @@ std::pair<double, double> axisMapping(double style_sum, double style_chord, doub
   return {chord_scale, detected - chord_scale * style_sum};
 }
 
-/// The cell of character `index` and the image-to-board scale fitting its box into it.
-struct CellMapping {
-  cv::Point2d cell_centre_mm;
-  cv::Point2d box_centre_px;
-  double mm_per_px = 1;
-  double character_mm = 1;  ///< One character unit (the box's longer side) on the board.
-  cv::Point2d toBoard(const cv::Point2d& p) const {
-    return cell_centre_mm + (p - box_centre_px) * mm_per_px;
-  }
-};
-
-CellMapping cellMapping(const CharacterInput& character, int index, const Layout& layout) {
-  const cv::Point2d cell_corner = cellCorner(layout, index);
-  CellMapping mapping;
-  mapping.cell_centre_mm = cell_corner + cv::Point2d(layout.cell_mm / 2, layout.cell_mm / 2);
-  const auto& box = character.box_px;
-  mapping.box_centre_px = {box.x + box.width / 2, box.y + box.height / 2};
-  const double side_px = std::max({box.width, box.height, 1.0});
-  mapping.character_mm = layout.cell_mm * (1 - 2 * layout.margin_ratio);
-  mapping.mm_per_px = mapping.character_mm / side_px;
-  return mapping;
-}
-
 std::string strokeName(int character, int stroke) {
   return "character " + std::to_string(character + 1) + " stroke " + std::to_string(stroke + 1);
 }
@@ -194,6 +171,17 @@ cv::Point2d cellCorner(const Layout& layout, int index) {
          (layout.column ? cv::Point2d(0, index * pitch) : cv::Point2d(index * pitch, 0));
 }
 
+CellMapping cellMapping(const cv::Rect2d& box_px, int index, const Layout& layout) {
+  CellMapping mapping;
+  mapping.cell_centre_mm =
+      cellCorner(layout, index) + cv::Point2d(layout.cell_mm / 2, layout.cell_mm / 2);
+  mapping.box_centre_px = {box_px.x + box_px.width / 2, box_px.y + box_px.height / 2};
+  const double side_px = std::max({box_px.width, box_px.height, 1.0});
+  mapping.character_mm = layout.cell_mm * (1 - 2 * layout.margin_ratio);
+  mapping.mm_per_px = mapping.character_mm / side_px;
+  return mapping;
+}
+
 Eigen::Vector3d Board::pointAt(const cv::Point2d& board_mm, double height_mm) const {
   return origin_mm + right.normalized() * board_mm.x + down.normalized() * board_mm.y -
          intoBoard() * height_mm;
@@ -252,7 +240,7 @@ std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& charact
                                       const PlanParams& params) {
   std::vector<BoardStroke> strokes;
   for (size_t c = 0; c < characters.size(); ++c) {
-    const CellMapping cell = cellMapping(characters[c], static_cast<int>(c), params.layout);
+    const CellMapping cell = cellMapping(characters[c].box_px, static_cast<int>(c), params.layout);
     for (size_t s = 0; s < characters[c].strokes.size(); ++s) {
       const StrokeInput& input = characters[c].strokes[s];
       const std::string name = strokeName(static_cast<int>(c), static_cast<int>(s));

@@ -28,7 +28,9 @@ int axisIndex(char letter) {
 }  // namespace
 
 control::JointProgram programFromGcode(const std::vector<std::string>& lines,
-                                       const control::Arm& arm, const control::Board& board) {
+                                       const control::Arm& arm, const control::Board& board,
+                                       std::vector<int>* waypoint_of_line) {
+  if (waypoint_of_line) waypoint_of_line->clear();
   const size_t joints = arm.joints.size();
   if (joints == 0 || joints > 6) throw RenderError("G-code carries 1 to 6 joints");
   control::JointProgram program;
@@ -38,6 +40,8 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
   int character = -1, stroke = -1;
   std::vector<double> q_deg;
   for (size_t n = 0; n < lines.size(); ++n) {
+    if (waypoint_of_line && n > 0)
+      waypoint_of_line->push_back(static_cast<int>(program.waypoints.size()) - 1);
     std::string line = lines[n];
     if (const size_t comment = line.find(';'); comment != std::string::npos) {
       int c = 0, s = 0;
@@ -113,6 +117,8 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
     }
     program.waypoints.push_back(std::move(w));
   }
+  if (waypoint_of_line && !lines.empty())
+    waypoint_of_line->push_back(static_cast<int>(program.waypoints.size()) - 1);
   if (program.waypoints.empty()) throw RenderError("the G-code has no moves");
   return program;
 }

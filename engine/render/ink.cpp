@@ -107,17 +107,12 @@ cv::Mat paperView(const std::vector<InkStroke>& ink, const std::vector<cv::Rect2
     throw RenderError("the paper view needs the input image's size");
   cv::Mat paper(input_size, CV_8U, cv::Scalar(255));
   for (size_t c = 0; c < boxes_px.size(); ++c) {
-    // The inverse of the planner's placement (control/trajectory.cpp, cellMapping): the box's
-    // longer side spans the cell inside its margins, centre on centre.
-    const cv::Rect2d& box = boxes_px[c];
-    const double side_px = std::max({box.width, box.height, 1.0});
-    const double character_mm = layout.cell_mm * (1 - 2 * layout.margin_ratio);
-    const cv::Point2d cell_centre = control::cellCorner(layout, static_cast<int>(c)) +
-                                    cv::Point2d(layout.cell_mm / 2, layout.cell_mm / 2);
+    // The inverse of the planner's placement.
+    const control::CellMapping cell =
+        control::cellMapping(boxes_px[c], static_cast<int>(c), layout);
     BoardToImage map;
-    map.px_per_mm = side_px / character_mm;
-    map.offset_px =
-        cv::Point2d(box.x + box.width / 2, box.y + box.height / 2) - cell_centre * map.px_per_mm;
+    map.px_per_mm = 1 / cell.mm_per_px;
+    map.offset_px = cell.box_centre_px - cell.cell_centre_mm * map.px_per_mm;
     std::vector<InkStroke> own;
     for (const auto& stroke : ink)
       if (stroke.character == static_cast<int>(c)) own.push_back(stroke);

@@ -38,8 +38,11 @@ std::vector<double> jointsAt(const control::JointProgram& program, double t_s);
 /// point from forward kinematics on `board`, the pen down where the tip is at or into the
 /// board. `; character C stroke S` comments name the strokes. Throws RenderError naming the
 /// line for anything else (a missing axis, a G94 move after the first, an unknown word).
+/// `waypoint_of_line`, if given, gets for each line the waypoint its move (or the last move
+/// before it) reaches, -1 before the first: how far an acknowledged line has taken the arm.
 control::JointProgram programFromGcode(const std::vector<std::string>& lines,
-                                       const control::Arm& arm, const control::Board& board = {});
+                                       const control::Arm& arm, const control::Board& board = {},
+                                       std::vector<int>* waypoint_of_line = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Ink: what the pen leaves on the board.
