@@ -287,7 +287,12 @@ void cutJoins(std::vector<ContourIndex>& corners, LinkTable& table,
     const bool on_hole = contours[corners[k].contour].is_hole;
     // Arms right and down (the top left of 口, 厂) meet at a join; arms left and down are a
     // fold (横折); the bottom corners of an enclosure are joins.
-    const bool join = (has_right && has_down) || (on_hole && !has_down);
+    bool join = (has_right && has_down) || (on_hole && !has_down);
+    // An enclosure's └ stands upright; 女's folded 撇点 on its hole leans.
+    if (join && on_hole && has_right) {
+      join = axisOf(-g.incoming, params.join_enclosure_tolerance_rad) != kSlanted &&
+             axisOf(g.outgoing, params.join_enclosure_tolerance_rad) != kSlanted;
+    }
     if (!join) continue;
     std::optional<ContourIndex> best;
     double best_length = 1e9;

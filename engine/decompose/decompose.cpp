@@ -82,6 +82,61 @@ std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
   return pieces;
 }
 
+/// Typical stroke width of the ink: a long stroke of width w and length L has area w L and
+/// outline 2 L.
+double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>& contours) {
+  double outline = 0;
+  for (const auto& c : contours) outline += static_cast<double>(c.points.size());
+  return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 0;
+}
+
+std::vector<cv::Point> largestOutline(const cv::Mat& mask) {
+  std::vector<std::vector<cv::Point>> found;
+  cv::findContours(mask.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (found.empty()) return {};
+  return *std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
+    return cv::contourArea(a) < cv::contourArea(b);
+  });
+}
+
+/// Pieces too small to be strokes that the walk cut out of real ones: a blob about a stroke
+/// width across that several pieces touch is a crossing closed on its own (where three or
+/// more strokes cross at nearly one point) and belongs to every stroke through it; a smaller
+/// one that touches a single piece is that stroke's head or hook. Dots stand apart.
+void absorbSmallPieces(std::vector<std::pair<std::vector<cv::Point>, cv::Mat>>& pieces,
+                       double stroke_width_px, const DecomposeParams& params) {
+  if (stroke_width_px <= 0) return;
+  const double square_px = stroke_width_px * stroke_width_px;
+  for (size_t b = 0; b < pieces.size();) {
+    const cv::Mat blob = pieces[b].second;
+    const double area = cv::countNonZero(blob);
+    const cv::RotatedRect box = cv::minAreaRect(pieces[b].first);
+    const double span_px = std::max(box.size.width, box.size.height);
+    const bool crossing = area <= params.crossing_blob_max_area_widths2 * square_px &&
+                          span_px <= params.crossing_blob_max_span_widths * stroke_width_px;
+    const bool tip = area <= params.tip_max_area_widths2 * square_px &&
+                     span_px <= params.tip_max_span_widths * stroke_width_px;
+    std::vector<size_t> touching;
+    if (crossing || tip) {
+      cv::Mat grown;
+      cv::dilate(blob, grown, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+      for (size_t k = 0; k < pieces.size(); ++k) {
+        if (k != b && cv::countNonZero(grown & pieces[k].second) > 0) touching.push_back(k);
+      }
+    }
+    const int count = static_cast<int>(touching.size());
+    if (!(crossing && count >= params.crossing_blob_min_touching) && !(tip && count == 1)) {
+      ++b;
+      continue;
+    }
+    for (size_t k : touching) {
+      pieces[k].second |= blob;
+      pieces[k].first = largestOutline(pieces[k].second);
+    }
+    pieces.erase(pieces.begin() + static_cast<long>(b));
+  }
+}
+
 /// Everything after binarization, for one character.
 DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, double threshold,
                                  const DecomposeParams& params) {
@@ -113,9 +168,12 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
   }
   result.links = table.links;
 
-  for (auto& [contour, mask] :
-       strokePieces(traceStrokeContours(result.contours, result.cross_corners, table), frame.binary,
-                    params)) {
+  auto pieces = strokePieces(traceStrokeContours(result.contours, result.cross_corners, table),
+                             frame.binary, params);
+  if (params.method == Method::kBridges) {
+    absorbSmallPieces(pieces, meanStrokeWidth(frame.binary, result.contours), params);
+  }
+  for (auto& [contour, mask] : pieces) {
     Stroke stroke;
     stroke.mask_working = mask;
     if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;

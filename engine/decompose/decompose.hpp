@@ -52,14 +52,21 @@ struct DecomposeParams {
   double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
-  bool cut_joins = true;                 ///< Cut L joins at lone corners (cutJoins).
-  bool split_branches = true;            ///< Split strokes whose skeleton branches.
-  double branch_spur_widths = 2;         ///< Free skeleton branches shorter are blunt ends.
-  double branch_merge_widths = 1.5;      ///< Junctions closer are one crossing.
-  double branch_reach_widths = 2;        ///< Branch directions are taken this far out.
-  double branch_max_bend_rad = 0.8;      ///< Branches bending more do not continue.
-  double join_axis_tolerance_rad = 0.5;  ///< Arms of a join run this close to the axes.
-  double join_max_cut_px = 30;           ///< Longer cuts are not made.
+  bool cut_joins = true;                      ///< Cut L joins at lone corners (cutJoins).
+  bool split_branches = true;                 ///< Split strokes whose skeleton branches.
+  double branch_spur_widths = 2;              ///< Free skeleton branches shorter are blunt ends.
+  double branch_merge_widths = 1.5;           ///< Junctions closer are one crossing.
+  double branch_reach_widths = 2;             ///< Branch directions are taken this far out.
+  double branch_max_bend_rad = 0.8;           ///< Branches bending more do not continue.
+  double join_axis_tolerance_rad = 0.75;      ///< Arms of a join run this close to the axes ...
+  double join_enclosure_tolerance_rad = 0.5;  ///< ... and of a └ on a hole this close.
+  double join_max_cut_px = 30;                ///< Longer cuts are not made.
+  /// A piece at most this many squared stroke widths in area ...
+  double crossing_blob_max_area_widths2 = 3;
+  double crossing_blob_max_span_widths = 2;  ///< ... and this long ...
+  int crossing_blob_min_touching = 2;        ///< ... touched by this many is a crossing.
+  double tip_max_area_widths2 = 0.8;         ///< A smaller piece touching one other ...
+  double tip_max_span_widths = 1.3;          ///< ... and no longer is that stroke's head or hook.
 
   // Photographs (docs/algorithms.md); bridge method only. Tuned on ranks 1-3,500 only.
   bool clean_photo = true;                ///< Even lighting, drop grids and specks first.

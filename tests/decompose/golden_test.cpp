@@ -63,13 +63,16 @@ INSTANTIATE_TEST_SUITE_P(Paper, GoldenCharacter,
 
 // The bridge method also splits three-stroke junctions, meeting points and many crossings,
 // Y junctions where one stroke ends and another begins on a third (永 冰), and strokes that
-// leave another where a third crosses it (木 相 本).
+// leave another where a third crosses it (木 相 本), the closing 横 of an enclosure meeting
+// a leaning 竖 (日 目 自), a stroke's head cut out where another starts on it (实), and a
+// folded 撇点 on a hole that stays whole (女 如).
 INSTANTIATE_TEST_SUITE_P(Bridges, GoldenCharacter,
                          ::testing::ValuesIn(cases(decompose::Method::kBridges,
-                                                   {"十", "人", "王", "二", "三", "上", "下",
-                                                    "小", "八", "入", "工", "干", "土", "丁",
-                                                    "七", "力", "又", "千", "大", "川", "国",
-                                                    "火", "永", "冰", "泳", "木", "相", "本"})));
+                                                   {"十", "人", "王", "二", "三", "上", "下", "小",
+                                                    "八", "入", "工", "干", "土", "丁", "七", "力",
+                                                    "又", "千", "大", "川", "国", "火", "永", "冰",
+                                                    "泳", "木", "相", "本", "日", "目", "自", "实",
+                                                    "女", "如", "口", "田", "回"})));
 
 // Beyond the paper's reach strokes may be merged, but no ink is lost and none invented.
 TEST(GoldenCharacterCoverage, MasksCoverTheInkOfHardCharacters) {
