@@ -1,3 +1,5 @@
+#include <sys/socket.h>
+
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -24,6 +26,20 @@ using nlohmann::json;
 
 bool isLoopback(const std::string& host) {
   return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+bool isOwnOrigin(const std::string& origin, const std::string& host_header) {
+  if (host_header.empty() || origin != "http://" + host_header) return false;
+  // The name without the port: [::1]:8080, 127.0.0.1:8080, localhost.
+  std::string name = host_header;
+  if (name.front() == '[') {
+    name = name.substr(1, name.find(']') == std::string::npos ? 0 : name.find(']') - 1);
+  } else if (const size_t colon = name.rfind(':'); colon != std::string::npos) {
+    name = name.substr(0, colon);
+  }
+  // A loopback name only: a rebinding DNS name (evil.example resolving to 127.0.0.1) sends
+  // a Host that matches its Origin, but not a loopback one.
+  return isLoopback(name);
 }
 
 App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.data_dir) {
@@ -139,6 +155,26 @@ void App::Impl::activateModel(const std::string& id, const std::string& path) {
   active_model_ = id;
 }
 
+void App::Impl::activateAndRemember(const std::string& id, const std::string& path) {
+  std::lock_guard lock(activation_mutex_);
+  const std::string previous = activeModelId();
+  activateModel(id, path);
+  try {
+    store.setSetting("active_model", id);
+  } catch (...) {
+    // Not stored: the next start would load the previous model, so keep using it now.
+    const std::string previous_path = previous == "default"
+                                          ? learn::defaultClassifierPath()
+                                          : (modelsDir() / (previous + ".model")).string();
+    try {
+      activateModel(previous, previous_path);
+    } catch (const std::exception&) {
+      // The previous file is gone too: the new model stays; the error below is still reported.
+    }
+    throw;
+  }
+}
+
 void App::Impl::stream(httplib::Response& response, const std::string& content_type,
                        std::function<bool(httplib::DataSink&)> next) {
   if (open_streams_->fetch_add(1) >= kMaxStreams) {
@@ -192,6 +228,8 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
       sendError(response, error.status, error.what());
     } catch (const decompose::DecomposeError& error) {
       sendError(response, 422, error.what());
+    } catch (const StoreFullError& error) {
+      sendError(response, 507, error.what());
     } catch (const StoreError& error) {
       sendError(response, 503, error.what());
     } catch (const std::exception& error) {
@@ -221,6 +259,14 @@ void App::Impl::addSystemRoutes() {
   // client's delayed ACK (~40 ms on every kept-alive request).
   http.set_tcp_nodelay(true);
   http.set_keep_alive_max_count(1000);  // httplib's 5 makes busy clients reconnect
+  // SO_REUSEADDR (a restart may bind while old connections linger in TIME_WAIT), and not
+  // httplib's default SO_REUSEPORT, which lets a second server bind the same port and take
+  // half the connections. The socket is kept to raise the listen backlog after bind().
+  http.set_socket_options([this](socket_t fd) {
+    const int yes = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    listen_fd = fd;
+  });
   http.set_logger([](const httplib::Request& request, const httplib::Response& response) {
     // One write per line: the worker threads' lines never interleave.
     const std::string line =
@@ -242,7 +288,19 @@ void App::Impl::addSystemRoutes() {
                                       httplib::Response& response) {
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
-    if (!mutating || options.no_auth) return httplib::Server::HandlerResponse::Unhandled;
+    if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
+    if (options.no_auth) {
+      // Without a token any page a browser shows could post here; browsers name the page's
+      // origin on every POST, PUT and DELETE, so a foreign one is refused.
+      const std::string origin = request.get_header_value("Origin");
+      if (!origin.empty() && !isOwnOrigin(origin, request.get_header_value("Host"))) {
+        sendError(response, 403,
+                  "cross-origin request refused: Origin " + origin.substr(0, 200) +
+                      " is not this server (--no-auth accepts changes from its own pages only)");
+        return httplib::Server::HandlerResponse::Handled;
+      }
+      return httplib::Server::HandlerResponse::Unhandled;
+    }
     const std::string header = request.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
     if (header.rfind(prefix, 0) != 0 || !constantTimeEqual(header.substr(prefix.size()), token)) {
@@ -265,15 +323,25 @@ App::~App() { stop(); }
 
 int App::bind() {
   const auto& o = impl_->options;
+  int port = o.port;
   if (o.port == 0) {
-    const int port = impl_->http.bind_to_any_port(o.host);
+    port = impl_->http.bind_to_any_port(o.host);
     if (port <= 0) throw std::runtime_error("cannot bind " + o.host);
-    return port;
+  } else if (!impl_->http.bind_to_port(o.host, o.port)) {
+    throw std::runtime_error("cannot bind " + o.host + ":" + std::to_string(o.port) +
+                             " (in use by another process?)");
   }
-  if (!impl_->http.bind_to_port(o.host, o.port)) {
-    throw std::runtime_error("cannot bind " + o.host + ":" + std::to_string(o.port));
+  // httplib 0.11 listens with a backlog of 5 (compiled into Debian's libcpp-httplib), which
+  // drops SYNs when many clients reconnect at once; listen() again on a listening socket
+  // only changes its backlog (Linux).
+  int accepting = 0;
+  socklen_t length = sizeof accepting;
+  if (impl_->listen_fd >= 0 &&
+      ::getsockopt(impl_->listen_fd, SOL_SOCKET, SO_ACCEPTCONN, &accepting, &length) == 0 &&
+      accepting) {
+    ::listen(impl_->listen_fd, kListenBacklog);
   }
-  return o.port;
+  return port;
 }
 
 void App::listen() { impl_->http.listen_after_bind(); }

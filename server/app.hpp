@@ -22,6 +22,12 @@ struct ServerOptions {
 
 /// Whether a host name or address is the loopback interface.
 bool isLoopback(const std::string& host);
+/// Whether a request's Origin header is the server itself: "http://" + its Host header, the
+/// host a loopback name (a --no-auth server's own pages).
+bool isOwnOrigin(const std::string& origin, const std::string& host_header);
+
+/// Connections the kernel queues for accept() (httplib's own is 5).
+inline constexpr int kListenBacklog = 128;
 
 class App {
  public:

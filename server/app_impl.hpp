@@ -47,6 +47,7 @@ struct App::Impl {
   std::unique_ptr<ModelTrainer> trainer;
   std::unique_ptr<RenderWorker> render_worker;
   httplib::Server http;
+  int listen_fd = -1;  // the listening socket, seen by the socket options hook at bind
   // Decompositions at once: one per core (at most 4), which bounds memory; more would only
   // queue inside the CPU.
   std::counting_semaphore<4> decompose_slots{
@@ -83,6 +84,9 @@ struct App::Impl {
   std::string activeModelId() const;
   /// Loads a model file and makes it the one in use; throws on a bad file.
   void activateModel(const std::string& id, const std::string& path);
+  /// activateModel, then the choice stored for the next start, as one step: two activations
+  /// at once can otherwise leave the model in use disagreeing with the stored setting.
+  void activateAndRemember(const std::string& id, const std::string& path);
 
   std::filesystem::path stylesDir() const { return store.dataDir() / "styles"; }
   std::filesystem::path modelsDir() const { return store.dataDir() / "models"; }
@@ -108,6 +112,7 @@ struct App::Impl {
 
  private:
   std::shared_ptr<std::atomic<int>> open_streams_ = std::make_shared<std::atomic<int>>(0);
+  std::mutex activation_mutex_;  // one activation (load, switch, store) at a time
   mutable std::mutex classifier_mutex_;
   std::shared_ptr<const learn::StrokeClassifier> classifier_;
   std::string active_model_ = "default";

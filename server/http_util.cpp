@@ -40,6 +40,12 @@ void sendError(httplib::Response& response, int status, const std::string& messa
 
 json parseBody(const httplib::Request& request) {
   if (request.body.empty()) return json::object();
+  // JSON bodies are requests, not files: the largest (an arm file) is a few kilobytes. A
+  // parsed document takes several times its text in memory, so the 20 MiB upload limit is
+  // too much here.
+  if (request.body.size() > kMaxJsonBodyBytes)
+    throw HttpError(
+        413, "a JSON request body is at most " + std::to_string(kMaxJsonBodyBytes >> 10) + " KiB");
   json body = parseUserJson(request.body, "the request body");
   if (!body.is_object()) throw HttpError(400, "the request body must be a JSON object");
   return body;

@@ -30,7 +30,10 @@ void sendError(httplib::Response& response, int status, const std::string& messa
 /// deeper than 64 (serializing deeper documents would recurse past the stack). `what` names
 /// the text in the message.
 nlohmann::json parseUserJson(const std::string& text, const std::string& what);
-/// The body as a JSON object ({} when empty); HttpError 400 for anything else.
+/// The most a JSON request body (not an upload) may hold.
+inline constexpr std::size_t kMaxJsonBodyBytes = 1 << 20;
+/// The body as a JSON object ({} when empty); HttpError 400 for anything else, 413 for a
+/// body over kMaxJsonBodyBytes.
 nlohmann::json parseBody(const httplib::Request& request);
 /// JSON text for a client; invalid UTF-8 in stored strings comes out replaced, not thrown.
 std::string dumpJson(const nlohmann::json& value);

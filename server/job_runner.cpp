@@ -18,17 +18,25 @@ JobRunner::~JobRunner() {
 
 bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
                       FirstMoveCheck first_move, std::string* why) {
-  std::lock_guard lock(mutex_);
-  if (running_) {
-    if (why) *why = "the controller is busy with job " + job_id_;
-    return false;
+  JobStatus running;
+  {
+    std::lock_guard lock(mutex_);
+    if (running_) {
+      if (why) *why = "the controller is busy with job " + job_id_;
+      return false;
+    }
+    if (thread_.joinable()) thread_.join();  // the last job's thread has finished
+    running_ = true;  // from here on the controller is this job's: other starts are refused
+    stop_requested_ = false;
+    job_id_ = job_id;
+    status_ = JobStatus{};
+    status_.state = "running";
+    running = status_;
   }
-  if (thread_.joinable()) thread_.join();  // the last job's thread has finished
-  running_ = true;
-  stop_requested_ = false;
-  job_id_ = job_id;
-  status_ = JobStatus{};
-  status_.state = "running";
+  // "running" is reported before the thread exists, so that it can never land after the
+  // job's end (a controller that refuses the connection ends a job within microseconds).
+  if (on_change_) on_change_(job_id, running);
+  std::lock_guard lock(mutex_);
   thread_ = std::thread(&JobRunner::run, this, job_id, controller_url_, std::move(lines),
                         std::move(first_move));
   return true;
@@ -63,7 +71,6 @@ void JobRunner::update(const std::function<void(JobStatus&)>& change, bool notif
 
 void JobRunner::run(std::string job_id, std::string controller_url, std::vector<std::string> lines,
                     FirstMoveCheck first_move) {
-  update([](JobStatus&) {}, true);
   dispatch::StreamResult result;
   // Owned here so that the pointer others stop through is cleared before it is destroyed.
   std::unique_ptr<dispatch::Streamer> streamer;

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "learn/dataset.hpp"
+#include "storage/files.hpp"
 
 namespace shufa::server {
 
@@ -187,10 +188,13 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
     svm.probability = true;
     const auto model = learn::StrokeClassifier::train(strokes, svm, request.labels);
     if (shared->isCancelled(id)) return end("cancelled", "", report);
-    fs::create_directories(request.model_path.parent_path());
+    detail::createDirectoriesDurably(request.model_path.parent_path());
     const fs::path temporary = request.model_path.string() + ".tmp";
     model.save(temporary.string());
+    // On the disk before it is "done": a power cut must not leave a done model without a file.
+    detail::syncFile(temporary);
     fs::rename(temporary, request.model_path);
+    detail::syncDirectory(request.model_path.parent_path());
     report["support_vectors"] = model.supportVectors();
     report["training_seconds"] = secondsSince(start);
     end("done", "", report);

@@ -7,6 +7,7 @@
 
 #include "control/kinematics.hpp"
 #include "dispatch/dispatch.hpp"
+#include "storage/files.hpp"
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
@@ -18,7 +19,18 @@ using nlohmann::json;
 
 namespace fs = std::filesystem;
 
+constexpr int kMaxArms = 64;
+constexpr size_t kMaxUrlBytes = 512;
+
 json positionJson(const std::vector<double>& position) { return json(position); }
+
+int countArmFiles(const fs::path& dir) {
+  if (!fs::is_directory(dir)) return 0;
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(dir))
+    count += entry.path().extension() == ".json" && entry.path().filename().string()[0] != '.';
+  return count;
+}
 
 json armJson(const std::string& name, const control::Arm& arm, bool builtin) {
   json curve = json::array();
@@ -75,7 +87,11 @@ void App::Impl::addControllerRoutes() {
             throw HttpError(400, "\"name\" must be a plain name (letters, digits, - and _)");
           if (fs::exists(builtinArmsDir() / (name + ".json")))
             throw HttpError(409, "\"" + name + "\" is a built-in arm: choose another name");
-          fs::create_directories(armsDir());
+          // Every arm file is read for GET /api/arms: their number is bounded.
+          if (!fs::exists(armsDir() / (name + ".json")) && countArmFiles(armsDir()) >= kMaxArms)
+            throw HttpError(409, "at most " + std::to_string(kMaxArms) +
+                                     " arm files of one's own: delete one first");
+          detail::createDirectoriesDurably(armsDir());
           const fs::path target = armsDir() / (name + ".json");
           // Unique, so that two uploads of one name never share a half-written file.
           const fs::path temporary =
@@ -84,11 +100,8 @@ void App::Impl::addControllerRoutes() {
                std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id())) + "." +
                std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()) +
                ".json.tmp");
-          {
-            std::ofstream out(temporary);
-            out << body.dump(2) << "\n";
-            if (!out) throw StoreError(temporary.string() + ": cannot be written");
-          }
+          const std::string text = body.dump(2) + "\n";
+          detail::writeFileDurably(temporary, text.data(), text.size());
           control::Arm arm;
           try {
             arm = control::readArm(temporary.string());
@@ -105,6 +118,7 @@ void App::Impl::addControllerRoutes() {
             throw HttpError(400, message);
           }
           fs::rename(temporary, target);
+          detail::syncDirectory(armsDir());
           sendJson(response, armJson(name, arm, false), 201);
         });
   guard(Method::kDelete, "/api/arms/([A-Za-z0-9_-]{1,64})",
@@ -113,6 +127,7 @@ void App::Impl::addControllerRoutes() {
           if (fs::exists(builtinArmsDir() / (name + ".json")))
             throw HttpError(409, "built-in arms cannot be deleted");
           if (!fs::remove(armsDir() / (name + ".json"))) throw HttpError(404, "no arm " + name);
+          detail::syncDirectory(armsDir());
           sendJson(response, {{"deleted", name}});
         });
   const auto builtinUrl = [this] { return "tcp://127.0.0.1:" + std::to_string(simulator->port()); };
@@ -133,6 +148,8 @@ void App::Impl::addControllerRoutes() {
         [this, describe, builtinUrl](const httplib::Request& request, httplib::Response& response) {
           const json body = parseBody(request);
           const std::string given = stringField(body, "url", "");
+          if (given.size() > kMaxUrlBytes)
+            throw HttpError(400, "\"url\" is at most " + std::to_string(kMaxUrlBytes) + " bytes");
           if (given.empty())
             throw HttpError(400,
                             "\"url\" is required: tcp://HOST:PORT, serial:///dev/... or builtin");

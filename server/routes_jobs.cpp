@@ -247,7 +247,7 @@ void App::Impl::addJobRoutes() {
             if (!runner->start(id, plan["gcode"].get<std::vector<std::string>>(), check, &why)) {
               throw HttpError(409, why);
             }
-            store.updateJob(id, "running", 0, "", -1);
+            // The runner stored "running" itself, before its thread could store the end.
             sendJson(response, jobJson(*store.job(id), runner->status(id)), 202);
             return;
           }

@@ -298,19 +298,18 @@ void App::Impl::addLearnRoutes() {
           if (id == "default") {
             if (!fs::exists(learn::defaultClassifierPath()))
               throw HttpError(409, "this build has no default model");
-            activateModel("default", learn::defaultClassifierPath());
+            activateAndRemember("default", learn::defaultClassifierPath());
           } else {
             const auto row = store.model(id);
             if (!row) throw HttpError(404, "no model " + id);
             if (row->state != "done")
               throw HttpError(409, "model " + id + " is " + row->state + ", not done");
             try {
-              activateModel(id, (modelsDir() / (id + ".model")).string());
+              activateAndRemember(id, (modelsDir() / (id + ".model")).string());
             } catch (const learn::ClassifyError& error) {
               throw HttpError(409, std::string("the model file cannot be loaded: ") + error.what());
             }
           }
-          store.setSetting("active_model", id);
           sendJson(response, modelAnswer(id));
         });
   guard(Method::kPost, std::string("/api/models/") + kIdPattern + "/cancel",

@@ -61,6 +61,16 @@ std::string safeExtension(const std::string& filename) {
   return extension;
 }
 
+constexpr int kMaxStyles = 64;
+
+int countStyleFiles(const fs::path& dir) {
+  if (!fs::is_directory(dir)) return 0;
+  int count = 0;
+  for (const auto& entry : fs::directory_iterator(dir))
+    count += entry.path().extension() == ".json" && entry.path().filename().string()[0] != '.';
+  return count;
+}
+
 }  // namespace
 
 void App::Impl::addStyleRoutes() {
@@ -107,6 +117,11 @@ void App::Impl::addStyleRoutes() {
           trajectory.source + ")";
       const std::vector<cv::Point2d> path = gesture::planarPath(trajectory);
       std::lock_guard lock(styles_mutex);
+      // Every style file is read for GET /api/styles: the number of new ones is bounded.
+      if (!fs::exists(stylesDir() / (style_name + ".json")) &&
+          countStyleFiles(stylesDir()) >= kMaxStyles)
+        throw HttpError(409, "at most " + std::to_string(kMaxStyles) +
+                                 " styles of one's own: add the gesture to an existing style");
       const style::Style stored = style::storeDemonstratedStroke(stylesDir().string(), style_name,
                                                                  type, path, extent, source);
       GestureRow row;

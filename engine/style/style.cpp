@@ -1,5 +1,8 @@
 #include "style/style.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -244,6 +247,18 @@ Style readStyle(const std::string& path) {
   return fromJson(json, path);
 }
 
+namespace {
+
+/// fsync on a file or directory; false when it cannot be opened or synced.
+bool syncToDisk(const std::filesystem::path& path, bool directory) {
+  const int fd = ::open(path.c_str(), (directory ? O_RDONLY | O_DIRECTORY : O_RDONLY) | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool synced = ::fsync(fd) == 0;
+  return ::close(fd) == 0 && synced;
+}
+
+}  // namespace
+
 void writeStyle(const Style& style, const std::string& path) {
   // Never write a file that readStyle would refuse.
   fromJson(toJson(style), path);
@@ -274,8 +289,10 @@ void writeStyle(const Style& style, const std::string& path) {
   {
     std::ofstream out(temporary);
     out << content.str();
-    if (!out) {
-      out.close();
+    out.close();
+    // The bytes reach the disk before the new name does: a power cut leaves the old file or
+    // the new one, never an empty one.
+    if (!out || !syncToDisk(temporary, false)) {
       std::filesystem::remove(temporary);
       throw StyleError(path + ": cannot write the style file");
     }
@@ -286,6 +303,10 @@ void writeStyle(const Style& style, const std::string& path) {
     std::filesystem::remove(temporary);
     throw StyleError(path + ": cannot write the style file (" + error.message() + ")");
   }
+  const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : ".";
+  if (!syncToDisk(dir, true))
+    throw StyleError(path + ": cannot make the new style file durable (fsync of " + dir.string() +
+                     ")");
 }
 
 StyleStroke strokeFromPath(const std::vector<cv::Point2d>& path, double extent,

@@ -18,8 +18,10 @@ namespace fs = std::filesystem;
 namespace {
 
 [[noreturn]] void throwErrno(const fs::path& path, const std::string& action, int error) {
-  throw StoreError(path.string() + ": cannot " + action + ": " +
-                   std::system_category().message(error));
+  const std::string message =
+      path.string() + ": cannot " + action + ": " + std::system_category().message(error);
+  if (error == ENOSPC || error == EDQUOT || error == EFBIG) throw StoreFullError(message);
+  throw StoreError(message);
 }
 
 /// A file descriptor closed on scope exit.
@@ -153,6 +155,12 @@ std::optional<std::string> readFileIfExists(const fs::path& file) {
     if (got == 0) return content;
     content.append(buffer, static_cast<std::size_t>(got));
   }
+}
+
+void syncFile(const fs::path& file) {
+  FileDescriptor fd(::open(file.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd.get() < 0) throwErrno(file, "open", errno);
+  if (::fsync(fd.get()) != 0) throwErrno(file, "fsync", errno);
 }
 
 void syncDirectory(const fs::path& dir) {

@@ -33,6 +33,10 @@ bool createFileDurably(const std::filesystem::path& file, const void* data, std:
 /// The whole file, or nullopt when it does not exist.
 std::optional<std::string> readFileIfExists(const std::filesystem::path& file);
 
+/// fsync on a file another writer (a library's save) has closed, so that its bytes are on
+/// the disk before it is renamed into place.
+void syncFile(const std::filesystem::path& file);
+
 /// fsync on a directory, so that names created or renamed in it survive a power cut.
 void syncDirectory(const std::filesystem::path& dir);
 

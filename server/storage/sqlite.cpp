@@ -2,6 +2,8 @@
 
 #include "storage/store.hpp"
 
+#include <cerrno>
+
 namespace shufa::server::detail {
 
 std::string describeSqliteCode(int code) {
@@ -37,8 +39,16 @@ std::string describeSqliteCode(int code) {
 
 void throwSqliteError(const Database& db, int code, const std::string& action) {
   const char* detail = db.handle ? sqlite3_errmsg(db.handle) : sqlite3_errstr(code);
-  throw StoreError(db.file.string() + ": cannot " + action + ": " + describeSqliteCode(code) +
-                   " (SQLite: " + detail + ")");
+  // SQLite reports ENOSPC as SQLITE_FULL but EFBIG (a file size limit) as an I/O error.
+  const int os_error = db.handle ? sqlite3_system_errno(db.handle) : 0;
+  const bool full = (code & 0xff) == SQLITE_FULL ||
+                    ((code & 0xff) == SQLITE_IOERR &&
+                     (os_error == ENOSPC || os_error == EDQUOT || os_error == EFBIG));
+  const std::string message = db.file.string() + ": cannot " + action + ": " +
+                              (full ? std::string("the disk is full") : describeSqliteCode(code)) +
+                              " (SQLite: " + detail + ")";
+  if (full) throw StoreFullError(message);
+  throw StoreError(message);
 }
 
 void execute(const Database& db, const char* sql, const std::string& action) {

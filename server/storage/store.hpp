@@ -30,6 +30,13 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A write refused for want of space: the disk or a quota is full, or a file size limit
+/// (RLIMIT_FSIZE) was reached. The server answers it 507 Insufficient Storage.
+class StoreFullError : public StoreError {
+ public:
+  using StoreError::StoreError;
+};
+
 /// A decomposed character.
 struct CharacterRow {
   std::string id;           ///< 16 lowercase hex characters.

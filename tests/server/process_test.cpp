@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "server/server_process.hpp"
 #include "storage/store.hpp"
 
 #include <httplib.h>  // last: its <resolv.h> breaks Eigen (see server/app.cpp)
@@ -37,6 +38,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using test_support::ServerProcess;
 
 std::string readFile(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -45,120 +47,6 @@ std::string readFile(const fs::path& path) {
 
 const std::string kYongPng = readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png");
 const std::vector<std::string> kLabelTypes = {"横", "竖", "撇", "捺", "点"};
-
-/// One shufa-server process: stdout on a pipe (for the port), stderr appended to a log file.
-class ServerProcess {
- public:
-  ServerProcess(const fs::path& data_dir, const fs::path& log, double time_scale) : log_(log) {
-    int pipe_fds[2];
-    if (::pipe2(pipe_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
-    const std::vector<std::string> args = {
-        SHUFA_SERVER_BINARY, "--listen",  "127.0.0.1:0",         "--data",
-        data_dir.string(),   "--no-auth", "--armsim-time-scale", std::to_string(time_scale)};
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, log.c_str(),
-                                     O_WRONLY | O_CREAT | O_APPEND, 0644);
-    posix_spawn_file_actions_addclosefrom_np(&actions, 3);  // no test sockets in the child
-    std::vector<char*> argv;
-    for (const auto& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
-    argv.push_back(nullptr);
-    const int error = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&actions);
-    ::close(pipe_fds[1]);
-    stdout_fd_ = pipe_fds[0];
-    if (error != 0) {
-      pid_ = -1;
-      throw std::runtime_error(std::string("cannot run ") + SHUFA_SERVER_BINARY);
-    }
-    // "shufa-server: listening on http://127.0.0.1:PORT/" (after the token and controller).
-    const auto deadline = Clock::now() + std::chrono::seconds(30);
-    while (port_ == 0 && Clock::now() < deadline) {
-      pollfd ready{stdout_fd_, POLLIN, 0};
-      if (::poll(&ready, 1, 200) <= 0) continue;
-      char buffer[512];
-      const ssize_t n = ::read(stdout_fd_, buffer, sizeof buffer);
-      if (n <= 0) break;  // exited
-      stdout_.append(buffer, static_cast<size_t>(n));
-      const std::string marker = "listening on http://127.0.0.1:";
-      if (const size_t at = stdout_.find(marker); at != std::string::npos) {
-        const size_t end = stdout_.find('/', at + marker.size());
-        if (end != std::string::npos) port_ = std::stoi(stdout_.substr(at + marker.size()));
-      }
-    }
-    if (port_ == 0) {
-      kill9();
-      throw std::runtime_error("shufa-server printed no port: " + stdout_ + readFile(log_));
-    }
-  }
-  ~ServerProcess() {
-    if (running()) kill9();
-    if (stdout_fd_ >= 0) ::close(stdout_fd_);
-  }
-  ServerProcess(const ServerProcess&) = delete;
-  ServerProcess& operator=(const ServerProcess&) = delete;
-
-  int port() const { return port_; }
-  const std::string& output() const { return stdout_; }
-  std::unique_ptr<httplib::Client> client() const {
-    auto client = std::make_unique<httplib::Client>("127.0.0.1", port_);
-    client->set_connection_timeout(5, 0);
-    client->set_read_timeout(60, 0);
-    return client;
-  }
-  bool running() {
-    if (pid_ < 0) return false;
-    int status = 0;
-    if (::waitpid(pid_, &status, WNOHANG) == 0) return true;
-    pid_ = -1;
-    return false;
-  }
-  void kill9() {
-    if (pid_ < 0) return;
-    ::kill(pid_, SIGKILL);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-  }
-  /// SIGTERM; the exit code, or -1 when it died by a signal or did not exit in time.
-  int terminate(double timeout_s = 10) {
-    if (pid_ < 0) return -1;
-    ::kill(pid_, SIGTERM);
-    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-    int status = 0;
-    while (::waitpid(pid_, &status, WNOHANG) == 0) {
-      if (Clock::now() > deadline) {
-        kill9();
-        return -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  /// Lines of the log that are not the access log ("GET /path 200"): start-up problems.
-  std::vector<std::string> problems() const {
-    std::vector<std::string> lines;
-    std::istringstream in(readFile(log_));
-    for (std::string line; std::getline(in, line);) {
-      std::istringstream words(line);
-      std::string method, path, status;
-      words >> method >> path >> status;
-      const bool access = (method == "GET" || method == "POST" || method == "PUT") &&
-                          !path.empty() && path[0] == '/' && status.size() == 3;
-      if (!access && !line.empty()) lines.push_back(line);
-    }
-    return lines;
-  }
-
- private:
-  fs::path log_;
-  pid_t pid_ = -1;
-  int stdout_fd_ = -1;
-  int port_ = 0;
-  std::string stdout_;
-};
 
 httplib::Result upload(httplib::Client& client, const std::string& bytes) {
   httplib::MultipartFormDataItems items = {{"image", bytes, "yong.png", "image/png"}};
@@ -349,6 +237,8 @@ TEST_F(ProcessTest, KillNineLosesNothingAcknowledged) {
   ASSERT_GE(acked_uploads.size(), 8u) << "too few uploads before the kill to test anything";
   for (const auto& log : label_logs) ASSERT_GE(log.acked.size(), 10u);
   EXPECT_GE(cut_requests, 1);
+  // The database as the kill left it is whole (WAL recovery included).
+  EXPECT_EQ(test_support::integrityCheck(data() / "shufa.sqlite3"), "ok");
 
   ServerProcess second(data(), log(2), 0);
   EXPECT_EQ(second.output().find("access token"), std::string::npos)

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <thread>
 
@@ -31,11 +32,13 @@ inline const std::string kYongPng =
 /// A server on a free port in its own thread, with its data directory.
 class RunningServer {
  public:
-  explicit RunningServer(const fs::path& data_dir, double time_scale = 0) {
+  explicit RunningServer(const fs::path& data_dir, double time_scale = 0,
+                         const std::function<void(ServerOptions&)>& configure = {}) {
     ServerOptions options;
     options.port = 0;
     options.data_dir = data_dir;
     options.armsim_time_scale = time_scale;
+    if (configure) configure(options);
     app_ = std::make_unique<App>(options);
     port_ = app_->bind();
     thread_ = std::thread([this] { app_->listen(); });

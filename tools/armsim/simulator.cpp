@@ -26,6 +26,7 @@ namespace shufa::armsim {
 namespace {
 
 constexpr size_t kMaxLoggedMoves = 1'000'000;  // the oldest go first: memory stays bounded
+constexpr size_t kMaxReceivedBytes = 4 << 20;  // tests read what was sent; bounded all the same
 constexpr int kLongestPoll_ms = 1000;
 constexpr auto kDropWait = std::chrono::seconds(5);
 constexpr char kBusyMessage[] = "[MSG:shufa-armsim is busy: one client at a time]\r\n";
@@ -144,6 +145,7 @@ struct Simulator::Impl {
   std::condition_variable dropped;
   Controller controller;  // everything below and the controller: under mutex
   std::deque<LoggedMove> moves;
+  std::string received;  // every byte clients sent, the oldest dropped past kMaxReceivedBytes
   std::FILE* log_file = nullptr;
   int listen_fd = -1, client_fd = -1;
   int wake_read = -1, wake_write = -1;
@@ -213,10 +215,12 @@ void Simulator::Impl::serve() {
     drainWake();
     handleDropRequests();
     if (!stalled) {
-      if (fds[1].revents & POLLIN) acceptClient();
+      // The current client first: one that has just hung up is gone before the next one is
+      // judged, so that a sender reconnecting at once is not told "busy".
       if (client_fd >= 0 && client_fd == polled_client &&
           (fds[2].revents & (POLLIN | POLLHUP | POLLERR)))
         readClient();
+      if (fds[1].revents & POLLIN) acceptClient();
     }
     pump();
   }
@@ -258,6 +262,8 @@ void Simulator::Impl::readClient() {
     return;
   }
   controller.advanceToNow();
+  received.append(reinterpret_cast<const char*>(bytes), static_cast<size_t>(count));
+  if (received.size() > kMaxReceivedBytes) received.erase(0, received.size() - kMaxReceivedBytes);
   for (ssize_t i = 0; i < count; ++i) controller.receive(bytes[i]);
 }
 
@@ -366,6 +372,11 @@ void Simulator::dropClient() {
   impl.wake();
   impl.dropped.wait_for(lock, kDropWait,
                         [&] { return impl.drops_done >= ticket || impl.stopping; });
+}
+
+std::string Simulator::received() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->received;
 }
 
 void Simulator::setStalled(bool stalled) {

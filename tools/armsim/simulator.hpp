@@ -52,6 +52,7 @@ class Simulator {
   std::vector<LoggedMove> log() const;         // thread-safe copy of the moves executed so far
   std::array<double, 4> position_deg() const;  // machine position now
 
+  std::string received() const;           // tests: every byte clients sent (the last 4 MiB)
   void dropClient();                      // tests: close the current connection abruptly
   void setStalled(bool stalled);          // tests: stop reading and answering, socket kept open
   void injectError(long line, int code);  // tests: answer error:code instead of executing
