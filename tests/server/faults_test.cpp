@@ -453,8 +453,11 @@ std::vector<std::pair<std::string, std::string>> documentedMutatingRoutes() {
 
 TEST_F(ServerTest, EveryMutatingRouteNeedsTheToken) {
   RunningServer server(data_dir_);
-  const auto routes = documentedMutatingRoutes();
+  auto routes = documentedMutatingRoutes();
   ASSERT_GE(routes.size(), 20u) << "docs/api.md lists the routes as `METHOD /api/...`";
+  // The check comes before routing: a route added later and not yet documented is covered.
+  routes.push_back({"POST", "/api/not-yet-a-route"});
+  routes.push_back({"DELETE", "/api/characters/0123456789abcdef"});
   const std::string token = server.auth().find("Authorization")->second.substr(7);
   const std::vector<httplib::Headers> wrong = {
       {},

@@ -121,6 +121,9 @@ TEST_F(ProcessFaultTest, KillDuringTrainingFailsTheModelAndLosesNothingElse) {
       std::this_thread::sleep_for(100ms);
     }
     ASSERT_EQ(status["state"], "training") << status;
+    EXPECT_NE(status["stage"].get<std::string>().find("training the final model"),
+              std::string::npos)
+        << status;
     // A label written while it trains: acknowledged, so it must survive the kill.
     ASSERT_EQ(putLabel(*client, character, 2, "撇"), 200);
     server.kill9();
