@@ -214,10 +214,11 @@ TEST_F(ServerTest, ControllerAlarmMidJobFailsItAndTheNextJobIsToldWhy) {
   server.post("/api/jobs/" + job + "/dispatch", json::object(), 202);
   expectStoppedConsistently(server, data_dir_, job, *sim, "ALARM:2");
   for (const auto& move : sim->log()) {
-    if (cap_max)
+    if (cap_max) {
       EXPECT_LE(move.joints_deg[0], limit_deg + 1e-6);
-    else
+    } else {
       EXPECT_GE(move.joints_deg[0], limit_deg - 1e-6);
+    }
   }
 
   // The controller stays in Alarm: the next job is accepted, sends nothing, and says why.
@@ -314,7 +315,9 @@ TEST_F(ServerTest, TwoClientsDispatchingAtOnceOneWinsTheOtherIsTold) {
         << why;
     // Only the winner runs; the loser's job is still planned and can be dispatched later.
     EXPECT_EQ(server.get("/api/jobs/" + winner)["state"], "running");
-    if (!same_job) EXPECT_EQ(server.get("/api/jobs/" + (winner == a ? b : a))["state"], "planned");
+    if (!same_job) {
+      EXPECT_EQ(server.get("/api/jobs/" + (winner == a ? b : a))["state"], "planned");
+    }
     server.post("/api/jobs/" + winner + "/cancel", json::object(), 200);
     EXPECT_EQ(waitForState(server, winner, {"cancelled", "failed", "done"})["state"], "cancelled");
   }
@@ -398,7 +401,7 @@ TEST_F(ServerTest, NoAuthRefusesChangesFromForeignPages) {
   EXPECT_EQ(post({}), 200);                             // curl and scripts send no Origin
   EXPECT_EQ(post({{"Origin", "http://" + own}}), 200);  // the server's own UI
   // Another site, a file:// page or sandboxed frame ("null"), another local port.
-  for (const std::string origin :
+  for (const std::string& origin :
        {std::string("http://evil.example"), std::string("null"),
         "http://127.0.0.1:" + std::to_string(server.port() + 1), "https://" + own}) {
     SCOPED_TRACE(origin);

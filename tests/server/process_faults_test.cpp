@@ -115,8 +115,9 @@ TEST_F(ProcessFaultTest, KillDuringTrainingFailsTheModelAndLosesNothingElse) {
       if (!status.is_object()) break;
       const std::string stage =
           status["stage"].is_string() ? status["stage"].get<std::string>() : "";
+      const std::string state = status.value("state", "");
       if (stage.find("training the final model") != std::string::npos ||
-          status.value("state", "") != "training" && status.value("state", "") != "queued")
+          (state != "training" && state != "queued"))
         break;
       std::this_thread::sleep_for(100ms);
     }
