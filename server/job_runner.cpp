@@ -127,20 +127,23 @@ void JobRunner::run(std::string job_id, std::string controller_url, std::vector<
     streamer_ = nullptr;
   }
   streamer.reset();
-  update(
-      [&](JobStatus& s) {
-        s.state = result.outcome == dispatch::Outcome::Done        ? "done"
-                  : result.outcome == dispatch::Outcome::Cancelled ? "cancelled"
-                                                                   : "failed";
-        if (result.outcome == dispatch::Outcome::Done) s.progress = 1;
-        s.error = result.error;
-        s.last_acked_line = result.last_acked_line;
-        if (!result.position.empty()) s.position_deg = result.position;
-      },
-      true);
+  JobStatus end;
+  {
+    std::lock_guard lock(mutex_);
+    end = status_;
+  }
+  end.state = result.outcome == dispatch::Outcome::Done        ? "done"
+              : result.outcome == dispatch::Outcome::Cancelled ? "cancelled"
+                                                               : "failed";
+  if (result.outcome == dispatch::Outcome::Done) end.progress = 1;
+  end.error = result.error;
+  end.last_acked_line = result.last_acked_line;
+  if (!result.position.empty()) end.position_deg = result.position;
+  // Stored before it is shown: a client that has seen the end finds it after a restart.
+  if (on_change_) on_change_(job_id, end);
   std::lock_guard lock(mutex_);
+  status_ = end;
   running_ = false;
-  (void)job_id;
 }
 
 std::optional<JobStatus> JobRunner::status(const std::string& job_id) const {

@@ -27,7 +27,8 @@ class JobRunner {
  public:
   /// `on_change(job_id, status)` is called by start() with "running" (before the streaming
   /// thread exists), then from the streaming thread on every state change and at most every
-  /// status interval while running (the server stores it).
+  /// status interval while running (the server stores it). The end (done, failed,
+  /// cancelled) is reported before status() shows it, so that what a client saw is stored.
   using ChangeCallback = std::function<void(const std::string&, const JobStatus&)>;
   JobRunner(std::string controller_url, ChangeCallback on_change);
   ~JobRunner();  ///< Stops a running job.
