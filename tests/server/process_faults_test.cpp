@@ -213,6 +213,19 @@ TEST_F(ProcessFaultTest, FullDiskRefusesWritesClearlyAndKeepsServingReads) {
     refused_labels += status == 507;
   }
   std::cout << "labels refused on the full disk: " << refused_labels << " of 4\n";
+  if (refused_labels > 0) {
+    auto label = client->Put(("/api/characters/" + character + "/strokes/4/label").c_str(),
+                             R"({"type": "点"})", "application/json");
+    ASSERT_TRUE(label);
+    if (label->status == 507) {
+      EXPECT_NE(bodyOf(label)["error"].get<std::string>().find("the disk is full"),
+                std::string::npos)
+          << label->body;
+    } else {
+      EXPECT_EQ(label->status, 200);
+      acked_labels[4] = "点";
+    }
+  }
   // Reads: served as before.
   const json stored = getJson(*client, "/api/characters/" + character);
   EXPECT_EQ(stored["strokes"].size(), 5u);
