@@ -6,7 +6,8 @@
 # shufa-server run in it as the non-root user, and the server is used over real HTTP:
 # health (and the image's HEALTHCHECK), the web UI, an upload decomposed and classified, a
 # preview frame rendered through EGL (Mesa's llvmpipe), the controller test against the
-# armsim found by name as in compose, a job written to it, a clean stop.
+# armsim found by name as in compose, a job written to it, a clean stop; then a restart with
+# the token from a secret file, the data still there.
 # The binaries' compiled-in paths point into this source tree, which the chroot does not
 # have: every file the image needs must come through the ENV, as in the image.
 #
@@ -149,21 +150,33 @@ armsim_uid=$(ps -o uid= -p "$armsim_pid" | tr -d ' ')
 ok "shufa-armsim listens on port $arm_port as uid $armsim_uid"
 
 # --- the server, with its token from the environment (compose's SHUFA_TOKEN) ----------------
-token=$(od -An -N32 -tx1 /dev/urandom | tr -d ' \n')
+new_token() { od -An -N32 -tx1 /dev/urandom | tr -d ' \n'; }
+token=$(new_token)
 extra_env=(SHUFA_LISTEN=127.0.0.1:0 "SHUFA_CONTROLLER=tcp://armsim:$arm_port" "SHUFA_TOKEN=$token")
-image_command  # the image's CMD: no arguments
-"${cmd[@]}" >"$logs/server.out" 2>"$logs/server.err" &
-server_pid=$!
-pids+=("$server_pid")
-for _ in $(seq 300); do
-  grep -q 'listening on' "$logs/server.out" && break
-  kill -0 "$server_pid" 2>/dev/null || break
-  sleep 0.1
-done
-port=$(sed -n 's/.*listening on http:\/\/127.0.0.1:\([0-9]*\)\/.*/\1/p' "$logs/server.out")
-[[ -n $port ]] || fail "shufa-server did not start: $(cat "$logs/server.out" "$logs/server.err")"
-server_uid=$(ps -o uid= -p "$server_pid" | tr -d ' ')
-[[ $server_uid == "$uid" ]] || fail "shufa-server runs as uid $server_uid, not $uid"
+# Starts the image's CMD (no arguments) with extra_env; sets server_pid and port.
+start_server() {
+  local name=$1
+  image_command
+  "${cmd[@]}" >"$logs/$name.out" 2>"$logs/$name.err" &
+  server_pid=$!
+  pids+=("$server_pid")
+  for _ in $(seq 300); do
+    grep -q 'listening on' "$logs/$name.out" && break
+    kill -0 "$server_pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  port=$(sed -n 's/.*listening on http:\/\/127.0.0.1:\([0-9]*\)\/.*/\1/p' "$logs/$name.out")
+  [[ -n $port ]] || fail "shufa-server did not start: $(cat "$logs/$name.out" "$logs/$name.err")"
+  server_uid=$(ps -o uid= -p "$server_pid" | tr -d ' ')
+  [[ $server_uid == "$uid" ]] || fail "shufa-server runs as uid $server_uid, not $uid"
+}
+# Ends the server with SIGTERM, as docker stop does; fails unless it exits 0.
+stop_server() {
+  kill -TERM "$server_pid"
+  wait "$server_pid" && server_exit=0 || server_exit=$?
+  [[ $server_exit == 0 ]] || fail "shufa-server exited $server_exit after SIGTERM"
+}
+start_server server
 ok "shufa-server listens on port $port as uid $server_uid"
 url=http://127.0.0.1:$port
 auth=(-H "Authorization: Bearer $token")
@@ -234,11 +247,41 @@ written=$(find "$root" -xdev -newer "$logs/start" -type f ! -path "$root$data/*"
   ! -path "$root/etc/hosts" -printf '/%P\n' | cut -d/ -f1-4 | sort -u | xargs)
 ok "data directory owned by $image_user; files written outside it: ${written:-none}"
 
-kill -TERM "$server_pid"
-wait "$server_pid" && server_exit=0 || server_exit=$?
+stop_server
+ok "SIGTERM: shufa-server exits 0"
+extra_env=("SHUFA_LISTEN=127.0.0.1:$port")
+image_command shufa-healthcheck
+! "${cmd[@]}" 2>/dev/null || fail "shufa-healthcheck passes with the server stopped"
+ok "shufa-healthcheck fails with the server stopped"
+
+# --- a restart: a bad token is refused; the token from a secret file; the data is kept -------
+extra_env=(SHUFA_LISTEN=127.0.0.1:0 SHUFA_TOKEN=not-hex)
+image_command
+"${cmd[@]}" >/dev/null 2>"$logs/bad-token.err" && refused=0 || refused=$?
+[[ $refused == 2 && $(wc -l <"$logs/bad-token.err") == 1 ]] ||
+  fail "a bad \$SHUFA_TOKEN: exit $refused, $(cat "$logs/bad-token.err")"
+ok "a bad \$SHUFA_TOKEN: exit 2, $(cat "$logs/bad-token.err")"
+secret_token=$(new_token)
+mkdir -p "$root/run/secrets"
+printf '%s\n' "$secret_token" >"$root/run/secrets/shufa_token"
+chmod 0444 "$root/run/secrets/shufa_token"  # as compose mounts a file secret: read-only
+extra_env=(SHUFA_LISTEN=127.0.0.1:0 "SHUFA_CONTROLLER=tcp://armsim:$arm_port"
+  SHUFA_TOKEN_FILE=/run/secrets/shufa_token)
+start_server restart
+url=http://127.0.0.1:$port
+kept=$(curl -sf "$url/api/characters" | jq -r '.characters[].id')
+[[ $kept == "$C" ]] || fail "after the restart the characters are: $kept"
+[[ $(curl -sf "$url/api/jobs/$J" | jq -r .state) == "done" ]] || fail "the job's state was lost"
+status=$(curl -s -o /dev/null -w '%{http_code}' "${auth[@]}" -d '' "$url/api/controller/test")
+[[ $status == 401 ]] || fail "the replaced token still works: $status"
+tested=$(curl -sf -H "Authorization: Bearer $secret_token" -d '' "$url/api/controller/test")
+[[ $(jq -r .ok <<<"$tested") == true ]] || fail "controller test with the secret's token: $tested"
+ok "restarted with \$SHUFA_TOKEN_FILE: character and job kept, the old token 401, the new one works"
+stop_server
+
 kill -TERM "$armsim_pid"
 wait "$armsim_pid" && armsim_exit=0 || armsim_exit=$?
-[[ $server_exit == 0 && $armsim_exit == 0 ]] || fail "exit codes after SIGTERM: server $server_exit, armsim $armsim_exit"
+[[ $armsim_exit == 0 ]] || fail "shufa-armsim exited $armsim_exit after SIGTERM"
 pids=()
 ok "SIGTERM: shufa-server and shufa-armsim exit 0"
 echo "verified: the runtime stage of docker/Dockerfile (logs and the frame in $logs)"
