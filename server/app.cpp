@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "app_impl.hpp"
@@ -104,7 +105,11 @@ void App::Impl::startController() {
   });
 }
 
-fs::path App::Impl::builtinArmsDir() { return SHUFA_ARMS_DIR; }
+// The environment can move it: an installed image keeps its files away from the source tree.
+fs::path App::Impl::builtinArmsDir() {
+  if (const char* dir = std::getenv("SHUFA_ARMS_BUILTIN"); dir && *dir) return dir;
+  return SHUFA_ARMS_DIR;
+}
 
 fs::path App::Impl::armFile(const std::string& name) const {
   if (!style::isValidStyleName(name)) return {};

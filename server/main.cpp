@@ -20,7 +20,10 @@ constexpr const char* kUsage =
     "                           serial:///dev/ttyUSB0?baud=115200 ($SHUFA_CONTROLLER;\n"
     "                           default: a built-in arm simulator on loopback)\n"
     "  --armsim-time-scale X    built-in simulator speed (wall s per simulated s; default 1)\n"
-    "  --web DIR                static files (default: the source tree's web/)\n";
+    "  --web DIR                static files (default: the source tree's web/;\n"
+    "                           $SHUFA_WEB_DIR)\n"
+    "  $SHUFA_ARMS_BUILTIN      the built-in arms folder (default: the source tree's\n"
+    "                           assets/arms/)\n";
 
 shufa::server::App* running_app = nullptr;
 
@@ -52,6 +55,7 @@ int main(int argc, char** argv) {
   shufa::server::ServerOptions options;
   if (const char* v = std::getenv("SHUFA_DATA"); v && *v) options.data_dir = v;
   if (const char* v = std::getenv("SHUFA_CONTROLLER"); v && *v) options.controller_url = v;
+  if (const char* v = std::getenv("SHUFA_WEB_DIR"); v && *v) options.web_dir = v;
   if (const char* v = std::getenv("SHUFA_LISTEN"); v && *v && !parseListen(v, options)) {
     std::cerr << "shufa-server: $SHUFA_LISTEN must be HOST:PORT, got '" << v << "'\n";
     return 2;

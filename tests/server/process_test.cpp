@@ -49,7 +49,10 @@ const std::vector<std::string> kLabelTypes = {"横", "竖", "撇", "捺", "点"}
 /// One shufa-server process: stdout on a pipe (for the port), stderr appended to a log file.
 class ServerProcess {
  public:
-  ServerProcess(const fs::path& data_dir, const fs::path& log, double time_scale) : log_(log) {
+  /// `environment`: NAME=VALUE entries added to this process's environment for the server.
+  ServerProcess(const fs::path& data_dir, const fs::path& log, double time_scale,
+                const std::vector<std::string>& environment = {})
+      : log_(log) {
     int pipe_fds[2];
     if (::pipe2(pipe_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
     const std::vector<std::string> args = {
@@ -64,7 +67,11 @@ class ServerProcess {
     std::vector<char*> argv;
     for (const auto& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
     argv.push_back(nullptr);
-    const int error = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
+    std::vector<char*> envp;
+    for (char** entry = environ; *entry; ++entry) envp.push_back(*entry);
+    for (const auto& entry : environment) envp.push_back(const_cast<char*>(entry.c_str()));
+    envp.push_back(nullptr);
+    const int error = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), envp.data());
     posix_spawn_file_actions_destroy(&actions);
     ::close(pipe_fds[1]);
     stdout_fd_ = pipe_fds[0];
@@ -225,6 +232,31 @@ class ProcessTest : public ::testing::Test {
   fs::path log(int n) const { return dir_ / ("server-" + std::to_string(n) + ".log"); }
   fs::path dir_;
 };
+
+// An installed image (docker/Dockerfile) keeps the web UI and the built-in arms outside the
+// source tree: the environment points the server at them.
+TEST_F(ProcessTest, EnvironmentMovesTheWebFilesAndTheBuiltinArms) {
+  const fs::path web = dir_ / "web", arms = dir_ / "arms";
+  fs::create_directories(web);
+  fs::create_directories(arms);
+  std::ofstream(web / "index.html") << "<title>moved web</title>";
+  json arm = json::parse(readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json"));
+  arm["name"] = "moved-arm";
+  std::ofstream(arms / "moved-arm.json") << arm.dump();
+  ServerProcess server(data(), log(0), 0,
+                       {"SHUFA_WEB_DIR=" + web.string(), "SHUFA_ARMS_BUILTIN=" + arms.string()});
+  auto client = server.client();
+  auto page = client->Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_EQ(page->body, "<title>moved web</title>");
+  const json list = getJson(*client, "/api/arms");
+  ASSERT_EQ(list["arms"].size(), 1u) << list.dump();
+  EXPECT_EQ(list["arms"][0]["name"], "moved-arm");
+  EXPECT_EQ(list["arms"][0]["builtin"], true);
+  EXPECT_EQ(getJson(*client, "/api/arms/paper-4dof", 404)["error"].is_string(), true);
+  EXPECT_EQ(server.terminate(), 0);
+}
 
 TEST_F(ProcessTest, ConcurrentUploadsAreAllStored) {
   ServerProcess server(data(), log(1), 0);
