@@ -40,8 +40,10 @@ services:
   armsim:
     <<: *image
     command: ["shufa-armsim", "--listen", "0.0.0.0:2323"]
+    # Healthy while it listens on 2323 (0x0913): read from /proc, not by connecting, since
+    # the simulator serves one client at a time and would turn the server away meanwhile.
     healthcheck:
-      test: ["CMD", "bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/2323"]
+      test: ["CMD", "grep", "-q", ":0913 00000000:0000 0A", "/proc/net/tcp"]
       interval: 30s
       timeout: 5s
       start_period: 5s
