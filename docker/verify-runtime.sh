@@ -94,7 +94,7 @@ chroot "$root" bash /tmp/shufa-setup/runtime-setup.sh /tmp/shufa-setup/runtime-p
   >"$root.setup.log" 2>&1 || fail "runtime-setup.sh in the chroot (see $root.setup.log)"
 rm -rf "$root/tmp/shufa-setup"
 ok "runtime packages installed: $(sed -e 's/#.*//' docker/runtime-packages.txt | xargs)"
-ok "image size without the files: $(du -sh --exclude=proc --exclude=sys --exclude=dev "$root" | cut -f1)"
+ok "root size with the runtime packages (shufa's files not yet in): $(du -sh --exclude=proc --exclude=sys --exclude=dev "$root" | cut -f1)"
 
 bash docker/stage-runtime.sh "$src" "$build" "$root"
 ok "files staged as the Dockerfile copies them: $(du -sh "$root/opt/shufa" | cut -f1) in /opt/shufa"
