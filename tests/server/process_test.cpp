@@ -114,6 +114,31 @@ class ProcessTest : public ::testing::Test {
   fs::path dir_;
 };
 
+// An installed image (docker/Dockerfile) keeps the web UI and the built-in arms outside the
+// source tree: the environment points the server at them.
+TEST_F(ProcessTest, EnvironmentMovesTheWebFilesAndTheBuiltinArms) {
+  const fs::path web = dir_ / "web", arms = dir_ / "arms";
+  fs::create_directories(web);
+  fs::create_directories(arms);
+  std::ofstream(web / "index.html") << "<title>moved web</title>";
+  json arm = json::parse(readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json"));
+  arm["name"] = "moved-arm";
+  std::ofstream(arms / "moved-arm.json") << arm.dump();
+  ServerProcess server(data(), log(0), 0, true, "127.0.0.1:0",
+                       {"SHUFA_WEB_DIR=" + web.string(), "SHUFA_ARMS_BUILTIN=" + arms.string()});
+  auto client = server.client();
+  auto page = client->Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  EXPECT_EQ(page->body, "<title>moved web</title>");
+  const json list = getJson(*client, "/api/arms");
+  ASSERT_EQ(list["arms"].size(), 1u) << list.dump();
+  EXPECT_EQ(list["arms"][0]["name"], "moved-arm");
+  EXPECT_EQ(list["arms"][0]["builtin"], true);
+  EXPECT_EQ(getJson(*client, "/api/arms/paper-4dof", 404)["error"].is_string(), true);
+  EXPECT_EQ(server.terminate(), 0);
+}
+
 TEST_F(ProcessTest, ConcurrentUploadsAreAllStored) {
   ServerProcess server(data(), log(1), 0);
   constexpr int kClients = 8;

@@ -40,9 +40,11 @@ using Clock = std::chrono::steady_clock;
 /// One shufa-server process: stdout on a pipe (for the port), stderr appended to a log file.
 class ServerProcess {
  public:
-  /// `no_auth`: the server runs with --no-auth; `listen`: HOST:PORT (port 0: any free one).
+  /// `no_auth`: the server runs with --no-auth; `listen`: HOST:PORT (port 0: any free one);
+  /// `environment`: NAME=VALUE entries added to this process's environment for the server.
   ServerProcess(const fs::path& data_dir, const fs::path& log, double time_scale,
-                bool no_auth = true, const std::string& listen = "127.0.0.1:0")
+                bool no_auth = true, const std::string& listen = "127.0.0.1:0",
+                const std::vector<std::string>& environment = {})
       : log_(log) {
     int pipe_fds[2];
     if (::pipe2(pipe_fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
@@ -63,7 +65,11 @@ class ServerProcess {
     std::vector<char*> argv;
     for (const auto& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
     argv.push_back(nullptr);
-    const int error = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), environ);
+    std::vector<char*> envp;
+    for (char** entry = environ; *entry; ++entry) envp.push_back(*entry);
+    for (const auto& entry : environment) envp.push_back(const_cast<char*>(entry.c_str()));
+    envp.push_back(nullptr);
+    const int error = posix_spawn(&pid_, argv[0], &actions, nullptr, argv.data(), envp.data());
     posix_spawn_file_actions_destroy(&actions);
     ::close(pipe_fds[1]);
     stdout_fd_ = pipe_fds[0];
