@@ -10,6 +10,27 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (docs/reliability.md,
+# tools/test.sh): every target of the tree, gcc or clang. UB aborts instead of printing on.
+option(SHUFA_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
+# libFuzzer targets (fuzz/, tools/fuzz.sh); clang only. Implies SHUFA_SANITIZE and adds
+# coverage instrumentation to every target so that the fuzzers see the engine's branches.
+option(SHUFA_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang++)" OFF)
+if(SHUFA_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SHUFA_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
+                        "${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  set(SHUFA_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(SHUFA_SANITIZE)
+  set(SHUFA_SANITIZER_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                            -fno-omit-frame-pointer)
+  add_compile_options(${SHUFA_SANITIZER_FLAGS})
+  add_link_options(${SHUFA_SANITIZER_FLAGS})
+endif()
+
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ml)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Freetype REQUIRED)
@@ -28,6 +49,9 @@ add_subdirectory(engine)
 add_subdirectory(tools)
 add_subdirectory(server)
 add_subdirectory(bench)
+if(SHUFA_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 enable_testing()
 add_subdirectory(tests)

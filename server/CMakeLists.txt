@@ -13,7 +13,7 @@ target_link_libraries(shufa_storage PUBLIC SQLite::SQLite3 Threads::Threads)
 add_library(shufa_server_core STATIC app.cpp http_util.cpp job_runner.cpp model_trainer.cpp
                                      routes_characters.cpp routes_controller.cpp routes_jobs.cpp
                                      routes_learn.cpp routes_render.cpp routes_styles.cpp
-                                     render_worker.cpp)
+                                     render_worker.cpp requests.cpp)
 target_include_directories(shufa_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                                              SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(shufa_server_core PUBLIC shufa_engine shufa_storage shufa_armsim

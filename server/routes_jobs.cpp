@@ -8,6 +8,7 @@
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
+#include "requests.hpp"
 
 namespace shufa::server {
 namespace {
@@ -88,33 +89,7 @@ json planJob(App::Impl& impl, const json& body) {
   if (arm_file.empty()) throw HttpError(404, "no arm " + arm_name);
   const style::Style style = style::readStyle(style_file);
   const control::Arm arm = control::readArm(arm_file.string());
-  control::PlanParams params;
-  if (body.contains("layout")) {
-    const json& layout = body["layout"];
-    if (!layout.is_object()) throw HttpError(400, "\"layout\" must be an object");
-    if (layout.contains("cell_mm")) {
-      if (!layout["cell_mm"].is_number() || !(layout["cell_mm"].get<double>() >= 5) ||
-          layout["cell_mm"].get<double>() > 2000) {
-        throw HttpError(400, "layout.cell_mm must be a number in [5, 2000]");
-      }
-      params.layout.cell_mm = layout["cell_mm"].get<double>();
-    }
-    if (layout.contains("at")) {
-      const json& at = layout["at"];
-      if (!at.is_array() || at.size() != 2 || !at[0].is_number() || !at[1].is_number()) {
-        throw HttpError(400, "layout.at must be [u, v] in millimetres");
-      }
-      params.layout.first_cell_mm = {at[0].get<double>(), at[1].get<double>()};
-    }
-    if (layout.contains("column"))
-      params.layout.column = layout["column"].is_boolean() && layout["column"].get<bool>();
-  }
-  if (body.contains("style_anchors")) {
-    const json& anchors = body["style_anchors"];
-    if (!anchors.is_number_integer() || anchors.get<int>() < 1 || anchors.get<int>() > 64)
-      throw HttpError(400, "\"style_anchors\" must be an integer in [1, 64]");
-    params.style_anchors = anchors.get<int>();
-  }
+  const control::PlanParams params = planParamsFromBody(body);
   control::JobPlan plan;
   try {
     plan = control::planJob(

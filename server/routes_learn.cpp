@@ -6,6 +6,7 @@
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
+#include "requests.hpp"
 
 namespace shufa::server {
 namespace {
@@ -15,7 +16,6 @@ using nlohmann::json;
 
 constexpr const char* kTeacher = "teacher";
 constexpr int kModelsListed = 100;
-constexpr size_t kMaxDatasetsPerModel = 32;
 constexpr int kMaxQueuedModels = 3;
 constexpr size_t kMaxTrainingStrokes = 300000;  // the corpus set is 32,284
 
@@ -193,87 +193,70 @@ void App::Impl::addLearnRoutes() {
     if (!row) throw HttpError(404, "no model " + id);
     return modelJson(*row, activeModelId() == id);
   };
-  guard(
-      Method::kPost, "/api/models",
-      [this, datasetStrokes](const httplib::Request& request, httplib::Response& response) {
-        const json body = parseBody(request);
-        TrainingRequest training;
-        const std::string labels = stringField(body, "labels", "full");
-        try {
-          training.labels = learn::parseLabelSet(labels);
-        } catch (const learn::ClassifyError& error) {
-          throw HttpError(400, error.what());
-        }
-        training.svm.c = numberField(body, "c", 32, 1e-6, 1e6);
-        training.svm.gamma = numberField(body, "gamma", 16, 1e-6, 1e6);
-        training.folds = static_cast<int>(numberField(body, "folds", 5, 0, 10));
-        const std::string base = stringField(body, "base", "corpus");
-        if (base != "corpus" && base != "none") throw HttpError(400, "\"base\" is corpus or none");
-        std::vector<std::string> datasets = {kTeacher};
-        if (body.contains("datasets")) {
-          if (!body["datasets"].is_array()) throw HttpError(400, "\"datasets\" is an array of ids");
-          datasets.clear();
-          for (const auto& d : body["datasets"]) {
-            if (!d.is_string()) throw HttpError(400, "\"datasets\" is an array of ids");
-            if (std::find(datasets.begin(), datasets.end(), d.get<std::string>()) == datasets.end())
-              datasets.push_back(d.get<std::string>());
+  guard(Method::kPost, "/api/models",
+        [this, datasetStrokes](const httplib::Request& request, httplib::Response& response) {
+          const json body = parseBody(request);
+          const ModelRequest request_body = readModelRequest(body);
+          TrainingRequest training;
+          training.labels = request_body.label_set;
+          training.svm.c = request_body.svm.c;
+          training.svm.gamma = request_body.svm.gamma;
+          training.folds = request_body.folds;
+          const std::string& labels = request_body.labels;
+          const std::string& base = request_body.base;
+          const std::vector<std::string>& datasets = request_body.datasets;
+          std::string name = request_body.name;
+          // Trainings run one at a time and a libsvm solve cannot be interrupted: a bounded queue.
+          int waiting = 0;
+          for (const auto& row : store.models(kModelsListed))
+            waiting += row.state == "queued" || row.state == "training";
+          if (waiting >= kMaxQueuedModels)
+            throw HttpError(409, std::to_string(waiting) +
+                                     " models are queued or training: wait, or cancel one");
+          // Read now, on this thread, so that the training thread holds no reference to the
+          // store; the corpus set (a large file) is read there.
+          std::vector<learn::LabeledStroke> strokes;
+          for (const auto& id : datasets) {
+            const auto more = datasetStrokes(id);
+            strokes.insert(strokes.end(), more.begin(), more.end());
           }
-          if (datasets.size() > kMaxDatasetsPerModel)
-            throw HttpError(400, "at most " + std::to_string(kMaxDatasetsPerModel) + " data sets");
-        }
-        std::string name = stringField(body, "name", "");
-        if (name.size() > 200) throw HttpError(400, "\"name\" is at most 200 bytes");
-        // Trainings run one at a time and a libsvm solve cannot be interrupted: a bounded queue.
-        int waiting = 0;
-        for (const auto& row : store.models(kModelsListed))
-          waiting += row.state == "queued" || row.state == "training";
-        if (waiting >= kMaxQueuedModels)
-          throw HttpError(
-              409, std::to_string(waiting) + " models are queued or training: wait, or cancel one");
-        // Read now, on this thread, so that the training thread holds no reference to the
-        // store; the corpus set (a large file) is read there.
-        std::vector<learn::LabeledStroke> strokes;
-        for (const auto& id : datasets) {
-          const auto more = datasetStrokes(id);
-          strokes.insert(strokes.end(), more.begin(), more.end());
-        }
-        if (strokes.size() > kMaxTrainingStrokes)
-          throw HttpError(422, std::to_string(strokes.size()) + " strokes: at most " +
-                                   std::to_string(kMaxTrainingStrokes) + " are trained on");
-        const std::string corpus_file = learn::defaultCorpusDatasetPath();
-        if (base == "corpus" && !fs::exists(corpus_file))
-          throw HttpError(409, "the build's corpus data set is missing (" + corpus_file +
-                                   "): train with \"base\": \"none\"");
-        if (base == "none" &&
-            learn::datasetClasses(learn::withLabels(strokes, training.labels)).size() < 2)
-          throw HttpError(422,
-                          "training needs labelled strokes of at least two types; label more "
-                          "strokes or add the corpus (\"base\": \"corpus\")");
-        if (name.empty())
-          name =
-              (base == "corpus" ? "corpus + " : "") + std::to_string(strokes.size()) + " strokes";
-        ModelRow row;
-        row.name = name;
-        row.params_json =
-            json{{"labels", labels},        {"c", training.svm.c}, {"gamma", training.svm.gamma},
-                 {"folds", training.folds}, {"base", base},        {"datasets", datasets}}
-                .dump();
-        row.stage = "queued";
-        row.id = store.addModel(row);
-        training.model_id = row.id;
-        training.model_path = modelsDir() / (row.id + ".model");
-        training.gather = [strokes = std::move(strokes), corpus_file, base] {
-          std::vector<learn::LabeledStroke> all = strokes;
-          if (base == "corpus") {
-            std::ifstream in(corpus_file);
-            const auto corpus = learn::datasetFromJson(json::parse(in), corpus_file);
-            all.insert(all.end(), corpus.begin(), corpus.end());
-          }
-          return all;
-        };
-        trainer->enqueue(std::move(training));
-        sendJson(response, modelJson(*store.model(row.id), false), 202);
-      });
+          if (strokes.size() > kMaxTrainingStrokes)
+            throw HttpError(422, std::to_string(strokes.size()) + " strokes: at most " +
+                                     std::to_string(kMaxTrainingStrokes) + " are trained on");
+          const std::string corpus_file = learn::defaultCorpusDatasetPath();
+          if (base == "corpus" && !fs::exists(corpus_file))
+            throw HttpError(409, "the build's corpus data set is missing (" + corpus_file +
+                                     "): train with \"base\": \"none\"");
+          if (base == "none" &&
+              learn::datasetClasses(learn::withLabels(strokes, training.labels)).size() < 2)
+            throw HttpError(422,
+                            "training needs labelled strokes of at least two types; label more "
+                            "strokes or add the corpus (\"base\": \"corpus\")");
+          if (name.empty())
+            name =
+                (base == "corpus" ? "corpus + " : "") + std::to_string(strokes.size()) + " strokes";
+          ModelRow row;
+          row.name = name;
+          row.params_json =
+              json{{"labels", labels},        {"c", training.svm.c}, {"gamma", training.svm.gamma},
+                   {"folds", training.folds}, {"base", base},        {"datasets", datasets}}
+                  .dump();
+          row.stage = "queued";
+          row.id = store.addModel(row);
+          training.model_id = row.id;
+          training.model_path = modelsDir() / (row.id + ".model");
+          training.gather = [strokes = std::move(strokes), corpus_file, base] {
+            std::vector<learn::LabeledStroke> all = strokes;
+            if (base == "corpus") {
+              std::ifstream in(corpus_file);
+              const auto corpus = learn::datasetFromJson(json::parse(in), corpus_file);
+              all.insert(all.end(), corpus.begin(), corpus.end());
+            }
+            return all;
+          };
+          trainer->enqueue(std::move(training));
+          sendJson(response, modelJson(*store.model(row.id), false), 202);
+        });
   guard(Method::kGet, "/api/models", [this](const httplib::Request&, httplib::Response& response) {
     const std::string active = activeModelId();
     json list = json::array();

@@ -2,7 +2,9 @@
 # Installs everything shufa needs on Debian 12 (run as root): the C++ toolchain
 # and libraries from Debian, the Kai fonts, chromium (the web UI test), curl and jq (the API
 # examples in docs/api.md), and the npm
-# packages pinned by package-lock.json (ground truth, and playwright-core for the UI test).
+# packages pinned by package-lock.json (ground truth, and playwright-core for the UI test);
+# clang with its sanitizer and libFuzzer runtimes and llvm-symbolizer (tools/fuzz.sh, the
+# sanitizer suite of tools/test.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,6 +16,7 @@ packages=(
   fonts-arphic-gkai00mp fonts-arphic-ukai
   chromium
   curl jq
+  clang libclang-rt-14-dev llvm
 )
 missing=()
 for p in "${packages[@]}"; do

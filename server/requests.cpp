@@ -1,0 +1,73 @@
+#include "requests.hpp"
+
+#include <algorithm>
+
+#include "http_util.hpp"
+
+namespace shufa::server {
+
+using nlohmann::json;
+
+control::PlanParams planParamsFromBody(const json& body) {
+  control::PlanParams params;
+  if (body.contains("layout")) {
+    const json& layout = body["layout"];
+    if (!layout.is_object()) throw HttpError(400, "\"layout\" must be an object");
+    if (layout.contains("cell_mm")) {
+      if (!layout["cell_mm"].is_number() || !(layout["cell_mm"].get<double>() >= 5) ||
+          layout["cell_mm"].get<double>() > 2000) {
+        throw HttpError(400, "layout.cell_mm must be a number in [5, 2000]");
+      }
+      params.layout.cell_mm = layout["cell_mm"].get<double>();
+    }
+    if (layout.contains("at")) {
+      const json& at = layout["at"];
+      if (!at.is_array() || at.size() != 2 || !at[0].is_number() || !at[1].is_number()) {
+        throw HttpError(400, "layout.at must be [u, v] in millimetres");
+      }
+      params.layout.first_cell_mm = {at[0].get<double>(), at[1].get<double>()};
+    }
+    if (layout.contains("column"))
+      params.layout.column = layout["column"].is_boolean() && layout["column"].get<bool>();
+  }
+  if (body.contains("style_anchors")) {
+    const json& anchors = body["style_anchors"];
+    if (!anchors.is_number_integer() || anchors.get<int>() < 1 || anchors.get<int>() > 64)
+      throw HttpError(400, "\"style_anchors\" must be an integer in [1, 64]");
+    params.style_anchors = anchors.get<int>();
+  }
+  return params;
+}
+
+ModelRequest readModelRequest(const json& body) {
+  ModelRequest request;
+  request.labels = stringField(body, "labels", "full");
+  try {
+    request.label_set = learn::parseLabelSet(request.labels);
+  } catch (const learn::ClassifyError& error) {
+    throw HttpError(400, error.what());
+  }
+  request.svm.c = numberField(body, "c", 32, 1e-6, 1e6);
+  request.svm.gamma = numberField(body, "gamma", 16, 1e-6, 1e6);
+  request.folds = static_cast<int>(numberField(body, "folds", 5, 0, 10));
+  request.base = stringField(body, "base", "corpus");
+  if (request.base != "corpus" && request.base != "none")
+    throw HttpError(400, "\"base\" is corpus or none");
+  if (body.contains("datasets")) {
+    if (!body["datasets"].is_array()) throw HttpError(400, "\"datasets\" is an array of ids");
+    request.datasets.clear();
+    for (const auto& d : body["datasets"]) {
+      if (!d.is_string()) throw HttpError(400, "\"datasets\" is an array of ids");
+      if (std::find(request.datasets.begin(), request.datasets.end(), d.get<std::string>()) ==
+          request.datasets.end())
+        request.datasets.push_back(d.get<std::string>());
+    }
+    if (request.datasets.size() > kMaxDatasetsPerModel)
+      throw HttpError(400, "at most " + std::to_string(kMaxDatasetsPerModel) + " data sets");
+  }
+  request.name = stringField(body, "name", "");
+  if (request.name.size() > 200) throw HttpError(400, "\"name\" is at most 200 bytes");
+  return request;
+}
+
+}  // namespace shufa::server

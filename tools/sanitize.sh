@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (clang, the build that
+# also holds the fuzzers: SHUFA_FUZZ implies SHUFA_SANITIZE). Reuses the classifier the main
+# build trained (build/data) instead of training again. What is left out and why:
+# docs/reliability.md, "Sanitizers".
+#   tools/sanitize.sh    env: SHUFA_SANITIZE_BUILD_DIR (build-sanitize)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build="${SHUFA_SANITIZE_BUILD_DIR:-build-sanitize}"
+jobs="$(nproc)"
+
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+  -DSHUFA_FUZZ=ON >/dev/null
+if [[ -f build/data/stroke-classifier.model && ! -f "$build/data/stroke-classifier.model" ]]; then
+  mkdir -p "$build/data"
+  cp build/data/* "$build/data/"
+  touch "$build/data/"*
+fi
+cmake --build "$build" -j"$jobs" --target shufa_tests
+
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0"
+export LSAN_OPTIONS="suppressions=$PWD/tools/sanitizer/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# The corpus benchmarks of tests/eval score hundreds of characters each: the same engine
+# code the other tests run, many times over (docs/reliability.md).
+exclude='^(DecomposeRegression|ClassifyFloor)\.'
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" --timeout 600
