@@ -1,6 +1,7 @@
 #include "requests.hpp"
 
 #include <algorithm>
+#include <cstdint>
 
 #include "http_util.hpp"
 
@@ -32,9 +33,14 @@ control::PlanParams planParamsFromBody(const json& body) {
   }
   if (body.contains("style_anchors")) {
     const json& anchors = body["style_anchors"];
-    if (!anchors.is_number_integer() || anchors.get<int>() < 1 || anchors.get<int>() > 64)
-      throw HttpError(400, "\"style_anchors\" must be an integer in [1, 64]");
-    params.style_anchors = anchors.get<int>();
+    // Compared as the JSON's own 64-bit integer: get<int>() wraps 4294967297 to 1.
+    const bool in_range =
+        anchors.is_number_unsigned()
+            ? anchors.get<std::uint64_t>() >= 1 && anchors.get<std::uint64_t>() <= 64
+            : anchors.is_number_integer() && anchors.get<std::int64_t>() >= 1 &&
+                  anchors.get<std::int64_t>() <= 64;
+    if (!in_range) throw HttpError(400, "\"style_anchors\" must be an integer in [1, 64]");
+    params.style_anchors = static_cast<int>(anchors.get<std::int64_t>());
   }
   return params;
 }
