@@ -3,7 +3,7 @@
 # also holds the fuzzers: SHUFA_FUZZ implies SHUFA_SANITIZE). Reuses the classifier the main
 # build trained (build/data) instead of training again. What is left out and why:
 # docs/reliability.md, "Sanitizers".
-#   tools/sanitize.sh    env: SHUFA_SANITIZE_BUILD_DIR (build-sanitize)
+#   tools/sanitize.sh [CTEST ARGS, e.g. -R Gesture]    env: SHUFA_SANITIZE_BUILD_DIR (build-sanitize)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build="${SHUFA_SANITIZE_BUILD_DIR:-build-sanitize}"
@@ -24,4 +24,4 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # The corpus benchmarks of tests/eval score hundreds of characters each: the same engine
 # code the other tests run, many times over (docs/reliability.md).
 exclude='^(DecomposeRegression|ClassifyFloor)\.'
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" --timeout 600
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" --timeout 600 "$@"
