@@ -18,7 +18,7 @@ if [[ -f build/data/stroke-classifier.model && ! -f "$build/data/stroke-classifi
 fi
 cmake --build "$build" -j"$jobs" --target shufa_tests
 
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0"
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/tools/sanitizer/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # The corpus benchmarks of tests/eval score hundreds of characters each: the same engine
