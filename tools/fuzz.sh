@@ -13,8 +13,11 @@ out="${SHUFA_FUZZ_OUT:-$build/fuzz-runs}"
 targets=(${SHUFA_FUZZ_TARGETS:-fuzz_decompose fuzz_gesture fuzz_responses fuzz_api_json})
 jobs="$(nproc)"
 
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DSHUFA_FUZZ=ON >/dev/null
+# -O1 with line tables only: sanitizer reports keep file:line, and the build (most of this
+# stage's time in CI) is much cheaper than -O2 -g. Same flags in sanitize.sh and fuzz.sh:
+# they share the build.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Sanitize "-DCMAKE_CXX_FLAGS_SANITIZE=-O1 -gline-tables-only" \
+  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON >/dev/null
 cmake --build "$build" -j"$jobs" --target shufa_fuzzers
 
 # Leaks inside system libraries only (docs/reliability.md); never our code.

@@ -9,8 +9,11 @@ cd "$(dirname "$0")/.."
 build="${SHUFA_SANITIZE_BUILD_DIR:-build-sanitize}"
 jobs="$(nproc)"
 
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-  -DSHUFA_FUZZ=ON >/dev/null
+# -O1 with line tables only: sanitizer reports keep file:line, and the build (most of this
+# stage's time in CI) is much cheaper than -O2 -g. Same flags in sanitize.sh and fuzz.sh:
+# they share the build.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Sanitize "-DCMAKE_CXX_FLAGS_SANITIZE=-O1 -gline-tables-only" \
+  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON >/dev/null
 if [[ -f build/data/stroke-classifier.model && ! -f "$build/data/stroke-classifier.model" ]]; then
   mkdir -p "$build/data"
   cp build/data/* "$build/data/"
