@@ -78,7 +78,8 @@ void App::Impl::addControllerRoutes() {
           if (file.empty()) throw HttpError(404, "no arm " + std::string(request.matches[1]));
           sendJson(response, json::parse(readFileBytes(file)));
         });
-  // An arm file of one's own (docs/api.md "Styles, arms, controller"), checked as the planner reads it before it is kept.
+  // An arm file of one's own (docs/api.md "Styles, arms, controller"), checked as the planner reads
+  // it before it is kept.
   guard(Method::kPost, "/api/arms",
         [this](const httplib::Request& request, httplib::Response& response) {
           const json body = parseBody(request);
