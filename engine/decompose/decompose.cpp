@@ -108,6 +108,10 @@ void absorbSmallPieces(std::vector<std::pair<std::vector<cv::Point>, cv::Mat>>& 
   if (stroke_width_px <= 0) return;
   const double square_px = stroke_width_px * stroke_width_px;
   for (size_t b = 0; b < pieces.size();) {
+    if (pieces[b].first.empty()) {
+      ++b;
+      continue;
+    }
     const cv::Mat blob = pieces[b].second;
     const double area = cv::countNonZero(blob);
     const cv::RotatedRect box = cv::minAreaRect(pieces[b].first);
