@@ -54,6 +54,16 @@ void checkInput(const cv::Mat& image, const DecomposeParams& params) {
   }
 }
 
+/// The outline of a mask's largest part.
+std::vector<cv::Point> largestOutline(const cv::Mat& mask) {
+  std::vector<std::vector<cv::Point>> found;
+  cv::findContours(mask.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (found.empty()) return {};
+  return *std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
+    return cv::contourArea(a) < cv::contourArea(b);
+  });
+}
+
 /// Each walked stroke outline with its mask; a mask whose skeleton branches (bridge method)
 /// becomes one piece per branch, outlined by its largest contour.
 std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
@@ -70,13 +80,8 @@ std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
       continue;
     }
     for (const cv::Mat& part : parts) {
-      std::vector<std::vector<cv::Point>> found;
-      cv::findContours(part.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-      if (found.empty()) continue;
-      auto largest = std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
-        return cv::contourArea(a) < cv::contourArea(b);
-      });
-      pieces.emplace_back(*largest, part);
+      std::vector<cv::Point> outline = largestOutline(part);
+      if (!outline.empty()) pieces.emplace_back(std::move(outline), part);
     }
   }
   return pieces;
@@ -88,15 +93,6 @@ double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>& contou
   double outline = 0;
   for (const auto& c : contours) outline += static_cast<double>(c.points.size());
   return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 0;
-}
-
-std::vector<cv::Point> largestOutline(const cv::Mat& mask) {
-  std::vector<std::vector<cv::Point>> found;
-  cv::findContours(mask.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (found.empty()) return {};
-  return *std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
-    return cv::contourArea(a) < cv::contourArea(b);
-  });
 }
 
 /// Pieces too small to be strokes that the walk cut out of real ones: a blob about a stroke

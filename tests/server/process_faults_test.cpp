@@ -20,34 +20,17 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+using test_support::getJson;
 using test_support::integrityCheck;
+using test_support::kYongPng;
+using test_support::readFile;
 using test_support::runServerToExit;
 using test_support::ServerProcess;
+using test_support::upload;
 using namespace std::chrono_literals;
-
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-const std::string kYongPng = readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png");
-
-httplib::Result upload(httplib::Client& client, const std::string& bytes,
-                       const httplib::Headers& headers = {}) {
-  httplib::MultipartFormDataItems items = {{"image", bytes, "yong.png", "image/png"}};
-  return client.Post("/api/characters", headers, items);
-}
 
 json bodyOf(const httplib::Result& result) {
   return result ? json::parse(result->body, nullptr, false) : json();
-}
-
-json getJson(httplib::Client& client, const std::string& path) {
-  auto result = client.Get(path.c_str());
-  EXPECT_TRUE(result) << path;
-  if (!result) return {};
-  EXPECT_EQ(result->status, 200) << path << ": " << result->body;
-  return json::parse(result->body, nullptr, false);
 }
 
 int putLabel(httplib::Client& client, const std::string& character, int stroke,

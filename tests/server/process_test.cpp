@@ -38,28 +38,13 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
+using test_support::getJson;
+using test_support::kYongPng;
+using test_support::readFile;
 using test_support::ServerProcess;
+using test_support::upload;
 
-std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-const std::string kYongPng = readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png");
 const std::vector<std::string> kLabelTypes = {"横", "竖", "撇", "捺", "点"};
-
-httplib::Result upload(httplib::Client& client, const std::string& bytes) {
-  httplib::MultipartFormDataItems items = {{"image", bytes, "yong.png", "image/png"}};
-  return client.Post("/api/characters", items);
-}
-
-json getJson(httplib::Client& client, const std::string& path, int expected = 200) {
-  auto result = client.Get(path.c_str());
-  EXPECT_TRUE(result) << path << ": " << httplib::to_string(result.error());
-  if (!result) return {};
-  EXPECT_EQ(result->status, expected) << path << ": " << result->body;
-  return json::parse(result->body, nullptr, false);
-}
 
 /// Reads back a stored character whole: the row, the input image, the overlay and every
 /// stroke mask decode, the masks at the input's size.

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "app.hpp"
+#include "server/test_files.hpp"
 
 #include <httplib.h>  // last: its <resolv.h> breaks Eigen (see server/app_impl.hpp)
 
@@ -20,14 +21,6 @@ namespace shufa::server::test_support {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-inline std::string readFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-inline const std::string kYongPng =
-    readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/samples/yong.png");
 
 /// A server on a free port in its own thread, with its data directory.
 class RunningServer {

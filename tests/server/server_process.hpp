@@ -19,7 +19,11 @@
 #include <thread>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <nlohmann/json.hpp>
+
+#include "server/test_files.hpp"
 
 #include <httplib.h>  // last: its <resolv.h> breaks Eigen (see server/app_impl.hpp)
 
@@ -27,15 +31,25 @@ extern char** environ;
 
 namespace shufa::server::test_support {
 
-namespace process_detail {
-inline std::string readFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-}  // namespace process_detail
-
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+
+/// POST /api/characters with the image as the multipart field "image".
+inline httplib::Result upload(httplib::Client& client, const std::string& bytes,
+                              const httplib::Headers& headers = {}) {
+  httplib::MultipartFormDataItems items = {{"image", bytes, "yong.png", "image/png"}};
+  return client.Post("/api/characters", headers, items);
+}
+
+/// GET path, expecting the status `expected`; the body as JSON (discarded when unparsable).
+inline nlohmann::json getJson(httplib::Client& client, const std::string& path,
+                              int expected = 200) {
+  auto result = client.Get(path.c_str());
+  EXPECT_TRUE(result) << path << ": " << httplib::to_string(result.error());
+  if (!result) return {};
+  EXPECT_EQ(result->status, expected) << path << ": " << result->body;
+  return nlohmann::json::parse(result->body, nullptr, false);
+}
 
 /// One shufa-server process: stdout on a pipe (for the port), stderr appended to a log file.
 class ServerProcess {
@@ -94,8 +108,7 @@ class ServerProcess {
     }
     if (port_ == 0) {
       terminate(1);
-      throw std::runtime_error("shufa-server printed no port: " + stdout_ +
-                               process_detail::readFile(log_));
+      throw std::runtime_error("shufa-server printed no port: " + stdout_ + readFile(log_));
     }
   }
   ~ServerProcess() {
@@ -147,7 +160,7 @@ class ServerProcess {
   /// Lines of the log that are not the access log ("GET /path 200"): start-up problems.
   std::vector<std::string> problems() const {
     std::vector<std::string> lines;
-    std::istringstream in(process_detail::readFile(log_));
+    std::istringstream in(readFile(log_));
     for (std::string line; std::getline(in, line);) {
       std::istringstream words(line);
       std::string method, path, status;
