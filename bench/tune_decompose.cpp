@@ -44,6 +44,9 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
       {"bridge_reversal_penalty",
        [](DecomposeParams& p, double v) { p.bridge_reversal_penalty = v; }},
       {"bridge_min_score", [](DecomposeParams& p, double v) { p.bridge_min_score = v; }},
+      {"bridge_weak_turn_rad", [](DecomposeParams& p, double v) { p.bridge_weak_turn_rad = v; }},
+      {"bridge_weak_corner_penalty",
+       [](DecomposeParams& p, double v) { p.bridge_weak_corner_penalty = v; }},
   };
   const auto it = kSetters.find(name);
   if (it == kSetters.end()) throw std::invalid_argument("unknown parameter " + name);

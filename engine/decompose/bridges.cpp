@@ -135,6 +135,15 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
   for (const auto& at : corners)
     geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
 
+  // A corner the contour barely turns at (a fold's shoulder, a stroke's swelling) is seldom
+  // where strokes meet: each of its bridges pays for how far it falls short of a sharp one.
+  std::vector<double> weakness(n, 0);
+  for (int i = 0; i < n; ++i) {
+    const CornerGeometry g = geometryOf(corners[i], contours, params.corner_baseline_px);
+    weakness[i] =
+        params.bridge_weak_corner_penalty *
+        std::max(0.0, params.bridge_weak_turn_rad - std::abs(signedTurn(g.incoming, g.outgoing)));
+  }
   // score[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
   // lands in line with the edge leaving j, short, and through ink.
   std::vector<std::vector<double>> directed(n, std::vector<double>(n, kImpossible));
@@ -148,7 +157,7 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
         continue;
       directed[i][j] =
           -(squaredTurn(geometry[i].incoming, bridge) + squaredTurn(bridge, geometry[j].outgoing) +
-            length / params.bridge_distance_scale_px);
+            length / params.bridge_distance_scale_px + weakness[i] + weakness[j]);
     }
   }
   // A bridge is good in either direction; the reverse reading pays a little.
@@ -228,8 +237,8 @@ enum Axis { kRight, kDown, kLeft, kUp, kSlanted };
 Axis axisOf(cv::Point2d d, double tolerance_rad) {
   const double angle = std::atan2(d.y, d.x);  // y down: pi/2 is down
   for (Axis axis : {kRight, kDown, kLeft, kUp}) {
-    if (std::abs(std::remainder(angle - axis * std::numbers::pi / 2, 2 * std::numbers::pi)) <=
-        tolerance_rad) {
+    if (std::abs(std::remainder(angle - static_cast<double>(axis) * std::numbers::pi / 2,
+                                2 * std::numbers::pi)) <= tolerance_rad) {
       return axis;
     }
   }

@@ -42,14 +42,16 @@ struct DecomposeParams {
   int points_per_stroke = 15;              ///< II-D: 15 equidistant points.
 
   // The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
-  int corner_baseline_px = 4;            ///< Contour points either side for the turn.
-  double corner_min_turn_rad = 0.6;      ///< A concave corner turns at least this much.
-  int direction_baseline_px = 6;         ///< Contour points for edge directions.
-  double bridge_max_distance_px = 40;    ///< Longer bridges are never built.
-  double bridge_distance_scale_px = 14;  ///< One unit of penalty per this many px.
-  double bridge_min_ink = 0.9;           ///< Share of a bridge that must lie on ink.
-  double bridge_reversal_penalty = 0.5;  ///< Cost of reading a bridge backwards.
-  double bridge_min_score = -3.5;        ///< Below this a corner stays unbridged.
+  int corner_baseline_px = 4;             ///< Contour points either side for the turn.
+  double corner_min_turn_rad = 0.6;       ///< A concave corner turns at least this much.
+  int direction_baseline_px = 6;          ///< Contour points for edge directions.
+  double bridge_max_distance_px = 40;     ///< Longer bridges are never built.
+  double bridge_distance_scale_px = 14;   ///< One unit of penalty per this many px.
+  double bridge_min_ink = 0.9;            ///< Share of a bridge that must lie on ink.
+  double bridge_reversal_penalty = 0.5;   ///< Cost of reading a bridge backwards.
+  double bridge_min_score = -3.0;         ///< Below this a corner stays unbridged.
+  double bridge_weak_turn_rad = 0.8;      ///< A corner turning less than this ...
+  double bridge_weak_corner_penalty = 3;  ///< ... costs its bridges this per radian short.
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
   bool cut_joins = true;                      ///< Cut L joins at lone corners (cutJoins).
