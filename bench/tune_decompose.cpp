@@ -45,6 +45,9 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
        [](DecomposeParams& p, double v) { p.bridge_reversal_penalty = v; }},
       {"bridge_min_score", [](DecomposeParams& p, double v) { p.bridge_min_score = v; }},
       {"bridge_weak_turn_rad", [](DecomposeParams& p, double v) { p.bridge_weak_turn_rad = v; }},
+      {"bridge_closing_cost", [](DecomposeParams& p, double v) { p.bridge_closing_cost = v; }},
+      {"bridge_closing_tolerance_rad",
+       [](DecomposeParams& p, double v) { p.bridge_closing_tolerance_rad = v; }},
       {"bridge_weak_corner_penalty",
        [](DecomposeParams& p, double v) { p.bridge_weak_corner_penalty = v; }},
   };

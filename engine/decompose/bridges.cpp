@@ -155,9 +155,19 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
       if (length < 1 || length > params.bridge_max_distance_px) continue;
       if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridge_min_ink)
         continue;
-      directed[i][j] =
-          -(squaredTurn(geometry[i].incoming, bridge) + squaredTurn(bridge, geometry[j].outgoing) +
-            length / params.bridge_distance_scale_px + weakness[i] + weakness[j]);
+      const double cost = length / params.bridge_distance_scale_px + weakness[i] + weakness[j];
+      directed[i][j] = -(squaredTurn(geometry[i].incoming, bridge) +
+                         squaredTurn(bridge, geometry[j].outgoing) + cost);
+      // Or the bridge closes a stroke that ends here: the edge arriving at i and the one
+      // leaving j are the stroke's two sides, and the bridge turns square across its end
+      // (the 撇 of 木 leaving under the 横).
+      if (std::abs(signedTurn(geometry[i].incoming, geometry[j].outgoing)) >
+          std::numbers::pi - params.bridge_closing_tolerance_rad) {
+        const double across = signedTurn(geometry[i].incoming, bridge) - std::numbers::pi / 2;
+        const double back = signedTurn(bridge, geometry[j].outgoing) - std::numbers::pi / 2;
+        directed[i][j] = std::max(
+            directed[i][j], -(params.bridge_closing_cost + across * across + back * back + cost));
+      }
     }
   }
   // A bridge is good in either direction; the reverse reading pays a little.
@@ -204,10 +214,12 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     }
     if (!(match[j] == i && j < i)) table.links.push_back({i, j, "bridge"});
   }
-  // Arriving at a corner, the walk takes the bridge that turns least from its heading.
+  // Arriving at a corner, the walk takes the bridge the assignment read from it, else the
+  // one that turns least from its heading.
   for (int i = 0; i < n; ++i) {
     auto& options = neighbours[i];
     auto turn = [&](int t) {
+      if (t == match[i]) return -1.0;
       return std::abs(signedTurn(geometry[i].incoming, geometry[t].point - geometry[i].point));
     };
     std::sort(options.begin(), options.end(), [&](int a, int b) { return turn(a) < turn(b); });

@@ -52,6 +52,8 @@ struct DecomposeParams {
   double bridge_min_score = -3.0;         ///< Below this a corner stays unbridged.
   double bridge_weak_turn_rad = 0.8;      ///< A corner turning less than this ...
   double bridge_weak_corner_penalty = 3;  ///< ... costs its bridges this per radian short.
+  double bridge_closing_cost = 1.0;       ///< Closing a stroke's end costs this more than going on.
+  double bridge_closing_tolerance_rad = 0.5;  ///< A stroke's two sides are this near opposite.
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
   bool cut_joins = true;                      ///< Cut L joins at lone corners (cutJoins).
