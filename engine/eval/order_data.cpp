@@ -2,6 +2,7 @@
 #include "eval/order_data.hpp"
 
 #include <algorithm>
+#include <array>
 #include <map>
 
 #include "decompose/steps.hpp"
@@ -38,6 +39,46 @@ std::vector<order::OrderExample> orderExamples(const corpus::Corpus& corpus, int
     }
   });
   std::erase_if(examples, [](const order::OrderExample& e) { return e.strokes.empty(); });
+  return examples;
+}
+
+std::vector<order::OrderExample> decomposedOrderExamples(const corpus::Corpus& corpus, int top_n,
+                                                         int size_px, int threads,
+                                                         const decompose::DecomposeParams& params) {
+  const std::vector<std::string> characters = corpus.topCharacters(top_n);
+  std::vector<std::array<order::OrderExample, 2>> found(characters.size());
+  math::parallelFor(characters.size(), threads, [&](size_t i) {
+    corpus::GroundTruth truth;
+    try {
+      truth = corpus.render(characters[i], size_px);
+    } catch (const corpus::CorpusError&) {
+      return;
+    }
+    const std::array<const cv::Mat*, 2> inputs = {&truth.outline_image, &truth.font_image};
+    for (size_t k = 0; k < inputs.size(); ++k) {
+      if (inputs[k]->empty()) continue;
+      decompose::DecompositionResult result;
+      try {
+        result = decompose::decompose(*inputs[k], params);
+      } catch (const decompose::DecomposeError&) {
+        continue;
+      }
+      std::vector<cv::Mat> masks;
+      for (const auto& stroke : result.strokes) masks.push_back(stroke.mask_input);
+      const CharacterScore score = scoreCharacter(masks, truth.stroke_masks);
+      if (!score.exact()) continue;
+      const std::vector<order::StrokeShape> shapes = order::shapesOf(result);
+      found[i][k].character = characters[i];
+      for (int predicted : score.truth_to_predicted)
+        found[i][k].strokes.push_back(shapes[predicted]);
+    }
+  });
+  std::vector<order::OrderExample> examples;
+  for (auto& pair : found) {
+    for (auto& example : pair) {
+      if (!example.strokes.empty()) examples.push_back(std::move(example));
+    }
+  }
   return examples;
 }
 

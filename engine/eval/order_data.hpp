@@ -23,6 +23,14 @@ std::vector<order::StrokeShape> truthShapes(const corpus::GroundTruth& truth,
 std::vector<order::OrderExample> orderExamples(const corpus::Corpus& corpus, int top_n,
                                                int size_px = 160, int threads = 1);
 
+/// Examples from the decomposition itself, so that the model learns from strokes as it will
+/// see them (ends cut at bridges, not reaching into the stroke they meet): each character
+/// whose outline or font rendering decomposes exactly gives its decomposed strokes in
+/// ground-truth order. Both renderings keep the character's name, so its fold.
+std::vector<order::OrderExample> decomposedOrderExamples(
+    const corpus::Corpus& corpus, int top_n, int size_px = 160, int threads = 1,
+    const decompose::DecomposeParams& params = {});
+
 /// Orders each example's strokes with the fold model that never saw it and compares with
 /// the ground-truth order: {characters, order_exact_rate, mean_kendall_tau,
 /// pair_accuracy, by_stroke_count{...}}; the reading rule beside it as "reading_rule".

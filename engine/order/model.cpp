@@ -9,6 +9,8 @@
 
 #include "order/order.hpp"
 
+#include "math/parallel.hpp"
+
 namespace shufa::order {
 
 struct StrokeOrderModel::Impl {
@@ -66,13 +68,16 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
     throw OrderError("stroke order training: trees and tree_depth must be positive");
   }
   StrokeOrderModel result;
-  for (int fold = 0; fold < params.folds; ++fold) {
+  result.impl_->models.resize(params.folds);
+  math::parallelFor(static_cast<size_t>(params.folds), params.threads, [&](size_t fold) {
     std::vector<const OrderExample*> training;
     for (const auto& example : examples) {
-      if (foldOf(example.character, params.folds) != fold) training.push_back(&example);
+      if (foldOf(example.character, params.folds) != static_cast<int>(fold)) {
+        training.push_back(&example);
+      }
     }
-    result.impl_->models.push_back(trainOne(training, params));
-  }
+    result.impl_->models[fold] = trainOne(training, params);
+  });
   return result;
 }
 

@@ -43,6 +43,7 @@ struct OrderTrainParams {
   int folds = 5;       ///< Models, each trained without one fold of the characters.
   int trees = 100;     ///< Boosted trees per model.
   int tree_depth = 6;  ///< Depth of each tree.
+  int threads = 1;     ///< Fold models trained at once.
 };
 
 /// A character's strokes in ground-truth writing order, for training.

@@ -75,6 +75,17 @@ TEST(ClassifyCli, MissingClassifierIsOneLineNamingIt) {
   EXPECT_EQ(std::count(run.error.begin(), run.error.end(), '\n'), 1) << run.error;
 }
 
+TEST(ClassifyCli, TrainOrderRefusesUnknownExampleSourcesInOneLine) {
+  const fs::path dir = freshDir("order");
+  const auto run =
+      shufa("train order --out " + (dir / "m.yml.gz").string() + " --examples photos --threads 2");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.error.find("--examples"), std::string::npos) << run.error;
+  EXPECT_EQ(std::count(run.error.begin(), run.error.end(), '\n'), 1) << run.error;
+  EXPECT_FALSE(fs::exists(dir / "m.yml.gz"));
+  fs::remove_all(dir);
+}
+
 TEST(ClassifyCli, ClassifyPrintsTypesLabelsAndAlternatives) {
   const auto run = shufa("classify " + kSample);
   ASSERT_EQ(run.exit_code, 0) << run.error;

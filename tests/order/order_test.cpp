@@ -156,6 +156,52 @@ TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
   EXPECT_THROW(model.precedence(test, 2), OrderError);
 }
 
+TEST(StrokeOrderModel, FoldsTrainedTogetherLearnTheSameRule) {
+  std::vector<OrderExample> examples;
+  std::mt19937 random(5);
+  for (int i = 0; i < 60; ++i) {
+    OrderExample example{"parallel" + std::to_string(i), {}};
+    for (int b = 0; b < 3; ++b) {
+      const int y = 15 + b * 40 + static_cast<int>(random() % 8);
+      example.strokes.push_back(rectStroke({20, y, 110, 8}, false));
+    }
+    examples.push_back(std::move(example));
+  }
+  OrderTrainParams params{3, 20, 2};
+  params.threads = 2;
+  const StrokeOrderModel model = StrokeOrderModel::train(examples, params);
+  ASSERT_EQ(model.folds(), 3);
+  const std::vector<StrokeShape> test = {rectStroke({20, 100, 110, 8}, false),
+                                         rectStroke({20, 20, 110, 8}, false),
+                                         rectStroke({20, 60, 110, 8}, false)};
+  for (int fold = 0; fold < 3; ++fold) {
+    EXPECT_EQ(model.order(test, fold), (std::vector<int>{1, 2, 0})) << "fold " << fold;
+  }
+}
+
+// Training examples from the decomposition: only exact decompositions, strokes in corpus
+// order (十: the 横 first, then the 竖), both renderings under the character's name.
+TEST(DecomposedOrderExamples, ExactDecompositionsInCorpusOrder) {
+  const std::vector<std::string> top = sharedCorpus().topCharacters(150);
+  ASSERT_NE(std::find(top.begin(), top.end(), "十"), top.end());
+  const auto examples = eval::decomposedOrderExamples(sharedCorpus(), 150, 160, 2);
+  EXPECT_GT(examples.size(), 150u);  // most of the 300 renderings decompose exactly
+  EXPECT_LT(examples.size(), 300u);  // and not all
+  int cross = 0;
+  for (const auto& example : examples) {
+    ASSERT_NE(std::find(top.begin(), top.end(), example.character), top.end());
+    const auto truth = sharedCorpus().render(example.character, 160);
+    ASSERT_EQ(example.strokes.size(), truth.stroke_masks.size()) << example.character;
+    if (example.character != "十") continue;
+    ++cross;
+    const cv::Rect first = cv::boundingRect(example.strokes[0].mask);
+    const cv::Rect second = cv::boundingRect(example.strokes[1].mask);
+    EXPECT_GT(first.width, 3 * first.height);
+    EXPECT_GT(second.height, 3 * second.width);
+  }
+  EXPECT_EQ(cross, 2);
+}
+
 class WellKnownCharacter : public ::testing::TestWithParam<const char*> {};
 
 // The corpus order of the ground-truth strokes, predicted by the fold model that never

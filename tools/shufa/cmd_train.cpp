@@ -2,6 +2,7 @@
 // frequent characters, report its held-out figures and write the model file.
 #include <cstdio>
 #include <iostream>
+#include <iterator>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,7 +22,11 @@ constexpr const char* kUsage =
     "  --top N      train on the N most frequent characters (default 3500, at most 3500:\n"
     "               rarer characters are kept for independent evaluation)\n"
     "  --folds K    models split by character, for held-out figures (default 5)\n"
-    "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n";
+    "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n"
+    "  --examples truth|decomposed|both\n"
+    "               learn from the ground-truth strokes, from the strokes of every exactly\n"
+    "               decomposed outline and font rendering, or from both (default truth)\n"
+    "  --threads N  fold models trained at once (default 1)\n";
 
 }  // namespace
 
@@ -33,6 +38,7 @@ int runTrain(int argc, char** argv) {
   }
   if (!words.empty() && words[0] == "classifier") return runTrainClassifier(words);
   std::string out;
+  std::string examples_from = "truth";
   int top_n = 3500;
   order::OrderTrainParams params;
   try {
@@ -54,6 +60,14 @@ int runTrain(int argc, char** argv) {
         params.trees = requirePositiveInt(option, value);
       } else if (option == "--depth") {
         params.tree_depth = requirePositiveInt(option, value);
+      } else if (option == "--threads") {
+        params.threads = requirePositiveInt(option, value);
+      } else if (option == "--examples") {
+        if (value != "truth" && value != "decomposed" && value != "both") {
+          throw std::invalid_argument("--examples is truth, decomposed or both, not '" + value +
+                                      "'");
+        }
+        examples_from = value;
       } else {
         throw std::invalid_argument("unknown option '" + option + "'");
       }
@@ -67,11 +81,20 @@ int runTrain(int argc, char** argv) {
     return 2;
   }
   const corpus::Corpus corpus(corpus::defaultSources());
-  const auto examples = eval::orderExamples(corpus, top_n, 160, 2);
-  std::fprintf(stderr, "training on %zu characters, %d folds\n", examples.size(), params.folds);
+  const auto truth = eval::orderExamples(corpus, top_n, 160, 2);
+  std::vector<order::OrderExample> examples;
+  if (examples_from != "decomposed") examples = truth;
+  if (examples_from != "truth") {
+    auto decomposed = eval::decomposedOrderExamples(corpus, top_n, 160, 2);
+    examples.insert(examples.end(), std::make_move_iterator(decomposed.begin()),
+                    std::make_move_iterator(decomposed.end()));
+  }
+  std::fprintf(stderr, "training on %zu examples (%s), %d folds\n", examples.size(),
+               examples_from.c_str(), params.folds);
   const auto model = order::StrokeOrderModel::train(examples, params);
   model.save(out);
-  std::printf("%s\n", eval::heldOutOrderReport(examples, model).dump(2).c_str());
+  // Held out on the ground-truth strokes whatever the model learnt from.
+  std::printf("%s\n", eval::heldOutOrderReport(truth, model).dump(2).c_str());
   return 0;
 }
 
