@@ -50,6 +50,8 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
        [](DecomposeParams& p, double v) { p.bridge_closing_tolerance_rad = v; }},
       {"bridge_weak_corner_penalty",
        [](DecomposeParams& p, double v) { p.bridge_weak_corner_penalty = v; }},
+      {"bridge_min_probability",
+       [](DecomposeParams& p, double v) { p.bridge_min_probability = v; }},
   };
   const auto it = kSetters.find(name);
   if (it == kSetters.end()) throw std::invalid_argument("unknown parameter " + name);

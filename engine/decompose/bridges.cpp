@@ -124,29 +124,124 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
   return corners;
 }
 
-LinkTable matchBridges(const std::vector<ContourIndex>& corners,
-                       const std::vector<Contour>& contours, const cv::Mat& binary,
-                       const DecomposeParams& params) {
-  const int n = static_cast<int>(corners.size());
-  LinkTable table;
-  table.partners.assign(n, {});
-  if (n < 2) return table;
+namespace {
+
+/// The formula's view of every pair of corners, shared by bridgeCandidates and matchBridges.
+struct BridgeScoring {
   std::vector<CornerGeometry> geometry;
+  /// directed[i][j]: the bridge read from i to j; score[i][j] (n x 2n, the last n columns
+  /// the choice of no bridge) the better reading of the pair as the assignment sees it.
+  std::vector<std::vector<double>> directed, score;
+  std::vector<BridgeCandidate> candidates;
+};
+
+double meanStrokeWidthOf(const std::vector<Contour>& contours, const cv::Mat& binary) {
+  double outline = 0;
+  for (const auto& c : contours) outline += static_cast<double>(c.points.size());
+  return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 1;
+}
+
+/// The numbers the learned check reads for a pair the formula would bridge (see
+/// docs/algorithms.md, "Learned check").
+BridgeFeatures pairFeatures(int i, int j, const BridgeScoring& s,
+                            const std::vector<double>& weakness,
+                            const std::vector<double>& sharpness,
+                            const std::vector<ContourIndex>& corners,
+                            const std::vector<Contour>& contours, const cv::Mat& binary,
+                            double stroke_width_px, const DecomposeParams& params) {
+  const auto& geometry = s.geometry;
+  const int n = static_cast<int>(corners.size());
+  BridgeFeatures f{};
+  int k = 0;
+  auto reading = [&](int a, int b) {
+    const cv::Point2d bridge = geometry[b].point - geometry[a].point;
+    const double sides = signedTurn(geometry[a].incoming, geometry[b].outgoing);
+    const bool closing = std::abs(sides) > std::numbers::pi - params.bridge_closing_tolerance_rad;
+    const double across = signedTurn(geometry[a].incoming, bridge) - std::numbers::pi / 2;
+    const double back = signedTurn(bridge, geometry[b].outgoing) - std::numbers::pi / 2;
+    f[k++] = static_cast<float>(squaredTurn(geometry[a].incoming, bridge));
+    f[k++] = static_cast<float>(squaredTurn(bridge, geometry[b].outgoing));
+    f[k++] = closing;
+    f[k++] = static_cast<float>(closing ? across * across + back * back : 0);
+    f[k++] = static_cast<float>(std::abs(sides));
+    f[k++] = static_cast<float>(s.directed[a][b] <= kImpossible / 2 ? -10 : s.directed[a][b]);
+  };
+  reading(i, j);
+  reading(j, i);
+  const double length = cv::norm(geometry[j].point - geometry[i].point);
+  const double here = std::max(s.score[i][j], s.score[j][i]);
+  f[k++] = static_cast<float>(length / 14);
+  f[k++] = static_cast<float>(length / stroke_width_px);
+  f[k++] = static_cast<float>(weakness[i] + weakness[j]);
+  f[k++] = static_cast<float>(std::max(weakness[i], weakness[j]));
+  f[k++] = static_cast<float>(std::min(sharpness[i], sharpness[j]));
+  f[k++] = static_cast<float>(std::max(sharpness[i], sharpness[j]));
+  f[k++] = static_cast<float>(inkFraction(geometry[i].point, geometry[j].point, binary));
+  const bool same_contour = corners[i].contour == corners[j].contour;
+  f[k++] = same_contour;
+  f[k++] = static_cast<float>(contours[corners[i].contour].is_hole +
+                              contours[corners[j].contour].is_hole);
+  double gap = 50;  // corners on different contours: far apart along the outline
+  if (same_contour) {
+    const int m = static_cast<int>(contours[corners[i].contour].points.size());
+    const int d = std::abs(corners[i].index - corners[j].index);
+    gap = std::min(d, m - d) / stroke_width_px;
+  }
+  f[k++] = static_cast<float>(gap);
+  f[k++] = static_cast<float>(stroke_width_px);
+  f[k++] = static_cast<float>(here);
+  // How the pair stands against each corner's other options.
+  auto competition = [&](int a, int b) {
+    int better = 0;
+    double best_other = -10;
+    for (int o = 0; o < n; ++o) {
+      if (o == a || o == b) continue;
+      const double v = std::max(s.score[a][o], s.score[o][a]);
+      better += v > here;
+      if (v > kImpossible / 2) best_other = std::max(best_other, v);
+    }
+    return std::pair<double, double>(std::min(better, 5), best_other - here);
+  };
+  const auto ci = competition(i, j), cj = competition(j, i);
+  f[k++] = static_cast<float>(std::min(ci.first, cj.first));
+  f[k++] = static_cast<float>(std::max(ci.first, cj.first));
+  f[k++] = static_cast<float>(std::max(ci.second, cj.second));
+  f[k++] = static_cast<float>(std::min(ci.second, cj.second));
+  const cv::Point2d bridge = geometry[j].point - geometry[i].point;
+  f[k++] = static_cast<float>(signedTurn(geometry[i].incoming, bridge));
+  f[k++] = static_cast<float>(signedTurn(bridge, geometry[j].outgoing));
+  int crowd = 0;
+  for (int o = 0; o < n; ++o) {
+    if (o == i || o == j) continue;
+    crowd += cv::norm(geometry[o].point - geometry[i].point) < 8 ||
+             cv::norm(geometry[o].point - geometry[j].point) < 8;
+  }
+  f[k++] = static_cast<float>(crowd);
+  return f;
+}
+
+BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
+                           const std::vector<Contour>& contours, const cv::Mat& binary,
+                           const DecomposeParams& params) {
+  const int n = static_cast<int>(corners.size());
+  BridgeScoring s;
   for (const auto& at : corners)
-    geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
+    s.geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
+  const auto& geometry = s.geometry;
 
   // A corner the contour barely turns at (a fold's shoulder, a stroke's swelling) is seldom
   // where strokes meet: each of its bridges pays for how far it falls short of a sharp one.
-  std::vector<double> weakness(n, 0);
+  std::vector<double> weakness(n, 0), sharpness(n, 0);
   for (int i = 0; i < n; ++i) {
     const CornerGeometry g = geometryOf(corners[i], contours, params.corner_baseline_px);
-    weakness[i] =
-        params.bridge_weak_corner_penalty *
-        std::max(0.0, params.bridge_weak_turn_rad - std::abs(signedTurn(g.incoming, g.outgoing)));
+    sharpness[i] = std::abs(signedTurn(g.incoming, g.outgoing));
+    weakness[i] = params.bridge_weak_corner_penalty *
+                  std::max(0.0, params.bridge_weak_turn_rad - sharpness[i]);
   }
-  // score[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
+  // directed[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
   // lands in line with the edge leaving j, short, and through ink.
-  std::vector<std::vector<double>> directed(n, std::vector<double>(n, kImpossible));
+  s.directed.assign(n, std::vector<double>(n, kImpossible));
+  auto& directed = s.directed;
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       if (i == j) continue;
@@ -171,12 +266,59 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
     }
   }
   // A bridge is good in either direction; the reverse reading pays a little.
-  std::vector<std::vector<double>> score(n, std::vector<double>(2 * n, kImpossible));
+  s.score.assign(n, std::vector<double>(2 * n, kImpossible));
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      score[i][j] = std::max(directed[i][j], directed[j][i] - params.bridge_reversal_penalty);
+      s.score[i][j] = std::max(directed[i][j], directed[j][i] - params.bridge_reversal_penalty);
     }
-    score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
+    s.score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
+  }
+  // Only pairs the formula would take over leaving both corners alone can be chosen.
+  const double stroke_width_px = meanStrokeWidthOf(contours, binary);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      if (std::max(s.score[i][j], s.score[j][i]) <= params.bridge_min_score) continue;
+      BridgeCandidate candidate;
+      candidate.first = i;
+      candidate.second = j;
+      candidate.first_point = geometry[i].point;
+      candidate.second_point = geometry[j].point;
+      candidate.features = pairFeatures(i, j, s, weakness, sharpness, corners, contours, binary,
+                                        stroke_width_px, params);
+      s.candidates.push_back(candidate);
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<BridgeCandidate> bridgeCandidates(const std::vector<ContourIndex>& corners,
+                                              const std::vector<Contour>& contours,
+                                              const cv::Mat& binary,
+                                              const DecomposeParams& params) {
+  return scoreBridges(corners, contours, binary, params).candidates;
+}
+
+LinkTable matchBridges(const std::vector<ContourIndex>& corners,
+                       const std::vector<Contour>& contours, const cv::Mat& binary,
+                       const DecomposeParams& params) {
+  const int n = static_cast<int>(corners.size());
+  LinkTable table;
+  table.partners.assign(n, {});
+  if (n < 2) return table;
+  BridgeScoring scoring = scoreBridges(corners, contours, binary, params);
+  const auto& geometry = scoring.geometry;
+  auto& score = scoring.score;
+  // The learned check vetoes the pairs it doubts (trained on ground-truth strokes).
+  if (params.bridge_min_probability > 0) {
+    for (const auto& candidate : scoring.candidates) {
+      if (bridgeProbability(candidate.features, params.bridge_model_fold) <
+          params.bridge_min_probability) {
+        score[candidate.first][candidate.second] = kImpossible;
+        score[candidate.second][candidate.first] = kImpossible;
+      }
+    }
   }
   std::vector<int> match = math::maximizeAssignment(score);
   // A three-cycle of bridges would cut out a sliver of ink between three corners: keep its

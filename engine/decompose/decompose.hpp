@@ -54,6 +54,11 @@ struct DecomposeParams {
   double bridge_weak_corner_penalty = 3;  ///< ... costs its bridges this per radian short.
   double bridge_closing_cost = 1.0;       ///< Closing a stroke's end costs this more than going on.
   double bridge_closing_tolerance_rad = 0.5;  ///< A stroke's two sides are this near opposite.
+  /// Candidates the learned check (bridge_trees.hpp) gives less are not bridged; 0: no check.
+  double bridge_min_probability = 0.25;
+  /// Which of the check's folds decides: -1 all (their mean); k the trees trained without the
+  /// characters of fold k (order::foldOf), for benchmarks that hold a character out.
+  int bridge_model_fold = -1;
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
   bool cut_joins = true;                      ///< Cut L joins at lone corners (cutJoins).

@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "decompose/bridge_trees.hpp"
 #include "decompose/decompose.hpp"
 
 namespace shufa::decompose {
@@ -91,9 +92,24 @@ std::vector<std::vector<cv::Point>> traceStrokeContours(
 std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& contours,
                                                 const DecomposeParams& params);
 
+/// A pair of concave corners the bridge formula would join, for the learned check.
+struct BridgeCandidate {
+  int first = 0;  ///< Index into the corners; first < second.
+  int second = 0;
+  cv::Point2d first_point, second_point;  ///< Working frame.
+  BridgeFeatures features{};
+};
+
+/// Bridge method, candidates: every pair of corners whose formula score beats leaving both
+/// unbridged (bridge_min_score), described for the learned check (bridge_trees.hpp).
+std::vector<BridgeCandidate> bridgeCandidates(const std::vector<ContourIndex>& corners,
+                                              const std::vector<Contour>& contours,
+                                              const cv::Mat& binary, const DecomposeParams& params);
+
 /// Bridge method, pairing: a global assignment of concave corners to partners (or to
 /// none) that continues each corner's incoming edge across the bridge into the partner's
-/// outgoing edge; bridges must run through ink. Partners are ordered straightest first.
+/// outgoing edge; bridges must run through ink, and the learned check must give a candidate
+/// at least bridge_min_probability. Partners are ordered straightest first.
 LinkTable matchBridges(const std::vector<ContourIndex>& corners,
                        const std::vector<Contour>& contours, const cv::Mat& binary,
                        const DecomposeParams& params);

@@ -13,6 +13,7 @@
 #include <thread>
 #include <tuple>
 
+#include "decompose/bridge_trees.hpp"
 #include "eval/degrade.hpp"
 #include "eval/eval.hpp"
 
@@ -60,8 +61,8 @@ struct CharacterOutcome {
 /// Decomposes one image (timing only the decompose call) and scores it. Errors become
 /// zero predicted strokes so one bad character cannot stop a 3500-character run.
 InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth, int fold,
-                      const DecomposeBenchStages& stages, const DecomposeBenchOptions& options,
-                      bool* in_domain) {
+                      const decompose::DecomposeParams& params, const DecomposeBenchStages& stages,
+                      const DecomposeBenchOptions& options, bool* in_domain) {
   InputOutcome outcome;
   outcome.attempted = true;
   auto fail = [&](Problem problem, const char* message) {
@@ -77,7 +78,7 @@ InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth, i
   decompose::DecompositionResult result;
   const Clock::time_point start = Clock::now();
   try {
-    result = stages.decompose(image, options.params);
+    result = stages.decompose(image, params);
     order::orderStrokes(result, options.order_model, fold);
     outcome.ms = elapsedMs(start);
   } catch (const decompose::DecomposeError& error) {
@@ -95,7 +96,7 @@ InputOutcome runInput(const cv::Mat& image, const std::vector<cv::Mat>& truth, i
     if (options.params.method == decompose::Method::kPaper) {
       *in_domain = inPaperDomain(result);
     } else {
-      decompose::DecomposeParams paper = options.params;
+      decompose::DecomposeParams paper = params;
       paper.method = decompose::Method::kPaper;
       try {
         *in_domain = inPaperDomain(stages.decompose(image, paper));
@@ -137,8 +138,14 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
   // even when only the font is benchmarked. A failed decomposition is not in the domain.
   const int fold =
       options.order_model ? order::foldOf(character, options.order_model->folds()) : -1;
-  const InputOutcome outline =
-      runInput(truth.outline_image, truth.stroke_masks, fold, stages, options, &outcome.in_domain);
+  // The bridge check learnt from these characters: each is judged by the trees of the fold
+  // that never saw it.
+  decompose::DecomposeParams params = options.params;
+  if (params.bridge_model_fold < 0) {
+    params.bridge_model_fold = order::foldOf(character, decompose::shippedBridgeTrees().folds());
+  }
+  const InputOutcome outline = runInput(truth.outline_image, truth.stroke_masks, fold, params,
+                                        stages, options, &outcome.in_domain);
   corpus::GroundTruth page_truth;
   for (size_t i = 0; i < options.inputs.size(); ++i) {
     const std::string& input = options.inputs[i];
@@ -147,7 +154,7 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
     } else if (input == kFont) {
       if (!truth.font_image.empty()) {
         outcome.inputs[i] =
-            runInput(truth.font_image, truth.stroke_masks, fold, stages, options, nullptr);
+            runInput(truth.font_image, truth.stroke_masks, fold, params, stages, options, nullptr);
       }
     } else {
       // A page that cannot be made counts as "no input" for this set, not a stopped run.
@@ -161,7 +168,8 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
       } catch (const std::exception&) {
         continue;
       }
-      outcome.inputs[i] = runInput(page.image, page.stroke_masks, fold, stages, options, nullptr);
+      outcome.inputs[i] =
+          runInput(page.image, page.stroke_masks, fold, params, stages, options, nullptr);
     }
   }
   return outcome;
@@ -222,6 +230,8 @@ nlohmann::json paramsJson(const decompose::DecomposeParams& p) {
       {"min_stroke_area_px", p.min_stroke_area_px},
       {"skeleton_rho_threshold", p.skeleton_rho_threshold},
       {"points_per_stroke", p.points_per_stroke},
+      {"bridge_min_probability", p.bridge_min_probability},
+      {"bridge_model_fold", p.bridge_model_fold},
   };
 }
 

@@ -86,6 +86,34 @@ TEST(ClassifyCli, TrainOrderRefusesUnknownExampleSourcesInOneLine) {
   fs::remove_all(dir);
 }
 
+TEST(ClassifyCli, TrainBridgesWritesTheTreesAndHeldOutFigures) {
+  const fs::path dir = freshDir("bridges");
+  fs::create_directories(dir);
+  const fs::path source = dir / "trees.inc";
+  const auto run =
+      shufa("train bridges --top 40 --trees 3 --depth 4 --min-samples 5 --out " + source.string());
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  std::ifstream file(source);
+  const std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("constexpr float kBridgeTreeNodes[][5]"), std::string::npos);
+  EXPECT_NE(text.find("kBridgeFoldBegin"), std::string::npos);
+  const json report = json::parse(run.output);
+  EXPECT_GT(report["examples"].get<int>(), 100);
+  EXPECT_GT(report["held_out_accuracy"].get<double>(), 0.5);
+  EXPECT_LE(report["held_out_accuracy"].get<double>(), 1.0);
+  fs::remove_all(dir);
+}
+
+TEST(ClassifyCli, TrainBridgesKeepsRareCharactersOutInOneLine) {
+  const fs::path dir = freshDir("bridges-rare");
+  const auto run = shufa("train bridges --top 5000 --out " + (dir / "t.inc").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.error.find("--top"), std::string::npos) << run.error;
+  EXPECT_EQ(std::count(run.error.begin(), run.error.end(), '\n'), 1) << run.error;
+  EXPECT_FALSE(fs::exists(dir / "t.inc"));
+  fs::remove_all(dir);
+}
+
 TEST(ClassifyCli, ClassifyPrintsTypesLabelsAndAlternatives) {
   const auto run = shufa("classify " + kSample);
   ASSERT_EQ(run.exit_code, 0) << run.error;

@@ -18,6 +18,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: shufa train order --out FILE [--top N] [--folds K] [--trees N] [--depth N]\n"
     "       shufa train classifier --out FILE [options]  (shufa train classifier --help)\n"
+    "       shufa train bridges --out FILE [options]     (shufa train bridges --help)\n"
     "  --out FILE   model file (.yml or .yml.gz)\n"
     "  --top N      train on the N most frequent characters (default 3500, at most 3500:\n"
     "               rarer characters are kept for independent evaluation)\n"
@@ -37,6 +38,7 @@ int runTrain(int argc, char** argv) {
     return 0;
   }
   if (!words.empty() && words[0] == "classifier") return runTrainClassifier(words);
+  if (!words.empty() && words[0] == "bridges") return runTrainBridges(words);
   std::string out;
   std::string examples_from = "truth";
   int top_n = 3500;
@@ -44,7 +46,7 @@ int runTrain(int argc, char** argv) {
   try {
     if (words.empty() || words[0] != "order") {
       throw std::invalid_argument(
-          "what to train? 'order' or 'classifier' (try 'shufa train --help')");
+          "what to train? 'order', 'classifier' or 'bridges' (try 'shufa train --help')");
     }
     for (size_t i = 1; i < words.size(); i += 2) {
       const std::string& option = words[i];

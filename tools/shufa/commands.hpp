@@ -12,6 +12,7 @@ int runCorpus(int argc, char** argv);     ///< shufa corpus --out DIR [--top N]
 int runBench(int argc, char** argv);  ///< shufa bench decompose [--top N] [--input outline|font]
 int runTrain(int argc, char** argv);  ///< shufa train order|classifier --out FILE [--top N]
 int runTrainClassifier(const std::vector<std::string>& words);  ///< words[0] == "classifier"
+int runTrainBridges(const std::vector<std::string>& words);     ///< words[0] == "bridges"
 int runClassify(int argc, char** argv);
 int runBenchClassify(int argc, char** argv);  ///< argv[0] == "classify"
 int runStyle(int argc, char** argv);          ///< shufa style build|show

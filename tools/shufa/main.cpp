@@ -16,6 +16,8 @@ void printUsage(std::ostream& out) {
          "  bench decompose [options]   measure decomposition against the corpus\n"
          "  train order --out FILE      learn the stroke-order model from the corpus\n"
          "  train classifier --out FILE learn the stroke classifier (libsvm) from the corpus\n"
+         "  train bridges --out FILE    learn the bridge check (C++ source compiled into the "
+         "engine)\n"
          "  classify IMAGE              name each stroke of a character image\n"
          "  style build|show            make the shipped styles, or list what a style holds\n"
          "  gesture import FILE         store a recorded gesture as a stroke of a style\n"
