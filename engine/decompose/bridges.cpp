@@ -220,9 +220,10 @@ BridgeFeatures pairFeatures(int i, int j, const BridgeScoring& s,
   return f;
 }
 
+/// with_candidates: also list the candidates and their features (the check's input).
 BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
                            const std::vector<Contour>& contours, const cv::Mat& binary,
-                           const DecomposeParams& params) {
+                           const DecomposeParams& params, bool with_candidates) {
   const int n = static_cast<int>(corners.size());
   BridgeScoring s;
   for (const auto& at : corners)
@@ -273,6 +274,7 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
     }
     s.score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
   }
+  if (!with_candidates) return s;
   // Only pairs the formula would take over leaving both corners alone can be chosen.
   const double stroke_width_px = meanStrokeWidthOf(contours, binary);
   for (int i = 0; i < n; ++i) {
@@ -297,7 +299,7 @@ std::vector<BridgeCandidate> bridgeCandidates(const std::vector<ContourIndex>& c
                                               const std::vector<Contour>& contours,
                                               const cv::Mat& binary,
                                               const DecomposeParams& params) {
-  return scoreBridges(corners, contours, binary, params).candidates;
+  return scoreBridges(corners, contours, binary, params, true).candidates;
 }
 
 LinkTable matchBridges(const std::vector<ContourIndex>& corners,
@@ -307,11 +309,12 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
   LinkTable table;
   table.partners.assign(n, {});
   if (n < 2) return table;
-  BridgeScoring scoring = scoreBridges(corners, contours, binary, params);
+  const bool checked = params.bridge_min_probability > 0;
+  BridgeScoring scoring = scoreBridges(corners, contours, binary, params, checked);
   const auto& geometry = scoring.geometry;
   auto& score = scoring.score;
   // The learned check vetoes the pairs it doubts (trained on ground-truth strokes).
-  if (params.bridge_min_probability > 0) {
+  if (checked) {
     for (const auto& candidate : scoring.candidates) {
       if (bridgeProbability(candidate.features, params.bridge_model_fold) <
           params.bridge_min_probability) {

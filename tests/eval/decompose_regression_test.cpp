@@ -52,7 +52,7 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.965, 0.915, 0.795, 0.60, 0.93}, {"font", 0.965, 0.88, 0.83, 0.655, 0.94}});
+      {{"outline", 0.965, 0.915, 0.81, 0.60, 0.93}, {"font", 0.965, 0.88, 0.83, 0.655, 0.94}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
