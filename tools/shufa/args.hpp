@@ -28,6 +28,14 @@ inline int requirePositiveInt(const std::string& option, const std::string& text
   return *value;
 }
 
+/// Training and tuning read Jun Da ranks 1-3,500 only: rarer characters are kept for
+/// independent evaluation. std::invalid_argument for a larger --top.
+inline void requireTuningTop(int top_n) {
+  if (top_n > 3500) {
+    throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
+  }
+}
+
 /// The value of a number option: finite, above 0, written in full ("1.5", not "1.5x").
 inline double requirePositiveNumber(const std::string& option, const std::string& text) {
   size_t used = 0;

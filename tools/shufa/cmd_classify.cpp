@@ -128,9 +128,7 @@ TrainOptions parseTrain(const std::vector<std::string>& words) {
     }
   }
   if (options.out.empty()) throw std::invalid_argument("--out FILE is required");
-  if (options.top_n > 3500) {
-    throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
-  }
+  requireTuningTop(options.top_n);
   return options;
 }
 
@@ -250,9 +248,7 @@ int runBenchClassify(int argc, char** argv) {
         throw std::invalid_argument("unknown option '" + option + "'");
       }
     }
-    if (top_n > 3500) {
-      throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
-    }
+    requireTuningTop(top_n);
   } catch (const std::exception& error) {
     std::cerr << "shufa bench: " << error.what() << "\n";
     return 2;

@@ -78,9 +78,7 @@ int runTrainBridges(const std::vector<std::string>& words) {
       }
     }
     if (out.empty()) throw std::invalid_argument("--out FILE is required");
-    if (top_n > 3500) {
-      throw std::invalid_argument("--top at most 3500: rarer characters are for evaluation only");
-    }
+    requireTuningTop(top_n);
   } catch (const std::invalid_argument& error) {
     std::cerr << "shufa train: " << error.what() << "\n";
     return 2;
