@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 #include <optional>
+#include <string>
 
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
@@ -314,6 +315,11 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
   const auto& geometry = scoring.geometry;
   auto& score = scoring.score;
   // The learned check vetoes the pairs it doubts (trained on ground-truth strokes).
+  if (checked && params.bridge_model_fold >= shippedBridgeTrees().folds()) {
+    throw DecomposeError("bridge_model_fold " + std::to_string(params.bridge_model_fold) +
+                         ": the bridge check has " + std::to_string(shippedBridgeTrees().folds()) +
+                         " folds");
+  }
   if (checked) {
     for (const auto& candidate : scoring.candidates) {
       if (bridgeProbability(candidate.features, params.bridge_model_fold) <

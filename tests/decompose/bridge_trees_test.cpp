@@ -5,7 +5,10 @@
 #include <random>
 #include <stdexcept>
 
+#include <opencv2/imgproc.hpp>
+
 #include "decompose/bridge_trees.hpp"
+#include "decompose/decompose.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -91,6 +94,17 @@ TEST(BridgeTrees, SourceHoldsEveryNodeAndTree) {
   EXPECT_NE(source.find("kBridgeFoldBegin[] = {0," + std::to_string(trees.fold_begin[1]) + "," +
                         std::to_string(trees.fold_begin[2]) + ",}"),
             std::string::npos);
+}
+
+TEST(BridgeTrees, DecomposeRefusesAFoldTheCheckLacks) {
+  cv::Mat image(160, 160, CV_8U, cv::Scalar(255));
+  cv::rectangle(image, cv::Rect(20, 74, 120, 12), cv::Scalar(0), cv::FILLED);
+  cv::rectangle(image, cv::Rect(74, 20, 12, 120), cv::Scalar(0), cv::FILLED);
+  DecomposeParams params;
+  params.bridge_model_fold = shippedBridgeTrees().folds();
+  EXPECT_THROW(decompose(image, params), DecomposeError);
+  params.bridge_model_fold = 0;
+  EXPECT_EQ(decompose(image, params).strokes.size(), 2u);
 }
 
 TEST(BridgeTrees, ShippedTreesAreWellFormed) {
