@@ -95,19 +95,21 @@ TreeEnsemble trainBridgeTrees(const std::vector<BridgeExample>& examples,
     forest->setActiveVarCount(0);
     forest->setTermCriteria({cv::TermCriteria::MAX_ITER, params.trees, 0});
     forest->train(cv::ml::TrainData::create(features, cv::ml::ROW_SAMPLE, labels));
-    ensemble.fold_begin.push_back(static_cast<int>(ensemble.roots.size()));
-    TreeEnsemble alone;
-    appendForest(*forest, alone);
-    alone.fold_begin = {0, static_cast<int>(alone.roots.size())};
+    const int first_tree = static_cast<int>(ensemble.roots.size());
+    ensemble.fold_begin.push_back(first_tree);
+    appendForest(*forest, ensemble);
     // The export must predict what cv::ml predicts.
+    const int trees = static_cast<int>(ensemble.roots.size()) - first_tree;
     for (int row = 0; row < std::min(features.rows, 500); ++row) {
-      const double expected = forest->predict(features.row(row));
-      if (std::abs(alone.predict(features.ptr<float>(row)) - expected) > 1e-4) {
+      double sum = 0;
+      for (int t = first_tree; t < first_tree + trees; ++t) {
+        sum += treeValue(ensemble.nodes, ensemble.roots[t], features.ptr<float>(row));
+      }
+      if (std::abs(sum / trees - forest->predict(features.row(row))) > 1e-4) {
         throw std::logic_error("bridge trees: exported fold " + std::to_string(fold) +
                                " predicts differently from cv::ml");
       }
     }
-    appendForest(*forest, ensemble);
   }
   ensemble.fold_begin.push_back(static_cast<int>(ensemble.roots.size()));
   return ensemble;

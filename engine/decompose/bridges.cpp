@@ -136,12 +136,6 @@ struct BridgeScoring {
   std::vector<BridgeCandidate> candidates;
 };
 
-double meanStrokeWidthOf(const std::vector<Contour>& contours, const cv::Mat& binary) {
-  double outline = 0;
-  for (const auto& c : contours) outline += static_cast<double>(c.points.size());
-  return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 1;
-}
-
 /// The numbers the learned check reads for a pair the formula would bridge (see
 /// docs/algorithms.md, "Learned check").
 BridgeFeatures pairFeatures(int i, int j, const BridgeScoring& s,
@@ -276,8 +270,9 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
     s.score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
   }
   if (!with_candidates) return s;
-  // Only pairs the formula would take over leaving both corners alone can be chosen.
-  const double stroke_width_px = meanStrokeWidthOf(contours, binary);
+  // Only pairs the formula would take over leaving both corners alone can be chosen. Corners
+  // lie on contours, so the width is above 0.
+  const double stroke_width_px = meanStrokeWidth(binary, contours);
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       if (std::max(s.score[i][j], s.score[j][i]) <= params.bridge_min_score) continue;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
@@ -85,14 +86,6 @@ std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
     }
   }
   return pieces;
-}
-
-/// Typical stroke width of the ink: a long stroke of width w and length L has area w L and
-/// outline 2 L.
-double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>& contours) {
-  double outline = 0;
-  for (const auto& c : contours) outline += static_cast<double>(c.points.size());
-  return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 0;
 }
 
 /// Pieces too small to be strokes that the walk cut out of real ones: a blob about a stroke

@@ -22,4 +22,12 @@ inline double signedTurn(cv::Point2d a, cv::Point2d b) {
   return std::atan2(a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
 }
 
+/// Typical stroke width of the ink: a long stroke of width w and length L has area w L and
+/// outline 2 L. 0 without contours.
+inline double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>& contours) {
+  double outline = 0;
+  for (const auto& c : contours) outline += static_cast<double>(c.points.size());
+  return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 0;
+}
+
 }  // namespace shufa::decompose
