@@ -52,6 +52,19 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
        [](DecomposeParams& p, double v) { p.bridge_weak_corner_penalty = v; }},
       {"bridge_min_probability",
        [](DecomposeParams& p, double v) { p.bridge_min_probability = v; }},
+      {"branch_spur_widths", [](DecomposeParams& p, double v) { p.branch_spur_widths = v; }},
+      {"branch_merge_widths", [](DecomposeParams& p, double v) { p.branch_merge_widths = v; }},
+      {"branch_reach_widths", [](DecomposeParams& p, double v) { p.branch_reach_widths = v; }},
+      {"branch_max_bend_rad", [](DecomposeParams& p, double v) { p.branch_max_bend_rad = v; }},
+      {"join_axis_tolerance_rad",
+       [](DecomposeParams& p, double v) { p.join_axis_tolerance_rad = v; }},
+      {"join_max_cut_px", [](DecomposeParams& p, double v) { p.join_max_cut_px = v; }},
+      {"crossing_blob_max_area_widths2",
+       [](DecomposeParams& p, double v) { p.crossing_blob_max_area_widths2 = v; }},
+      {"crossing_blob_max_span_widths",
+       [](DecomposeParams& p, double v) { p.crossing_blob_max_span_widths = v; }},
+      {"tip_max_area_widths2", [](DecomposeParams& p, double v) { p.tip_max_area_widths2 = v; }},
+      {"tip_max_span_widths", [](DecomposeParams& p, double v) { p.tip_max_span_widths = v; }},
   };
   const auto it = kSetters.find(name);
   if (it == kSetters.end()) throw std::invalid_argument("unknown parameter " + name);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numbers>
 
@@ -282,18 +283,32 @@ void pruneSpurs(SkeletonGraph& graph, double spur_px) {
   }
 }
 
-/// Direction in which an edge leaves a node: towards its pixels within `reach` of the node.
+/// Direction in which an edge leaves a node: from the node pixel where it attaches towards
+/// its pixels within `reach` of that pixel. Measured from the attachment, not the node's
+/// centre, because merged junctions and dropped loops stretch a node along one arm (本:
+/// along the 撇), which would tilt every other arm towards it.
 cv::Point2d leaving(const SkeletonGraph& graph, const SkeletonGraph::Edge& edge, int node,
                     double reach) {
-  const cv::Point2d centre = graph.nodes[node].centre;
+  const SkeletonGraph::Node& at = graph.nodes[node];
   if (edge.pixels.empty()) {
     const int other = edge.from == node ? edge.to : edge.from;
-    return graph.nodes[other].centre - centre;
+    return graph.nodes[other].centre - at.centre;
+  }
+  cv::Point2d attach = at.centre;
+  double nearest = std::numeric_limits<double>::max();
+  for (const auto& q : at.pixels) {
+    for (const auto& p : edge.pixels) {
+      const double d = cv::norm(cv::Point2d(p - q));
+      if (d < nearest) {
+        nearest = d;
+        attach = cv::Point2d(q);
+      }
+    }
   }
   cv::Point2d sum(0, 0);
   int count = 0;
   for (const auto& p : edge.pixels) {
-    if (cv::norm(cv::Point2d(p) - centre) > reach) continue;
+    if (cv::norm(cv::Point2d(p) - attach) > reach) continue;
     sum += cv::Point2d(p);
     ++count;
   }
@@ -301,7 +316,7 @@ cv::Point2d leaving(const SkeletonGraph& graph, const SkeletonGraph::Edge& edge,
     for (const auto& p : edge.pixels) sum += cv::Point2d(p);
     count = static_cast<int>(edge.pixels.size());
   }
-  return sum / count - centre;
+  return sum / count - attach;
 }
 
 double angleBetween(cv::Point2d a, cv::Point2d b) {

@@ -55,34 +55,23 @@ void checkInput(const cv::Mat& image, const DecomposeParams& params) {
   }
 }
 
-/// The outline of a mask's largest part.
-std::vector<cv::Point> largestOutline(const cv::Mat& mask) {
-  std::vector<std::vector<cv::Point>> found;
-  cv::findContours(mask.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (found.empty()) return {};
-  return *std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
-    return cv::contourArea(a) < cv::contourArea(b);
-  });
-}
-
 /// Each walked stroke outline with its mask; a mask whose skeleton branches (bridge method)
 /// becomes one piece per branch, outlined by its largest contour.
-std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
-    std::vector<std::vector<cv::Point>> outlines, const cv::Mat& binary,
-    const DecomposeParams& params) {
-  std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> pieces;
+std::vector<StrokePiece> strokePieces(std::vector<std::vector<cv::Point>> outlines,
+                                      const cv::Mat& binary, const DecomposeParams& params) {
+  std::vector<StrokePiece> pieces;
   const bool split = params.method == Method::kBridges && params.split_branches;
   for (auto& contour : outlines) {
     cv::Mat mask = fillStroke(contour, binary);
     const std::vector<cv::Mat> parts =
         split ? splitBranches(mask, params) : std::vector<cv::Mat>{mask};
     if (parts.size() == 1) {
-      pieces.emplace_back(std::move(contour), mask);
+      pieces.push_back({std::move(contour), mask});
       continue;
     }
     for (const cv::Mat& part : parts) {
       std::vector<cv::Point> outline = largestOutline(part);
-      if (!outline.empty()) pieces.emplace_back(std::move(outline), part);
+      if (!outline.empty()) pieces.push_back({std::move(outline), part});
     }
   }
   return pieces;
@@ -92,18 +81,18 @@ std::vector<std::pair<std::vector<cv::Point>, cv::Mat>> strokePieces(
 /// width across that several pieces touch is a crossing closed on its own (where three or
 /// more strokes cross at nearly one point) and belongs to every stroke through it; a smaller
 /// one that touches a single piece is that stroke's head or hook. Dots stand apart.
-void absorbSmallPieces(std::vector<std::pair<std::vector<cv::Point>, cv::Mat>>& pieces,
-                       double stroke_width_px, const DecomposeParams& params) {
+void absorbSmallPieces(std::vector<StrokePiece>& pieces, double stroke_width_px,
+                       const DecomposeParams& params) {
   if (stroke_width_px <= 0) return;
   const double square_px = stroke_width_px * stroke_width_px;
   for (size_t b = 0; b < pieces.size();) {
-    if (pieces[b].first.empty()) {
+    if (pieces[b].outline.empty()) {
       ++b;
       continue;
     }
-    const cv::Mat blob = pieces[b].second;
+    const cv::Mat blob = pieces[b].mask;
     const double area = cv::countNonZero(blob);
-    const cv::RotatedRect box = cv::minAreaRect(pieces[b].first);
+    const cv::RotatedRect box = cv::minAreaRect(pieces[b].outline);
     const double span_px = std::max(box.size.width, box.size.height);
     const bool crossing = area <= params.crossing_blob_max_area_widths2 * square_px &&
                           span_px <= params.crossing_blob_max_span_widths * stroke_width_px;
@@ -114,7 +103,7 @@ void absorbSmallPieces(std::vector<std::pair<std::vector<cv::Point>, cv::Mat>>& 
       cv::Mat grown;
       cv::dilate(blob, grown, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
       for (size_t k = 0; k < pieces.size(); ++k) {
-        if (k != b && cv::countNonZero(grown & pieces[k].second) > 0) touching.push_back(k);
+        if (k != b && cv::countNonZero(grown & pieces[k].mask) > 0) touching.push_back(k);
       }
     }
     const int count = static_cast<int>(touching.size());
@@ -123,8 +112,8 @@ void absorbSmallPieces(std::vector<std::pair<std::vector<cv::Point>, cv::Mat>>& 
       continue;
     }
     for (size_t k : touching) {
-      pieces[k].second |= blob;
-      pieces[k].first = largestOutline(pieces[k].second);
+      pieces[k].mask |= blob;
+      pieces[k].outline = largestOutline(pieces[k].mask);
     }
     pieces.erase(pieces.begin() + static_cast<long>(b));
   }
@@ -164,13 +153,15 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
   auto pieces = strokePieces(traceStrokeContours(result.contours, result.cross_corners, table),
                              frame.binary, params);
   if (params.method == Method::kBridges) {
-    absorbSmallPieces(pieces, meanStrokeWidth(frame.binary, result.contours), params);
+    const double stroke_width_px = meanStrokeWidth(frame.binary, result.contours);
+    if (params.rejoin_crossed) rejoinCrossedStrokes(pieces, frame.binary, stroke_width_px, params);
+    absorbSmallPieces(pieces, stroke_width_px, params);
   }
-  for (auto& [contour, mask] : pieces) {
+  for (auto& piece : pieces) {
     Stroke stroke;
-    stroke.mask_working = mask;
+    stroke.mask_working = piece.mask;
     if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;
-    stroke.contour_working = std::move(contour);
+    stroke.contour_working = std::move(piece.outline);
     stroke.mask_input = maskInInputFrame(stroke.contour_working, result);
     stroke.skeleton_working = scanSkeleton(stroke.mask_working, params.skeleton_rho_threshold);
     stroke.skeleton_input = toInputFrame(stroke.skeleton_working, result.transform);

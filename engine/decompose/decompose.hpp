@@ -55,7 +55,7 @@ struct DecomposeParams {
   double bridge_closing_cost = 1.0;       ///< Closing a stroke's end costs this more than going on.
   double bridge_closing_tolerance_rad = 0.5;  ///< A stroke's two sides are this near opposite.
   /// Candidates the learned check (bridge_trees.hpp) gives less are not bridged; 0: no check.
-  double bridge_min_probability = 0.25;
+  double bridge_min_probability = 0.8;
   /// Which of the check's folds decides: -1 all (their mean); k the trees trained without the
   /// characters of fold k (order::foldOf), for benchmarks that hold a character out.
   int bridge_model_fold = -1;
@@ -76,6 +76,12 @@ struct DecomposeParams {
   int crossing_blob_min_touching = 2;        ///< ... touched by this many is a crossing.
   double tip_max_area_widths2 = 0.8;         ///< A smaller piece touching one other ...
   double tip_max_span_widths = 1.3;          ///< ... and no longer is that stroke's head or hook.
+  bool rejoin_crossed = true;        ///< Join pieces a crossing cut in two (rejoinCrossedStrokes).
+  double rejoin_max_gap_widths = 3;  ///< Two pieces at most this many stroke widths apart ...
+  double rejoin_contact_max_turn_rad = 0.4;  ///< ... in line this closely at their contacts ...
+  double rejoin_end_max_turn_rad = 0.3;      ///< ... or at their skeleton ends ...
+  double rejoin_min_crossed = 0.5;           ///< ... across this share of another stroke's own ink.
+  double rejoin_reach_widths = 3;            ///< A piece's direction is taken over this much of it.
 
   // Photographs (docs/algorithms.md); bridge method only. Tuned on ranks 1-3,500 only.
   bool clean_photo = true;                ///< Even lighting, drop grids and specks first.

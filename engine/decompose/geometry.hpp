@@ -1,6 +1,9 @@
 // Small geometry shared by the decomposition steps (internal to engine/decompose).
 #pragma once
 
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -28,6 +31,16 @@ inline double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>&
   double outline = 0;
   for (const auto& c : contours) outline += static_cast<double>(c.points.size());
   return outline > 0 ? 2.0 * cv::countNonZero(binary) / outline : 0;
+}
+
+/// The outline of a mask's largest part; empty for an empty mask.
+inline std::vector<cv::Point> largestOutline(const cv::Mat& mask) {
+  std::vector<std::vector<cv::Point>> found;
+  cv::findContours(mask.clone(), found, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  if (found.empty()) return {};
+  return *std::max_element(found.begin(), found.end(), [](const auto& a, const auto& b) {
+    return cv::contourArea(a) < cv::contourArea(b);
+  });
 }
 
 }  // namespace shufa::decompose

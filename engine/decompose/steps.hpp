@@ -152,4 +152,19 @@ std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& p
 /// path that runs straight through each junction; {mask} when it does not branch.
 std::vector<cv::Mat> splitBranches(const cv::Mat& mask, const DecomposeParams& params);
 
+/// A walked stroke piece: its outline and its mask (0/255), working frame.
+struct StrokePiece {
+  std::vector<cv::Point> outline;
+  cv::Mat mask;
+};
+
+/// Joins pieces that are one stroke a crossing cut in two (the 竖 of 木 above and below its
+/// 横, the head of 女's 撇 above the 横): two pieces at most rejoin_max_gap_widths apart
+/// that run on into each other in a straight line, first judged where each touches the
+/// stroke between them, then at their skeleton ends, across at least rejoin_min_crossed of
+/// that stroke's own ink. The joined mask takes the crossing too (the stroke between keeps
+/// it). stroke_width_px <= 0 leaves the pieces as they are.
+void rejoinCrossedStrokes(std::vector<StrokePiece>& pieces, const cv::Mat& binary,
+                          double stroke_width_px, const DecomposeParams& params);
+
 }  // namespace shufa::decompose

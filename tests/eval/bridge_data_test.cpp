@@ -41,10 +41,10 @@ TEST(BridgeData, HeldOutCheckAgreesWithTheGroundTruth) {
                           example.features.data(), example.fold) >= params.bridge_min_probability;
     agree += pass == (example.label == 1);
   }
-  // Measured 87.2% on these 6,852 candidates; the formula alone (all pass) is right on the
-  // 80.2% that separate strokes.
-  EXPECT_GT(agree, 0.86 * examples.size());
-  EXPECT_GT(agree, separating + 0.05 * examples.size());
+  // Measured 90.4% on these 6,852 candidates at the shipped 0.8 (87.2% at 0.25); the
+  // formula alone (all pass) is right on the 80.2% that separate strokes.
+  EXPECT_GT(agree, 0.89 * examples.size());
+  EXPECT_GT(agree, separating + 0.08 * examples.size());
 }
 
 }  // namespace

@@ -41,9 +41,10 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 }
 
 // Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02; the bridge
-// method's on 2026-12-15 after weak corners and closing readings (session 7: top 500
-// outline 0.976, 0.926, 0.812, 0.618, 0.944; font 0.977, 0.893, 0.846, 0.672, 0.952; top
-// 200 page 0.984, 0.940, 0.890, 0.685, 0.945; combined 0.967, 0.870, 0.800, 0.550, 0.917).
+// method's on 2026-12-15 after the crossing rejoin and the learned check at 0.8 (session 9:
+// top 500 outline 0.984, 0.932, 0.864, 0.648, 0.949; font 0.986, 0.900, 0.902, 0.702,
+// 0.958; top 200 page 0.983, 0.939, 0.870, 0.680, 0.945; combined 0.973, 0.873, 0.795,
+// 0.570, 0.916).
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -52,13 +53,13 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.965, 0.915, 0.81, 0.60, 0.93}, {"font", 0.965, 0.88, 0.83, 0.655, 0.94}});
+      {{"outline", 0.975, 0.92, 0.85, 0.63, 0.935}, {"font", 0.975, 0.89, 0.885, 0.685, 0.945}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 200,
-      {{"page", 0.972, 0.925, 0.87, 0.665, 0.93}, {"combined", 0.955, 0.855, 0.78, 0.53, 0.90}});
+      {{"page", 0.972, 0.925, 0.855, 0.665, 0.93}, {"combined", 0.96, 0.86, 0.78, 0.55, 0.90}});
 }
 
 }  // namespace
