@@ -77,8 +77,8 @@ cv::Point2d runningInto(const cv::Mat& mask, const cv::Rect& box, cv::Point2d at
     const unsigned char* row = mask.ptr<unsigned char>(y);
     for (int x = box.x; x < box.x + box.width; ++x) {
       if (!row[x]) continue;
-      const double d = std::hypot(x - at.x, y - at.y);
-      if (d < inner_px || d > outer_px) continue;
+      const double d2 = (x - at.x) * (x - at.x) + (y - at.y) * (y - at.y);
+      if (d2 < inner_px * inner_px || d2 > outer_px * outer_px) continue;
       sum += cv::Point2d(x, y);
       ++count;
     }
@@ -101,23 +101,20 @@ std::vector<RunOn> contactRunOns(const std::vector<StrokePiece>& pieces, double 
   std::vector<RunOn> found;
   for (int c = 0; c < n; ++c) {
     std::vector<int> touching;
-    std::vector<cv::Point2d> contacts;
+    std::vector<cv::Point2d> contacts, into;
     for (int a = 0; a < n; ++a) {
       cv::Point2d centre;
       if (a != c && contactCentroid(pieces[a].mask, boxes[a], grown[c], grown_boxes[c], centre)) {
         touching.push_back(a);
         contacts.push_back(centre);
+        into.push_back(runningInto(pieces[a].mask, boxes[a], centre, width_px,
+                                   params.rejoin_reach_widths * width_px));
       }
     }
     for (size_t i = 0; i < touching.size(); ++i) {
       for (size_t j = i + 1; j < touching.size(); ++j) {
         if (cv::norm(contacts[j] - contacts[i]) < kMinContactGapWidths * width_px) continue;
-        RunOn run{touching[i], touching[j], contacts[i], contacts[j], {}, {}};
-        run.into_a = runningInto(pieces[run.a].mask, boxes[run.a], run.at_a, width_px,
-                                 params.rejoin_reach_widths * width_px);
-        run.into_b = runningInto(pieces[run.b].mask, boxes[run.b], run.at_b, width_px,
-                                 params.rejoin_reach_widths * width_px);
-        found.push_back(run);
+        found.push_back({touching[i], touching[j], contacts[i], contacts[j], into[i], into[j]});
       }
     }
   }
@@ -190,7 +187,8 @@ std::optional<double> runOnTurn(const RunOn& run, const std::vector<StrokePiece>
   return turn_a + turn_b + bend;
 }
 
-/// Joins the straightest run-ons first; each piece runs on at its two ends at most.
+/// Joins the straightest run-ons first; each piece runs on at its two ends at most. Joined
+/// pieces whose skeleton branches are split again (splitBranches).
 void joinRunOns(std::vector<StrokePiece>& pieces, const std::vector<RunOn>& runs,
                 const cv::Mat& binary, double width_px, double max_turn_rad,
                 const DecomposeParams& params) {
@@ -224,7 +222,23 @@ void joinRunOns(std::vector<StrokePiece>& pieces, const std::vector<RunOn>& runs
   std::vector<StrokePiece> kept;
   for (int k = 0; k < n; ++k) {
     if (root(k) != k) continue;
-    if (joins[k] > 0) pieces[k].outline = largestOutline(pieces[k].mask);
+    if (joins[k] == 0) {
+      kept.push_back(std::move(pieces[k]));
+      continue;
+    }
+    // A joined stroke can now show the junction its pieces hid: 禾's lower 竖 and 撇 leave
+    // the crossing together, and only with the 竖 above does the skeleton branch.
+    if (params.split_branches) {
+      const std::vector<cv::Mat> parts = splitBranches(pieces[k].mask, params);
+      if (parts.size() > 1) {
+        for (const cv::Mat& part : parts) {
+          std::vector<cv::Point> outline = largestOutline(part);
+          if (!outline.empty()) kept.push_back({std::move(outline), part});
+        }
+        continue;
+      }
+    }
+    pieces[k].outline = largestOutline(pieces[k].mask);
     kept.push_back(std::move(pieces[k]));
   }
   pieces = std::move(kept);

@@ -163,7 +163,8 @@ struct StrokePiece {
 /// that run on into each other in a straight line, first judged where each touches the
 /// stroke between them, then at their skeleton ends, across at least rejoin_min_crossed of
 /// that stroke's own ink. The joined mask takes the crossing too (the stroke between keeps
-/// it). stroke_width_px <= 0 leaves the pieces as they are.
+/// it), and is split again where its skeleton now branches (禾: the lower 竖 and the 撇
+/// leave the crossing as one piece). stroke_width_px <= 0 leaves the pieces as they are.
 void rejoinCrossedStrokes(std::vector<StrokePiece>& pieces, const cv::Mat& binary,
                           double stroke_width_px, const DecomposeParams& params);
 

@@ -65,6 +65,19 @@ TEST(RejoinCrossedStrokes, JoinsAStrokesHeadAboveTheCrossing) {
   EXPECT_GT(bestIoU(pieces, head | rest), 0.85) << "the head joins the 撇, not the 横";
 }
 
+TEST(RejoinCrossedStrokes, SplitsWhatTheJoinShowsToBranch) {
+  // 禾: below the 横 the 竖 and the 撇 leave the crossing as one piece (a λ, whose skeleton
+  // does not branch); joined to the 竖 above, it branches and splits.
+  const cv::Mat upright = box({75, 20, 11, 121}), sweep = line({80, 91}, {30, 135});
+  std::vector<StrokePiece> pieces = {piece(kCrossing), piece(box({75, 20, 11, 55})),
+                                     piece(box({75, 86, 11, 55}) | sweep)};
+  rejoinCrossedStrokes(pieces, inkOf(pieces), kWidthPx, DecomposeParams{});
+  ASSERT_EQ(pieces.size(), 3u);
+  EXPECT_GT(bestIoU(pieces, upright), 0.85);
+  EXPECT_GT(bestIoU(pieces, sweep), 0.75);
+  EXPECT_GT(bestIoU(pieces, kCrossing), 0.99);
+}
+
 TEST(RejoinCrossedStrokes, LeavesPiecesThatAreNotInLine) {
   const DecomposeParams params;
   // Sideways by two widths, as the two 竖 of 卄 would stand.
