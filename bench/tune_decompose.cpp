@@ -65,6 +65,14 @@ void setParam(DecomposeParams& p, const std::string& name, double v) {
        [](DecomposeParams& p, double v) { p.crossing_blob_max_span_widths = v; }},
       {"tip_max_area_widths2", [](DecomposeParams& p, double v) { p.tip_max_area_widths2 = v; }},
       {"tip_max_span_widths", [](DecomposeParams& p, double v) { p.tip_max_span_widths = v; }},
+      {"rejoin_crossed", [](DecomposeParams& p, double v) { p.rejoin_crossed = v != 0; }},
+      {"rejoin_max_gap_widths", [](DecomposeParams& p, double v) { p.rejoin_max_gap_widths = v; }},
+      {"rejoin_contact_max_turn_rad",
+       [](DecomposeParams& p, double v) { p.rejoin_contact_max_turn_rad = v; }},
+      {"rejoin_end_max_turn_rad",
+       [](DecomposeParams& p, double v) { p.rejoin_end_max_turn_rad = v; }},
+      {"rejoin_min_crossed", [](DecomposeParams& p, double v) { p.rejoin_min_crossed = v; }},
+      {"rejoin_reach_widths", [](DecomposeParams& p, double v) { p.rejoin_reach_widths = v; }},
   };
   const auto it = kSetters.find(name);
   if (it == kSetters.end()) throw std::invalid_argument("unknown parameter " + name);

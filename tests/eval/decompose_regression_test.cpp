@@ -42,9 +42,9 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 
 // Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02; the bridge
 // method's on 2026-12-15 after the crossing rejoin and the learned check at 0.8 (session 9:
-// top 500 outline 0.984, 0.932, 0.864, 0.648, 0.949; font 0.986, 0.900, 0.902, 0.702,
-// 0.958; top 200 page 0.983, 0.939, 0.870, 0.680, 0.945; combined 0.973, 0.873, 0.795,
-// 0.570, 0.916).
+// top 500 outline 0.985, 0.935, 0.880, 0.660, 0.950; font 0.987, 0.901, 0.908, 0.706,
+// 0.958; top 200 page 0.984, 0.940, 0.875, 0.680, 0.945; combined 0.974, 0.874, 0.800,
+// 0.575, 0.916).
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -53,7 +53,7 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.975, 0.92, 0.85, 0.63, 0.935}, {"font", 0.975, 0.89, 0.885, 0.685, 0.945}});
+      {{"outline", 0.975, 0.92, 0.865, 0.64, 0.935}, {"font", 0.975, 0.89, 0.89, 0.69, 0.945}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
