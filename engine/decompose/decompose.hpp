@@ -65,7 +65,7 @@ struct DecomposeParams {
   bool split_branches = true;                 ///< Split strokes whose skeleton branches.
   double branch_spur_widths = 2;              ///< Free skeleton branches shorter are blunt ends.
   double branch_merge_widths = 1.5;           ///< Junctions closer are one crossing.
-  double branch_reach_widths = 2;             ///< Branch directions are taken this far out.
+  double branch_reach_widths = 3.5;           ///< Branch directions are taken this far out.
   double branch_max_bend_rad = 0.8;           ///< Branches bending more do not continue.
   double join_axis_tolerance_rad = 0.75;      ///< Arms of a join run this close to the axes ...
   double join_enclosure_tolerance_rad = 0.5;  ///< ... and of a └ on a hole this close.
