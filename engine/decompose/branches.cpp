@@ -10,6 +10,7 @@
 #include <map>
 #include <numbers>
 
+#include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
@@ -317,12 +318,6 @@ cv::Point2d leaving(const SkeletonGraph& graph, const SkeletonGraph::Edge& edge,
     count = static_cast<int>(edge.pixels.size());
   }
   return sum / count - attach;
-}
-
-double angleBetween(cv::Point2d a, cv::Point2d b) {
-  const double na = cv::norm(a), nb = cv::norm(b);
-  if (na < 1e-9 || nb < 1e-9) return std::numbers::pi;
-  return std::acos(std::clamp(a.dot(b) / (na * nb), -1.0, 1.0));
 }
 
 }  // namespace

@@ -25,6 +25,13 @@ inline double signedTurn(cv::Point2d a, cv::Point2d b) {
   return std::atan2(a.x * b.y - a.y * b.x, a.x * b.x + a.y * b.y);
 }
 
+/// Unsigned angle between two directions in [0, pi]; pi when either is (nearly) zero.
+inline double angleBetween(cv::Point2d a, cv::Point2d b) {
+  const double na = cv::norm(a), nb = cv::norm(b);
+  if (na < 1e-9 || nb < 1e-9) return CV_PI;
+  return std::acos(std::clamp(a.dot(b) / (na * nb), -1.0, 1.0));
+}
+
 /// Typical stroke width of the ink: a long stroke of width w and length L has area w L and
 /// outline 2 L. 0 without contours.
 inline double meanStrokeWidth(const cv::Mat& binary, const std::vector<Contour>& contours) {

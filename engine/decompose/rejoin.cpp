@@ -32,12 +32,6 @@ cv::Point toPixel(cv::Point2d p) {
   return {static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))};
 }
 
-double angleBetween(cv::Point2d a, cv::Point2d b) {
-  const double na = cv::norm(a), nb = cv::norm(b);
-  if (na < 1e-9 || nb < 1e-9) return CV_PI;
-  return std::acos(std::clamp(a.dot(b) / (na * nb), -1.0, 1.0));
-}
-
 cv::Point2d unit(cv::Point2d v) {
   const double length = cv::norm(v);
   return length > 1e-9 ? v / length : cv::Point2d(0, 0);
