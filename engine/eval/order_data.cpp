@@ -3,7 +3,10 @@
 
 #include <algorithm>
 #include <array>
+#include <functional>
 #include <map>
+#include <numeric>
+#include <random>
 
 #include "decompose/steps.hpp"
 #include "eval/decompose_bench.hpp"
@@ -112,18 +115,43 @@ struct OrderTally {
   }
 };
 
+/// A fixed shuffle of 0..n-1 (Fisher-Yates on mt19937, whose output the standard fixes).
+std::vector<int> shuffledIndices(size_t n, std::mt19937* random) {
+  std::vector<int> indices(n);
+  std::iota(indices.begin(), indices.end(), 0);
+  for (size_t i = n; i > 1; --i) std::swap(indices[i - 1], indices[(*random)() % i]);
+  return indices;
+}
+
+/// Orders the strokes as given in a shuffled list and answers in their original indices:
+/// the examples come in ground-truth order, which a ranking that keeps ties in input order
+/// would otherwise be rewarded for.
+std::vector<int> orderShuffled(
+    const std::vector<order::StrokeShape>& strokes,
+    const std::function<std::vector<int>(const std::vector<order::StrokeShape>&)>& rank,
+    std::mt19937* random) {
+  const std::vector<int> shuffled = shuffledIndices(strokes.size(), random);
+  std::vector<order::StrokeShape> presented;
+  for (int index : shuffled) presented.push_back(strokes[index]);
+  std::vector<int> ranked = rank(presented);
+  for (int& index : ranked) index = shuffled[index];
+  return ranked;
+}
+
 }  // namespace
 
 nlohmann::json heldOutOrderReport(const std::vector<order::OrderExample>& examples,
                                   const order::StrokeOrderModel& model) {
   OrderTally overall, reading;
+  std::mt19937 random(20261215);
   std::map<std::string, OrderTally> buckets;
   for (const auto& example : examples) {
     const int fold = order::foldOf(example.character, model.folds());
-    const std::vector<int> predicted = model.order(example.strokes, fold);
+    const std::vector<int> predicted = orderShuffled(
+        example.strokes, [&](const auto& strokes) { return model.order(strokes, fold); }, &random);
     overall.add(predicted);
     buckets[strokeCountBucket(static_cast<int>(example.strokes.size()))].add(predicted);
-    reading.add(order::readingOrder(example.strokes));
+    reading.add(orderShuffled(example.strokes, order::readingOrder, &random));
   }
   nlohmann::json by_count = nlohmann::json::object();
   for (const auto& [bucket, tally] : buckets) by_count[bucket] = tally.toJson();

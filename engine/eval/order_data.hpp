@@ -31,9 +31,10 @@ std::vector<order::OrderExample> decomposedOrderExamples(
     const corpus::Corpus& corpus, int top_n, int size_px = 160, int threads = 1,
     const decompose::DecomposeParams& params = {});
 
-/// Orders each example's strokes with the fold model that never saw it and compares with
-/// the ground-truth order: {characters, order_exact_rate, mean_kendall_tau,
-/// pair_accuracy, by_stroke_count{...}}; the reading rule beside it as "reading_rule".
+/// Orders each example's strokes, presented in a fixed shuffle, with the fold model that
+/// never saw it and compares with the ground-truth order: {characters, order_exact_rate,
+/// mean_kendall_tau, pair_accuracy, by_stroke_count{...}}; the reading rule beside it as
+/// "reading_rule".
 nlohmann::json heldOutOrderReport(const std::vector<order::OrderExample>& examples,
                                   const order::StrokeOrderModel& model);
 

@@ -139,6 +139,92 @@ void appendStroke(const StrokeSummary& s, const cv::Rect2d& component, std::vect
   }
 }
 
+/// A stroke's ink box in the unit frame.
+struct UnitBox {
+  double x0, y0, x1, y1;
+  double low(int axis) const { return axis == 0 ? x0 : y0; }
+  double high(int axis) const { return axis == 0 ? x1 : y1; }
+  double middle(int axis) const { return (low(axis) + high(axis)) / 2; }
+};
+
+/// How a recursive XY cut first separates each pair: cut_axis 0 (never), 1 (a vertical
+/// line: left | right) or 2 (a horizontal one: top / bottom); side +1 when the row's first
+/// stroke lies left or above; depth the level of that cut.
+struct CutRelation {
+  std::vector<std::vector<float>> axis, side, depth;
+  explicit CutRelation(size_t n) : axis(n, std::vector<float>(n, 0)), side(axis), depth(axis) {}
+};
+
+/// Boxes may overlap this much (unit frame) across a cut: 好's 女 reaches under its 子.
+constexpr double kCutOverlap = 0.03;
+
+/// Cuts the strokes at the widest gap between their boxes along either axis, then each
+/// side again: a character's parts (left | right, top / bottom) come apart before the
+/// strokes within them, which is how calligraphers group the writing.
+void cutRecursively(const std::vector<int>& strokes, const std::vector<UnitBox>& boxes, int depth,
+                    CutRelation* relation) {
+  if (strokes.size() < 2) return;
+  double widest_gap = -kCutOverlap;
+  int cut_axis = -1;
+  double cut_at = 0;
+  for (int axis = 0; axis < 2; ++axis) {
+    std::vector<int> sorted = strokes;
+    std::sort(sorted.begin(), sorted.end(),
+              [&](int a, int b) { return boxes[a].low(axis) < boxes[b].low(axis); });
+    double reach = boxes[sorted[0]].high(axis);
+    for (size_t k = 1; k < sorted.size(); ++k) {
+      const double gap = boxes[sorted[k]].low(axis) - reach;
+      if (gap > widest_gap) {
+        widest_gap = gap;
+        cut_axis = axis;
+        cut_at = (boxes[sorted[k]].low(axis) + reach) / 2;
+      }
+      reach = std::max(reach, boxes[sorted[k]].high(axis));
+    }
+  }
+  if (cut_axis < 0) return;
+  std::vector<int> before, after;
+  for (int i : strokes) (boxes[i].middle(cut_axis) < cut_at ? before : after).push_back(i);
+  if (before.empty() || after.empty()) return;
+  for (int a : before) {
+    for (int b : after) {
+      relation->axis[a][b] = relation->axis[b][a] = static_cast<float>(cut_axis + 1);
+      relation->side[a][b] = 1;
+      relation->side[b][a] = -1;
+      relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
+    }
+  }
+  cutRecursively(before, boxes, depth + 1, relation);
+  cutRecursively(after, boxes, depth + 1, relation);
+}
+
+CutRelation cutRelation(const std::vector<StrokeSummary>& summary) {
+  std::vector<UnitBox> boxes;
+  for (const auto& s : summary) {
+    boxes.push_back({s.box.x, s.box.y, s.box.x + s.box.width, s.box.y + s.box.height});
+  }
+  CutRelation relation(summary.size());
+  std::vector<int> all(summary.size());
+  std::iota(all.begin(), all.end(), 0);
+  cutRecursively(all, boxes, 0, &relation);
+  return relation;
+}
+
+/// Whether b has a mirror image about a's vertical centre line: a third stroke as far on
+/// the other side at about b's height (小's 点 about its 竖钩), for "centre before sides".
+bool mirroredAbout(const std::vector<StrokeSummary>& summary, size_t a, size_t b) {
+  const cv::Point2d centre = summary[a].centroid, side = summary[b].centroid;
+  if (std::abs(side.x - centre.x) < 0.05) return false;
+  for (size_t c = 0; c < summary.size(); ++c) {
+    if (c == a || c == b) continue;
+    const cv::Point2d other = summary[c].centroid;
+    if (std::abs(other.x - (2 * centre.x - side.x)) < 0.06 && std::abs(other.y - side.y) < 0.08) {
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes) {
@@ -192,6 +278,7 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
       touches[b] += touching[a][b];
     }
   }
+  const CutRelation cut = cutRelation(summary);
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
       if (a == b) continue;
@@ -223,7 +310,12 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
             contains(sb.box, sa.centroid) ? 1.0 : 0.0,
             component[a] == component[b] ? 1.0 : 0.0,
             static_cast<double>(n),
-            static_cast<double>(component_boxes.size() - 1)}) {
+            static_cast<double>(component_boxes.size() - 1),
+            mirroredAbout(summary, a, b) ? 1.0 : 0.0,
+            mirroredAbout(summary, b, a) ? 1.0 : 0.0,
+            static_cast<double>(cut.axis[a][b]),
+            static_cast<double>(cut.side[a][b]),
+            static_cast<double>(cut.depth[a][b])}) {
         row.push_back(static_cast<float>(v));
       }
       features[a][b] = std::move(row);

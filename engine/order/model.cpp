@@ -152,25 +152,28 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   for (int k = 0; k < folds(); ++k) {
     if (fold >= 0 && k != fold) continue;
     cv::Mat raw;
-    impl_->models[k]->predict(samples, raw, cv::ml::StatModel::RAW_OUTPUT);
+    // RAW_OUTPUT alone gives the class index (0 or 1); with PREDICT_SUM, the trees' sum.
+    impl_->models[k]->predict(samples, raw,
+                              static_cast<int>(cv::ml::StatModel::RAW_OUTPUT) |
+                                  static_cast<int>(cv::ml::DTrees::PREDICT_SUM));
     votes += raw;
     ++used;
   }
-  // Real AdaBoost's sum estimates half the log-odds.
-  auto probability = [&](int row) {
-    return 1 / (1 + std::exp(-2.0 * votes.at<float>(row) / used));
-  };
+  // Real AdaBoost's sum estimates half the log-odds. Both readings of a pair were scored:
+  // their log-odds are averaged (a - b), which keeps the two apart even where each alone
+  // would round to certainty.
+  std::vector<std::vector<float>> half_log_odds(n, std::vector<float>(n, 0));
   int row = 0;
-  std::vector<std::vector<double>> raw(n, std::vector<double>(n, 0.5));
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
-      if (a != b) raw[a][b] = probability(row++);
+      if (a != b) half_log_odds[a][b] = votes.at<float>(row++) / static_cast<float>(used);
     }
   }
-  // Both readings of a pair were scored; make them agree.
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
-      if (a != b) precedes[a][b] = (raw[a][b] + 1 - raw[b][a]) / 2;
+      if (a == b) continue;
+      const double log_odds = static_cast<double>(half_log_odds[a][b]) - half_log_odds[b][a];
+      precedes[a][b] = 1 / (1 + std::exp(-log_odds));
     }
   }
   return precedes;

@@ -29,8 +29,11 @@ struct StrokeShape {
 };
 
 /// Features of the ordered pair (a, b) of a character's strokes; kPairFeatureCount values,
-/// positions normalized to the character's ink box so that any frame gives the same.
-constexpr int kPairFeatureCount = 56;
+/// positions normalized to the character's ink box so that any frame gives the same. Besides
+/// each stroke's shape and place: how the two lie to each other, whether one is the centre
+/// line of the other and its mirror image, and how a recursive XY cut of the strokes' boxes
+/// first separates them (a character's parts before the strokes within them).
+constexpr int kPairFeatureCount = 61;
 /// features[a][b] is the row for (a, b); the diagonal is left empty.
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes);
 

@@ -26,7 +26,7 @@ constexpr const char* kUsage =
     "  --trees N    boosted trees per model (default 100); --depth N their depth (default 6)\n"
     "  --examples truth|decomposed|both\n"
     "               learn from the ground-truth strokes, from the strokes of every exactly\n"
-    "               decomposed outline and font rendering, or from both (default truth)\n"
+    "               decomposed outline and font rendering, or from both (default both)\n"
     "  --threads N  fold models trained at once (default 1)\n";
 
 }  // namespace
@@ -40,7 +40,7 @@ int runTrain(int argc, char** argv) {
   if (!words.empty() && words[0] == "classifier") return runTrainClassifier(words);
   if (!words.empty() && words[0] == "bridges") return runTrainBridges(words);
   std::string out;
-  std::string examples_from = "truth";
+  std::string examples_from = "both";
   int top_n = 3500;
   order::OrderTrainParams params;
   try {
