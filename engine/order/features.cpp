@@ -147,9 +147,9 @@ struct UnitBox {
   double middle(int axis) const { return (low(axis) + high(axis)) / 2; }
 };
 
-/// How a recursive XY cut first separates each pair: cut_axis 0 (never), 1 (a vertical
-/// line: left | right) or 2 (a horizontal one: top / bottom); side +1 when the row's first
-/// stroke lies left or above; depth the level of that cut.
+/// How a recursive XY cut first separates each pair [a][b]: axis 0 (never), 1 (a vertical
+/// line: left | right) or 2 (a horizontal one: top / bottom); side +1 when a lies left of
+/// or above b, -1 the other way; depth the level of that cut.
 struct CutRelation {
   std::vector<std::vector<float>> axis, side, depth;
   explicit CutRelation(size_t n) : axis(n, std::vector<float>(n, 0)), side(axis), depth(axis) {}
