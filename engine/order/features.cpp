@@ -139,13 +139,14 @@ void appendStroke(const StrokeSummary& s, const cv::Rect2d& component, std::vect
   }
 }
 
-/// A stroke's ink box in the unit frame.
-struct UnitBox {
-  double x0, y0, x1, y1;
-  double low(int axis) const { return axis == 0 ? x0 : y0; }
-  double high(int axis) const { return axis == 0 ? x1 : y1; }
-  double middle(int axis) const { return (low(axis) + high(axis)) / 2; }
-};
+/// A box's lower and upper edge along an axis (0: x, 1: y) and its middle.
+double lowEdge(const cv::Rect2d& box, int axis) { return axis == 0 ? box.x : box.y; }
+double highEdge(const cv::Rect2d& box, int axis) {
+  return axis == 0 ? box.x + box.width : box.y + box.height;
+}
+double middle(const cv::Rect2d& box, int axis) {
+  return (lowEdge(box, axis) + highEdge(box, axis)) / 2;
+}
 
 /// How a recursive XY cut first separates each pair [a][b]: axis 0 (never), 1 (a vertical
 /// line: left | right) or 2 (a horizontal one: top / bottom); side +1 when a lies left of
@@ -161,30 +162,32 @@ constexpr double kCutOverlap = 0.03;
 /// Cuts the strokes at the widest gap between their boxes along either axis, then each
 /// side again: a character's parts (left | right, top / bottom) come apart before the
 /// strokes within them, which is how calligraphers group the writing.
-void cutRecursively(const std::vector<int>& strokes, const std::vector<UnitBox>& boxes, int depth,
-                    CutRelation* relation) {
+void cutRecursively(const std::vector<int>& strokes, const std::vector<StrokeSummary>& summary,
+                    int depth, CutRelation* relation) {
   if (strokes.size() < 2) return;
   double widest_gap = -kCutOverlap;
   int cut_axis = -1;
   double cut_at = 0;
   for (int axis = 0; axis < 2; ++axis) {
     std::vector<int> sorted = strokes;
-    std::sort(sorted.begin(), sorted.end(),
-              [&](int a, int b) { return boxes[a].low(axis) < boxes[b].low(axis); });
-    double reach = boxes[sorted[0]].high(axis);
+    std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
+      return lowEdge(summary[a].box, axis) < lowEdge(summary[b].box, axis);
+    });
+    double reach = highEdge(summary[sorted[0]].box, axis);
     for (size_t k = 1; k < sorted.size(); ++k) {
-      const double gap = boxes[sorted[k]].low(axis) - reach;
+      const double low = lowEdge(summary[sorted[k]].box, axis);
+      const double gap = low - reach;
       if (gap > widest_gap) {
         widest_gap = gap;
         cut_axis = axis;
-        cut_at = (boxes[sorted[k]].low(axis) + reach) / 2;
+        cut_at = (low + reach) / 2;
       }
-      reach = std::max(reach, boxes[sorted[k]].high(axis));
+      reach = std::max(reach, highEdge(summary[sorted[k]].box, axis));
     }
   }
   if (cut_axis < 0) return;
   std::vector<int> before, after;
-  for (int i : strokes) (boxes[i].middle(cut_axis) < cut_at ? before : after).push_back(i);
+  for (int i : strokes) (middle(summary[i].box, cut_axis) < cut_at ? before : after).push_back(i);
   if (before.empty() || after.empty()) return;
   for (int a : before) {
     for (int b : after) {
@@ -194,19 +197,15 @@ void cutRecursively(const std::vector<int>& strokes, const std::vector<UnitBox>&
       relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
     }
   }
-  cutRecursively(before, boxes, depth + 1, relation);
-  cutRecursively(after, boxes, depth + 1, relation);
+  cutRecursively(before, summary, depth + 1, relation);
+  cutRecursively(after, summary, depth + 1, relation);
 }
 
 CutRelation cutRelation(const std::vector<StrokeSummary>& summary) {
-  std::vector<UnitBox> boxes;
-  for (const auto& s : summary) {
-    boxes.push_back({s.box.x, s.box.y, s.box.x + s.box.width, s.box.y + s.box.height});
-  }
   CutRelation relation(summary.size());
   std::vector<int> all(summary.size());
   std::iota(all.begin(), all.end(), 0);
-  cutRecursively(all, boxes, 0, &relation);
+  cutRecursively(all, summary, 0, &relation);
   return relation;
 }
 
@@ -279,6 +278,10 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
     }
   }
   const CutRelation cut = cutRelation(summary);
+  std::vector<std::vector<char>> mirrored(n, std::vector<char>(n, 0));
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = 0; b < n; ++b) mirrored[a][b] = a != b && mirroredAbout(summary, a, b);
+  }
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
       if (a == b) continue;
@@ -311,8 +314,8 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
             component[a] == component[b] ? 1.0 : 0.0,
             static_cast<double>(n),
             static_cast<double>(component_boxes.size() - 1),
-            mirroredAbout(summary, a, b) ? 1.0 : 0.0,
-            mirroredAbout(summary, b, a) ? 1.0 : 0.0,
+            mirrored[a][b] ? 1.0 : 0.0,
+            mirrored[b][a] ? 1.0 : 0.0,
             static_cast<double>(cut.axis[a][b]),
             static_cast<double>(cut.side[a][b]),
             static_cast<double>(cut.depth[a][b])}) {
