@@ -327,6 +327,21 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
   return features;
 }
 
+Exemplar exemplarOf(const std::string& character, int fold,
+                    const std::vector<StrokeShape>& strokes) {
+  Exemplar exemplar;
+  exemplar.character = character;
+  exemplar.fold = fold;
+  if (strokes.empty()) return exemplar;
+  const CharacterFrame frame = characterFrame(strokes);
+  for (const auto& stroke : strokes) {
+    const StrokeSummary summary = summarize(stroke, frame);
+    exemplar.strokes.push_back(
+        {cv::Point2f(summary.start), cv::Point2f(summary.end), cv::Point2f(summary.centroid)});
+  }
+  return exemplar;
+}
+
 std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes) {
   const CharacterFrame frame = characterFrame(strokes);
   std::vector<cv::Rect> boxes;

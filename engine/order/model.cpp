@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <numeric>
+#include <set>
 
 #include "order/order.hpp"
 
@@ -15,6 +16,7 @@ namespace shufa::order {
 
 struct StrokeOrderModel::Impl {
   std::vector<cv::Ptr<cv::ml::Boost>> models;  // models[k] never saw fold k
+  std::vector<Exemplar> exemplars;
 };
 
 StrokeOrderModel::StrokeOrderModel() : impl_(std::make_unique<Impl>()) {}
@@ -59,6 +61,69 @@ cv::Ptr<cv::ml::Boost> trainOne(const std::vector<const OrderExample*>& examples
   return model;
 }
 
+/// Each character once (its first example), in the frame the recall compares.
+std::vector<Exemplar> exemplarsOf(const std::vector<OrderExample>& examples, int folds) {
+  std::vector<Exemplar> exemplars;
+  std::set<std::string> seen;
+  for (const auto& example : examples) {
+    if (!seen.insert(example.character).second) continue;
+    exemplars.push_back(
+        exemplarOf(example.character, foldOf(example.character, folds), example.strokes));
+  }
+  return exemplars;
+}
+
+constexpr int kExemplarColumns = 8;
+/// Unit-frame coordinates are stored in these steps: far finer than the match distance, and
+/// integers keep the file small.
+constexpr double kExemplarUnitSteps = 10000;
+
+int quantized(float unit) { return static_cast<int>(std::lround(unit * kExemplarUnitSteps)); }
+float unquantized(int steps) { return static_cast<float>(steps / kExemplarUnitSteps); }
+
+/// Exemplars as a CV_32S table, a row per stroke in writing order: exemplar index, fold,
+/// then start, end and centroid (x, y) in kExemplarUnitSteps.
+cv::Mat exemplarTable(const std::vector<Exemplar>& exemplars) {
+  cv::Mat table(0, kExemplarColumns, CV_32S);
+  for (size_t i = 0; i < exemplars.size(); ++i) {
+    for (const auto& stroke : exemplars[i].strokes) {
+      cv::Mat row =
+          (cv::Mat_<int>(1, kExemplarColumns) << static_cast<int>(i), exemplars[i].fold,
+           quantized(stroke.start.x), quantized(stroke.start.y), quantized(stroke.end.x),
+           quantized(stroke.end.y), quantized(stroke.centroid.x), quantized(stroke.centroid.y));
+      table.push_back(row);
+    }
+  }
+  return table;
+}
+
+std::vector<Exemplar> exemplarsFromTable(const cv::Mat& table, int folds) {
+  std::vector<Exemplar> exemplars;
+  if (table.empty()) return exemplars;
+  if (table.cols != kExemplarColumns || table.type() != CV_32S) {
+    throw OrderError("exemplars: not a table of " + std::to_string(kExemplarColumns) +
+                     " integer columns");
+  }
+  for (int r = 0; r < table.rows; ++r) {
+    const int* row = table.ptr<int>(r);
+    const int index = row[0], fold = row[1];
+    if (index == static_cast<int>(exemplars.size())) {
+      exemplars.emplace_back();
+      exemplars.back().fold = fold;
+    } else if (index != static_cast<int>(exemplars.size()) - 1) {
+      throw OrderError("exemplars: row " + std::to_string(r) + " out of order");
+    }
+    if (fold < 0 || fold >= folds || fold != exemplars.back().fold) {
+      throw OrderError("exemplars: row " + std::to_string(r) + " has fold " + std::to_string(fold));
+    }
+    auto point = [&](int column) {
+      return cv::Point2f(unquantized(row[column]), unquantized(row[column + 1]));
+    };
+    exemplars.back().strokes.push_back({point(2), point(4), point(6)});
+  }
+  return exemplars;
+}
+
 }  // namespace
 
 StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& examples,
@@ -78,6 +143,7 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
     }
     result.impl_->models[fold] = trainOne(training, params);
   });
+  result.impl_->exemplars = exemplarsOf(examples, params.folds);
   return result;
 }
 
@@ -109,6 +175,10 @@ StrokeOrderModel StrokeOrderModel::load(const std::filesystem::path& file) {
       if (!model->isTrained()) throw OrderError("fold " + std::to_string(fold) + " is empty");
       result.impl_->models.push_back(model);
     }
+    // Models made before recall have no exemplars: they order by their trees alone.
+    cv::Mat table;
+    if (!storage["exemplars"].empty()) storage["exemplars"] >> table;
+    result.impl_->exemplars = exemplarsFromTable(table, folds);
   } catch (const cv::Exception& error) {
     throw OrderError("stroke order model " + file.string() + ": " + error.what());
   }
@@ -122,6 +192,7 @@ void StrokeOrderModel::save(const std::filesystem::path& file) const {
   cv::FileStorage storage(file.string(), cv::FileStorage::WRITE);
   if (!storage.isOpened()) throw OrderError("cannot write " + file.string());
   storage << "folds" << folds() << "features" << kPairFeatureCount;
+  storage << "exemplars" << exemplarTable(impl_->exemplars);
   for (int fold = 0; fold < folds(); ++fold) {
     storage << "fold_" + std::to_string(fold) << "{";
     impl_->models[fold]->write(storage);
@@ -130,6 +201,18 @@ void StrokeOrderModel::save(const std::filesystem::path& file) const {
 }
 
 int StrokeOrderModel::folds() const { return static_cast<int>(impl_->models.size()); }
+
+const std::vector<Exemplar>& StrokeOrderModel::exemplars() const { return impl_->exemplars; }
+
+void StrokeOrderModel::setExemplars(std::vector<Exemplar> exemplars) {
+  for (const auto& exemplar : exemplars) {
+    if (exemplar.fold < 0 || exemplar.fold >= folds()) {
+      throw OrderError("stroke order: exemplar " + exemplar.character + " has fold " +
+                       std::to_string(exemplar.fold) + ", the model " + std::to_string(folds()));
+    }
+  }
+  impl_->exemplars = std::move(exemplars);
+}
 
 std::vector<std::vector<double>> StrokeOrderModel::precedence(
     const std::vector<StrokeShape>& strokes, int fold) const {
@@ -161,7 +244,14 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   }
   // Real AdaBoost's sum estimates half the log-odds. Both readings of a pair were scored:
   // their log-odds are averaged (a - b), which keeps the two apart even where each alone
-  // would round to certainty.
+  // would round to certainty. The recall of known characters is added after the trees, not
+  // given to them as a feature: trees trained with it learnt to lean on it too little
+  // (their training pairs were already fit by shape), 76.8% held out against 79.5% this way.
+  const std::vector<std::vector<double>> evidence =
+      impl_->exemplars.empty()
+          ? std::vector<std::vector<double>>(n, std::vector<double>(n, 0))
+          : recallEvidence(recallPairs(exemplarOf("", 0, strokes), impl_->exemplars, folds()),
+                           fold);
   std::vector<std::vector<float>> half_log_odds(n, std::vector<float>(n, 0));
   int row = 0;
   for (size_t a = 0; a < n; ++a) {
@@ -172,7 +262,8 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
       if (a == b) continue;
-      const double log_odds = static_cast<double>(half_log_odds[a][b]) - half_log_odds[b][a];
+      const double log_odds = static_cast<double>(half_log_odds[a][b]) - half_log_odds[b][a] +
+                              kRecallLogOdds * evidence[a][b];
       precedes[a][b] = 1 / (1 + std::exp(-log_odds));
     }
   }

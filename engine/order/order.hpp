@@ -37,6 +37,39 @@ constexpr int kPairFeatureCount = 61;
 /// features[a][b] is the row for (a, b); the diagonal is left empty.
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes);
 
+/// A character whose writing order is known, as the order model recalls it: each stroke's
+/// start, end and centroid in the character's unit frame (as pairFeatures normalizes),
+/// in writing order.
+struct Exemplar {
+  struct Stroke {
+    cv::Point2f start, end, centroid;
+  };
+  std::string character;  ///< May be empty once loaded from a model file.
+  int fold = 0;           ///< foldOf(character, folds) of the model that holds it.
+  std::vector<Stroke> strokes;
+};
+/// The strokes given, in the order given, as an exemplar.
+Exemplar exemplarOf(const std::string& character, int fold,
+                    const std::vector<StrokeShape>& strokes);
+
+/// What the exemplars say about each pair of a query's strokes, kept apart by the
+/// exemplars' fold so that a fold model can leave out the characters it must not know.
+/// An exemplar votes on (a, b) when a and b each lie within kRecallMatchDistance (start, end
+/// and centroid, unit frame) of two different of its strokes, with a weight that grows as
+/// the cube of how many of the query's strokes it matches: a shared radical or component in
+/// the same place says much, a lone stroke in the same place little.
+struct PairRecall {
+  std::vector<std::vector<std::vector<double>>> weight_first;  ///< [fold][a][b]: a before b.
+};
+constexpr double kRecallMatchDistance = 0.08;
+/// Recalls over every exemplar except those of the character skip_character.
+PairRecall recallPairs(const Exemplar& query, const std::vector<Exemplar>& exemplars, int folds,
+                       const std::string& skip_character = "");
+
+/// Evidence in [-1, 1] that a precedes b, from the exemplars outside leave_out_fold (< 0:
+/// all): the weighted vote balance, damped where the total weight is small.
+std::vector<std::vector<double>> recallEvidence(const PairRecall& recall, int leave_out_fold);
+
 /// The reading-order rule without a model: rows by the top of each stroke (the character's
 /// height cut into 8 fixed bands from its top), left to right within a row.
 std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes);
@@ -59,7 +92,9 @@ struct OrderExample {
 /// are the same on every run and machine.
 int foldOf(const std::string& character, int folds);
 
-/// Boosted-tree pairwise order models, one per fold. Thread-safe after construction.
+/// Boosted-tree pairwise order models, one per fold, and the training characters as
+/// exemplars: a pair's log-odds are the trees' plus kRecallLogOdds times the recall evidence
+/// of the exemplars the fold model may know. Thread-safe after construction.
 class StrokeOrderModel {
  public:
   /// Trains one model per fold, each on the examples outside its fold; throws OrderError.
@@ -74,6 +109,11 @@ class StrokeOrderModel {
   ~StrokeOrderModel();
 
   int folds() const;
+  /// Characters of known order the model recalls (each with its fold); training sets the
+  /// training characters. Replacing them changes no tree: a teacher's corrected order, or a
+  /// new character, is known at once.
+  const std::vector<Exemplar>& exemplars() const;
+  void setExemplars(std::vector<Exemplar> exemplars);
   /// precedes[a][b]: probability that stroke a is written before stroke b. fold < 0 averages
   /// every fold's model; fold = k uses only the model that never saw fold k.
   std::vector<std::vector<double>> precedence(const std::vector<StrokeShape>& strokes,
@@ -86,6 +126,10 @@ class StrokeOrderModel {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Weight of the recall evidence against the trees' log-odds (chosen on Jun Da ranks
+/// 1-3,500, held out by fold; docs/benchmarks.md).
+constexpr double kRecallLogOdds = 6.0;
 
 /// The ranking that agrees best with pairwise precedence probabilities: by wins, then
 /// improved by moving single strokes while the agreement grows.

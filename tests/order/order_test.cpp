@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -37,6 +38,13 @@ StrokeShape rectStroke(cv::Rect r, bool vertical) {
       vertical ? cv::Point2d(a.x, r.y + r.height - 1) : cv::Point2d(r.x + r.width - 1, a.y);
   shape.skeleton = {a, (a + b) / 2, b};
   return shape;
+}
+
+Exemplar barsExemplar(const std::string& character, int fold, const std::vector<int>& ys) {
+  std::vector<StrokeShape> strokes;
+  for (int y : ys) strokes.push_back(rectStroke({20, y, 110, 8}, false));
+  strokes.push_back(rectStroke({70, 10, 8, 140}, true));  // a 竖 through the bars: the frame
+  return exemplarOf(character, fold, strokes);
 }
 
 TEST(RankByPrecedence, RecoversAConsistentOrder) {
@@ -154,6 +162,30 @@ TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
     for (size_t b = 0; b < 3; ++b) EXPECT_NEAR(before[a][b], after[a][b], 1e-6);
   }
   EXPECT_THROW(model.precedence(test, 2), OrderError);
+  // Training keeps each character once as an exemplar; the file keeps them to 1e-4.
+  ASSERT_EQ(loaded.exemplars().size(), examples.size());
+  for (size_t i = 0; i < examples.size(); ++i) {
+    const Exemplar &saved = model.exemplars()[i], &read = loaded.exemplars()[i];
+    EXPECT_EQ(read.fold, foldOf(examples[i].character, 2));
+    ASSERT_EQ(read.strokes.size(), saved.strokes.size());
+    for (size_t k = 0; k < saved.strokes.size(); ++k) {
+      EXPECT_LT(cv::norm(read.strokes[k].start - saved.strokes[k].start), 1e-4);
+      EXPECT_LT(cv::norm(read.strokes[k].centroid - saved.strokes[k].centroid), 1e-4);
+    }
+  }
+}
+
+TEST(StrokeOrderModel, ExemplarsMustBelongToOneOfItsFolds) {
+  std::vector<OrderExample> examples;
+  for (int i = 0; i < 20; ++i) {
+    examples.push_back(
+        {"pair" + std::to_string(i),
+         {rectStroke({20, 20, 110, 8}, false), rectStroke({20, 100, 110, 8}, false)}});
+  }
+  StrokeOrderModel model = StrokeOrderModel::train(examples, {2, 5, 2});
+  EXPECT_THROW(model.setExemplars({barsExemplar("x", 2, {20})}), OrderError);
+  model.setExemplars({barsExemplar("x", 1, {20})});
+  EXPECT_EQ(model.exemplars().size(), 1u);
 }
 
 TEST(StrokeOrderModel, FoldsTrainedTogetherLearnTheSameRule) {
@@ -205,6 +237,72 @@ TEST(DecomposedOrderExamples, ExactDecompositionsInCorpusOrder) {
     EXPECT_GT(second.height, 3 * second.width);
   }
   EXPECT_EQ(cross, 2);
+}
+
+// Recall: an exemplar that shares the query's strokes in the same places votes for its own
+// order, and the fold or the character left out say nothing.
+TEST(Recall, SharedStrokesVoteForTheExemplarsOrder) {
+  // The exemplar writes its bars bottom first, against the usual rule.
+  const Exemplar exemplar = barsExemplar("bars", 1, {120, 70, 20});
+  const Exemplar query = barsExemplar("", 0, {20, 70, 120});  // the same strokes, other order
+  const PairRecall recall = recallPairs(query, {exemplar}, 2);
+  const auto evidence = recallEvidence(recall, -1);
+  // Query strokes 0, 1, 2 are the exemplar's 2, 1, 0; stroke 3 (the 竖) is its last.
+  EXPECT_GT(evidence[2][1], 0);
+  EXPECT_GT(evidence[1][0], 0);
+  EXPECT_GT(evidence[2][0], 0);
+  for (int bar = 0; bar < 3; ++bar) EXPECT_GT(evidence[bar][3], 0) << bar;
+  for (size_t a = 0; a < 4; ++a) {
+    for (size_t b = 0; b < 4; ++b) {
+      EXPECT_DOUBLE_EQ(evidence[a][b], -evidence[b][a]);
+      EXPECT_LE(std::abs(evidence[a][b]), 1.0);
+    }
+  }
+  for (const auto& silent :
+       {recallEvidence(recall, 1), recallEvidence(recallPairs(query, {exemplar}, 2, "bars"), -1)}) {
+    for (const auto& row : silent) {
+      for (double value : row) EXPECT_EQ(value, 0);
+    }
+  }
+  EXPECT_THROW(recallPairs(query, {exemplar}, 1), OrderError);  // fold 1 of a 1-fold model
+}
+
+TEST(Recall, MoreSharedStrokesWeighMoreAndDistantStrokesNothing) {
+  const Exemplar four = barsExemplar("four", 0, {20, 70, 120});
+  Exemplar two = four;
+  two.strokes.resize(2);
+  const Exemplar query = barsExemplar("", 0, {20, 70, 120});
+  const double from_four = recallEvidence(recallPairs(query, {four}, 1), -1)[0][1];
+  const double from_two = recallEvidence(recallPairs(query, {two}, 1), -1)[0][1];
+  EXPECT_GT(from_two, 0);
+  EXPECT_GT(from_four, from_two);
+  // The bars moved down by a fifth of the character: nothing in the same place.
+  const Exemplar moved = barsExemplar("moved", 0, {50, 100, 150});
+  Exemplar far = moved;
+  far.strokes.pop_back();  // the 竖 would still match
+  EXPECT_EQ(recallEvidence(recallPairs(query, {far}, 1), -1)[0][1], 0);
+}
+
+// The shipped model knows the characters it was trained on: with every fold's exemplars
+// (as served), their true strokes come out in corpus order, given in a shuffle.
+TEST(StrokeOrderModel, ShippedModelWritesTheCharactersItKnowsInCorpusOrder) {
+  ASSERT_GT(shippedModel().exemplars().size(), 3000u);
+  const auto examples = eval::orderExamples(sharedCorpus(), 300, 160, 2);
+  std::mt19937 random(3);
+  int exact = 0;
+  for (const auto& example : examples) {
+    std::vector<int> shuffled(example.strokes.size());
+    std::iota(shuffled.begin(), shuffled.end(), 0);
+    std::shuffle(shuffled.begin(), shuffled.end(), random);
+    std::vector<StrokeShape> presented;
+    for (int index : shuffled) presented.push_back(example.strokes[index]);
+    const std::vector<int> order = shippedModel().order(presented);
+    bool in_order = true;
+    for (size_t p = 0; p < order.size(); ++p) in_order &= shuffled[order[p]] == static_cast<int>(p);
+    exact += in_order;
+    if (!in_order) ADD_FAILURE() << example.character << " out of corpus order";
+  }
+  EXPECT_EQ(exact, static_cast<int>(examples.size()));
 }
 
 class WellKnownCharacter : public ::testing::TestWithParam<const char*> {};

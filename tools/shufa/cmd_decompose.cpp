@@ -38,8 +38,6 @@ constexpr const char* kUsage =
     "  paper's five classes or null, confidence: its probability): the one the build\n"
     "  trained unless --classifier FILE; --no-labels leaves them null.\n";
 
-double rounded(double value) { return std::round(value * 100) / 100; }
-
 std::string fileName(const std::string& name) { return name; }
 
 void writePng(const fs::path& path, const cv::Mat& image) {
