@@ -162,50 +162,55 @@ constexpr double kCutOverlap = 0.03;
 /// Cuts the strokes at the widest gap between their boxes along either axis, then each
 /// side again: a character's parts (left | right, top / bottom) come apart before the
 /// strokes within them, which is how calligraphers group the writing.
-void cutRecursively(const std::vector<int>& strokes, const std::vector<StrokeSummary>& summary,
-                    int depth, CutRelation* relation) {
+void cutRecursively(const std::vector<int>& strokes, const std::vector<cv::Rect2d>& boxes,
+                    int depth, CutRelation* relation, std::vector<std::vector<int>>* parts) {
   if (strokes.size() < 2) return;
   double widest_gap = -kCutOverlap;
   int cut_axis = -1;
   double cut_at = 0;
   for (int axis = 0; axis < 2; ++axis) {
     std::vector<int> sorted = strokes;
-    std::sort(sorted.begin(), sorted.end(), [&](int a, int b) {
-      return lowEdge(summary[a].box, axis) < lowEdge(summary[b].box, axis);
-    });
-    double reach = highEdge(summary[sorted[0]].box, axis);
+    std::sort(sorted.begin(), sorted.end(),
+              [&](int a, int b) { return lowEdge(boxes[a], axis) < lowEdge(boxes[b], axis); });
+    double reach = highEdge(boxes[sorted[0]], axis);
     for (size_t k = 1; k < sorted.size(); ++k) {
-      const double low = lowEdge(summary[sorted[k]].box, axis);
+      const double low = lowEdge(boxes[sorted[k]], axis);
       const double gap = low - reach;
       if (gap > widest_gap) {
         widest_gap = gap;
         cut_axis = axis;
         cut_at = (low + reach) / 2;
       }
-      reach = std::max(reach, highEdge(summary[sorted[k]].box, axis));
+      reach = std::max(reach, highEdge(boxes[sorted[k]], axis));
     }
   }
   if (cut_axis < 0) return;
   std::vector<int> before, after;
-  for (int i : strokes) (middle(summary[i].box, cut_axis) < cut_at ? before : after).push_back(i);
+  for (int i : strokes) (middle(boxes[i], cut_axis) < cut_at ? before : after).push_back(i);
   if (before.empty() || after.empty()) return;
   for (int a : before) {
     for (int b : after) {
-      relation->axis[a][b] = relation->axis[b][a] = static_cast<float>(cut_axis + 1);
-      relation->side[a][b] = 1;
-      relation->side[b][a] = -1;
-      relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
+      if (relation) {
+        relation->axis[a][b] = relation->axis[b][a] = static_cast<float>(cut_axis + 1);
+        relation->side[a][b] = 1;
+        relation->side[b][a] = -1;
+        relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
+      }
     }
   }
-  cutRecursively(before, summary, depth + 1, relation);
-  cutRecursively(after, summary, depth + 1, relation);
+  for (const auto* part : {&before, &after}) {
+    if (parts && part->size() >= 2) parts->push_back(*part);
+    cutRecursively(*part, boxes, depth + 1, relation, parts);
+  }
 }
 
 CutRelation cutRelation(const std::vector<StrokeSummary>& summary) {
   CutRelation relation(summary.size());
   std::vector<int> all(summary.size());
   std::iota(all.begin(), all.end(), 0);
-  cutRecursively(all, summary, 0, &relation);
+  std::vector<cv::Rect2d> boxes;
+  for (const auto& stroke : summary) boxes.push_back(stroke.box);
+  cutRecursively(all, boxes, 0, &relation, nullptr);
   return relation;
 }
 
@@ -327,6 +332,14 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
   return features;
 }
 
+std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes) {
+  std::vector<std::vector<int>> parts;
+  std::vector<int> all(boxes.size());
+  std::iota(all.begin(), all.end(), 0);
+  cutRecursively(all, boxes, 0, nullptr, &parts);
+  return parts;
+}
+
 Exemplar exemplarOf(const std::string& character, int fold,
                     const std::vector<StrokeShape>& strokes) {
   Exemplar exemplar;
@@ -336,8 +349,8 @@ Exemplar exemplarOf(const std::string& character, int fold,
   const CharacterFrame frame = characterFrame(strokes);
   for (const auto& stroke : strokes) {
     const StrokeSummary summary = summarize(stroke, frame);
-    exemplar.strokes.push_back(
-        {cv::Point2f(summary.start), cv::Point2f(summary.end), cv::Point2f(summary.centroid)});
+    exemplar.strokes.push_back({cv::Point2f(summary.start), cv::Point2f(summary.end),
+                                cv::Point2f(summary.centroid), cv::Rect2f(summary.box)});
   }
   return exemplar;
 }

@@ -16,7 +16,7 @@ namespace shufa::order {
 
 struct StrokeOrderModel::Impl {
   std::vector<cv::Ptr<cv::ml::Boost>> models;  // models[k] never saw fold k
-  std::vector<Exemplar> exemplars;
+  ExemplarIndex exemplars;
 };
 
 StrokeOrderModel::StrokeOrderModel() : impl_(std::make_unique<Impl>()) {}
@@ -73,7 +73,7 @@ std::vector<Exemplar> exemplarsOf(const std::vector<OrderExample>& examples, int
   return exemplars;
 }
 
-constexpr int kExemplarColumns = 8;
+constexpr int kExemplarColumns = 12;
 /// Unit-frame coordinates are stored in these steps: far finer than the match distance, and
 /// integers keep the file small.
 constexpr double kExemplarUnitSteps = 10000;
@@ -82,15 +82,16 @@ int quantized(float unit) { return static_cast<int>(std::lround(unit * kExemplar
 float unquantized(int steps) { return static_cast<float>(steps / kExemplarUnitSteps); }
 
 /// Exemplars as a CV_32S table, a row per stroke in writing order: exemplar index, fold,
-/// then start, end and centroid (x, y) in kExemplarUnitSteps.
+/// then start, end and centroid (x, y) and box (x, y, width, height) in kExemplarUnitSteps.
 cv::Mat exemplarTable(const std::vector<Exemplar>& exemplars) {
   cv::Mat table(0, kExemplarColumns, CV_32S);
   for (size_t i = 0; i < exemplars.size(); ++i) {
     for (const auto& stroke : exemplars[i].strokes) {
-      cv::Mat row =
-          (cv::Mat_<int>(1, kExemplarColumns) << static_cast<int>(i), exemplars[i].fold,
-           quantized(stroke.start.x), quantized(stroke.start.y), quantized(stroke.end.x),
-           quantized(stroke.end.y), quantized(stroke.centroid.x), quantized(stroke.centroid.y));
+      cv::Mat row = (cv::Mat_<int>(1, kExemplarColumns) << static_cast<int>(i), exemplars[i].fold,
+                     quantized(stroke.start.x), quantized(stroke.start.y), quantized(stroke.end.x),
+                     quantized(stroke.end.y), quantized(stroke.centroid.x),
+                     quantized(stroke.centroid.y), quantized(stroke.box.x), quantized(stroke.box.y),
+                     quantized(stroke.box.width), quantized(stroke.box.height));
       table.push_back(row);
     }
   }
@@ -119,7 +120,8 @@ std::vector<Exemplar> exemplarsFromTable(const cv::Mat& table, int folds) {
     auto point = [&](int column) {
       return cv::Point2f(unquantized(row[column]), unquantized(row[column + 1]));
     };
-    exemplars.back().strokes.push_back({point(2), point(4), point(6)});
+    exemplars.back().strokes.push_back(
+        {point(2), point(4), point(6), cv::Rect2f(point(8), cv::Size2f(point(10)))});
   }
   return exemplars;
 }
@@ -143,7 +145,7 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
     }
     result.impl_->models[fold] = trainOne(training, params);
   });
-  result.impl_->exemplars = exemplarsOf(examples, params.folds);
+  result.impl_->exemplars = ExemplarIndex(exemplarsOf(examples, params.folds));
   return result;
 }
 
@@ -178,7 +180,7 @@ StrokeOrderModel StrokeOrderModel::load(const std::filesystem::path& file) {
     // Models made before recall have no exemplars: they order by their trees alone.
     cv::Mat table;
     if (!storage["exemplars"].empty()) storage["exemplars"] >> table;
-    result.impl_->exemplars = exemplarsFromTable(table, folds);
+    result.impl_->exemplars = ExemplarIndex(exemplarsFromTable(table, folds));
   } catch (const cv::Exception& error) {
     throw OrderError("stroke order model " + file.string() + ": " + error.what());
   }
@@ -192,7 +194,7 @@ void StrokeOrderModel::save(const std::filesystem::path& file) const {
   cv::FileStorage storage(file.string(), cv::FileStorage::WRITE);
   if (!storage.isOpened()) throw OrderError("cannot write " + file.string());
   storage << "folds" << folds() << "features" << kPairFeatureCount;
-  storage << "exemplars" << exemplarTable(impl_->exemplars);
+  storage << "exemplars" << exemplarTable(impl_->exemplars.exemplars());
   for (int fold = 0; fold < folds(); ++fold) {
     storage << "fold_" + std::to_string(fold) << "{";
     impl_->models[fold]->write(storage);
@@ -202,7 +204,9 @@ void StrokeOrderModel::save(const std::filesystem::path& file) const {
 
 int StrokeOrderModel::folds() const { return static_cast<int>(impl_->models.size()); }
 
-const std::vector<Exemplar>& StrokeOrderModel::exemplars() const { return impl_->exemplars; }
+const std::vector<Exemplar>& StrokeOrderModel::exemplars() const {
+  return impl_->exemplars.exemplars();
+}
 
 void StrokeOrderModel::setExemplars(std::vector<Exemplar> exemplars) {
   for (const auto& exemplar : exemplars) {
@@ -211,7 +215,7 @@ void StrokeOrderModel::setExemplars(std::vector<Exemplar> exemplars) {
                        std::to_string(exemplar.fold) + ", the model " + std::to_string(folds()));
     }
   }
-  impl_->exemplars = std::move(exemplars);
+  impl_->exemplars = ExemplarIndex(std::move(exemplars));
 }
 
 std::vector<std::vector<double>> StrokeOrderModel::precedence(
@@ -248,7 +252,7 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   // given to them as a feature: trees trained with it learnt to lean on it too little
   // (their training pairs were already fit by shape), 76.8% held out against 79.5% this way.
   const std::vector<std::vector<double>> evidence =
-      impl_->exemplars.empty()
+      impl_->exemplars.exemplars().empty()
           ? std::vector<std::vector<double>>(n, std::vector<double>(n, 0))
           : recallEvidence(recallPairs(exemplarOf("", 0, strokes), impl_->exemplars, folds()),
                            fold);

@@ -43,27 +43,59 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
 struct Exemplar {
   struct Stroke {
     cv::Point2f start, end, centroid;
+    cv::Rect2f box;
   };
   std::string character;  ///< May be empty once loaded from a model file.
   int fold = 0;           ///< foldOf(character, folds) of the model that holds it.
   std::vector<Stroke> strokes;
 };
+/// The parts of a character a recursive XY cut of its strokes' boxes finds (widest gap
+/// first, as pairFeatures cuts): every piece of two or more strokes below the whole, as
+/// stroke indices. 好 gives 女 and 子, and whatever either splits into.
+std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes);
+
 /// The strokes given, in the order given, as an exemplar.
 Exemplar exemplarOf(const std::string& character, int fold,
                     const std::vector<StrokeShape>& strokes);
+
+/// Exemplars made ready for recall: besides each whole character, its parts (cutParts and
+/// the whole), each in its own box's unit frame, filed by stroke count, so that 口 in 叫 is
+/// known wherever 口 stands.
+class ExemplarIndex {
+ public:
+  struct Part {
+    int exemplar = 0;                     ///< Index into exemplars().
+    std::vector<Exemplar::Stroke> shape;  ///< In writing order, in the part's frame.
+  };
+  ExemplarIndex() = default;
+  explicit ExemplarIndex(std::vector<Exemplar> exemplars);
+  const std::vector<Exemplar>& exemplars() const { return exemplars_; }
+  /// Parts of exactly count strokes (empty when none).
+  const std::vector<Part>& partsOf(size_t count) const;
+
+ private:
+  std::vector<Exemplar> exemplars_;
+  std::vector<std::vector<Part>> parts_by_count_;
+};
+
+/// The strokes of a part, in the unit frame of the part's own box.
+std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& strokes,
+                                          const std::vector<int>& part);
 
 /// What the exemplars say about each pair of a query's strokes, kept apart by the
 /// exemplars' fold so that a fold model can leave out the characters it must not know.
 /// An exemplar votes on (a, b) when a and b each lie within kRecallMatchDistance (start, end
 /// and centroid, unit frame) of two different of its strokes, with a weight that grows as
 /// the cube of how many of the query's strokes it matches: a shared radical or component in
-/// the same place says much, a lone stroke in the same place little.
+/// the same place says much, a lone stroke in the same place little. A part of the query
+/// whose every stroke matches one of an exemplar's parts of as many strokes, both in their
+/// own frames, votes the same way on the pairs within it.
 struct PairRecall {
   std::vector<std::vector<std::vector<double>>> weight_first;  ///< [fold][a][b]: a before b.
 };
 constexpr double kRecallMatchDistance = 0.08;
 /// Recalls over every exemplar except those of the character skip_character.
-PairRecall recallPairs(const Exemplar& query, const std::vector<Exemplar>& exemplars, int folds,
+PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int folds,
                        const std::string& skip_character = "");
 
 /// Evidence in [-1, 1] that a precedes b, from the exemplars outside leave_out_fold (< 0:

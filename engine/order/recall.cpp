@@ -8,6 +8,9 @@
 namespace shufa::order {
 namespace {
 
+/// A part's weight against a whole character's sharing as many strokes.
+constexpr double kPartWeight = 16.0;
+
 double distance(const Exemplar::Stroke& a, const Exemplar::Stroke& b) {
   return std::max(
       {cv::norm(a.start - b.start), cv::norm(a.end - b.end), cv::norm(a.centroid - b.centroid)});
@@ -19,15 +22,16 @@ Matrix squareMatrix(size_t n) { return Matrix(n, std::vector<double>(n, 0)); }
 
 /// For each query stroke, the nearest stroke of the exemplar within the match distance (its
 /// writing rank), or -1.
-std::vector<int> matchStrokes(const Exemplar& query, const Exemplar& exemplar) {
-  std::vector<int> match(query.strokes.size(), -1);
-  for (size_t a = 0; a < query.strokes.size(); ++a) {
+std::vector<int> matchStrokes(const std::vector<Exemplar::Stroke>& query,
+                              const std::vector<Exemplar::Stroke>& exemplar) {
+  std::vector<int> match(query.size(), -1);
+  for (size_t a = 0; a < query.size(); ++a) {
     double nearest = kRecallMatchDistance;
-    for (size_t t = 0; t < exemplar.strokes.size(); ++t) {
+    for (size_t t = 0; t < exemplar.size(); ++t) {
       // The centroids alone rule out most candidates cheaply.
-      const cv::Point2f gap = query.strokes[a].centroid - exemplar.strokes[t].centroid;
+      const cv::Point2f gap = query[a].centroid - exemplar[t].centroid;
       if (std::abs(gap.x) >= nearest || std::abs(gap.y) >= nearest) continue;
-      const double d = distance(query.strokes[a], exemplar.strokes[t]);
+      const double d = distance(query[a], exemplar[t]);
       if (d < nearest) {
         nearest = d;
         match[a] = static_cast<int>(t);
@@ -37,21 +41,96 @@ std::vector<int> matchStrokes(const Exemplar& query, const Exemplar& exemplar) {
   return match;
 }
 
+/// Whether every stroke found a stroke of its own.
+bool oneToOne(const std::vector<int>& match) {
+  std::vector<int> sorted = match;
+  std::sort(sorted.begin(), sorted.end());
+  return (sorted.empty() || sorted.front() >= 0) &&
+         std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end();
+}
+
+void recallParts(const Exemplar& query, const ExemplarIndex& index,
+                 const std::string& skip_character, PairRecall* recall) {
+  std::vector<cv::Rect2d> boxes;
+  for (const auto& stroke : query.strokes) boxes.push_back(stroke.box);
+  std::vector<std::vector<int>> parts = cutParts(boxes);
+  std::vector<int> all(query.strokes.size());
+  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  parts.push_back(all);
+  for (const auto& part : parts) {
+    const std::vector<Exemplar::Stroke> shape = inPartFrame(query.strokes, part);
+    const double weight = kPartWeight * std::pow(static_cast<double>(part.size()), 3);
+    for (const auto& candidate : index.partsOf(part.size())) {
+      const Exemplar& exemplar = index.exemplars()[candidate.exemplar];
+      if (!skip_character.empty() && exemplar.character == skip_character) continue;
+      const std::vector<int> match = matchStrokes(shape, candidate.shape);
+      if (!oneToOne(match)) continue;
+      auto& weight_first = recall->weight_first[exemplar.fold];
+      for (size_t i = 0; i < part.size(); ++i) {
+        for (size_t j = 0; j < part.size(); ++j) {
+          if (match[i] < match[j]) weight_first[part[i]][part[j]] += weight;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
-PairRecall recallPairs(const Exemplar& query, const std::vector<Exemplar>& exemplars, int folds,
+std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& strokes,
+                                          const std::vector<int>& part) {
+  cv::Rect2f box;
+  for (size_t k = 0; k < part.size(); ++k) {
+    box = k == 0 ? strokes[part[k]].box : (box | strokes[part[k]].box);
+  }
+  const float scale = std::max(1e-6f, std::max(box.width, box.height));
+  const cv::Point2f origin = box.tl();
+  auto toPart = [&](cv::Point2f p) { return (p - origin) / scale; };
+  std::vector<Exemplar::Stroke> shape;
+  for (int index : part) {
+    const Exemplar::Stroke& stroke = strokes[index];
+    shape.push_back({toPart(stroke.start), toPart(stroke.end), toPart(stroke.centroid),
+                     cv::Rect2f(toPart(stroke.box.tl()), stroke.box.size() / scale)});
+  }
+  return shape;
+}
+
+ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars) : exemplars_(std::move(exemplars)) {
+  for (size_t e = 0; e < exemplars_.size(); ++e) {
+    const auto& strokes = exemplars_[e].strokes;
+    std::vector<cv::Rect2d> boxes;
+    for (const auto& stroke : strokes) boxes.push_back(stroke.box);
+    std::vector<std::vector<int>> parts = cutParts(boxes);
+    std::vector<int> all(strokes.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    if (all.size() >= 2) parts.push_back(all);
+    for (auto& part : parts) {
+      // Cut pieces list their strokes in writing order already: indices ascend.
+      std::sort(part.begin(), part.end());
+      if (parts_by_count_.size() <= part.size()) parts_by_count_.resize(part.size() + 1);
+      parts_by_count_[part.size()].push_back({static_cast<int>(e), inPartFrame(strokes, part)});
+    }
+  }
+}
+
+const std::vector<ExemplarIndex::Part>& ExemplarIndex::partsOf(size_t count) const {
+  static const std::vector<Part> kNone;
+  return count < parts_by_count_.size() ? parts_by_count_[count] : kNone;
+}
+
+PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int folds,
                        const std::string& skip_character) {
   const size_t n = query.strokes.size();
   PairRecall recall;
   recall.weight_first.assign(folds, squareMatrix(n));
   if (n < 2) return recall;
-  for (const Exemplar& exemplar : exemplars) {
+  for (const Exemplar& exemplar : index.exemplars()) {
     if (exemplar.fold < 0 || exemplar.fold >= folds) {
       throw OrderError("stroke order: exemplar of fold " + std::to_string(exemplar.fold) +
                        " in a " + std::to_string(folds) + "-fold model");
     }
     if (!skip_character.empty() && exemplar.character == skip_character) continue;
-    const std::vector<int> match = matchStrokes(query, exemplar);
+    const std::vector<int> match = matchStrokes(query.strokes, exemplar.strokes);
     const auto matched = std::count_if(match.begin(), match.end(), [](int m) { return m >= 0; });
     if (matched < 2) continue;
     const double weight = std::pow(static_cast<double>(matched), 3);
@@ -62,6 +141,7 @@ PairRecall recallPairs(const Exemplar& query, const std::vector<Exemplar>& exemp
       }
     }
   }
+  recallParts(query, index, skip_character, &recall);
   return recall;
 }
 

@@ -44,8 +44,8 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 // method's on 2026-12-15 after the crossing rejoin and the learned check at 0.8 (session 9:
 // top 500 outline 0.985, 0.935, 0.880; font 0.987, 0.901, 0.908; top 200 page 0.984,
 // 0.940, 0.875 after session 9's branch reach 0.885; combined 0.974, 0.874, 0.800) and
-// the order with session 10's model read by its summed votes (top 500 outline order exact
-// 0.770, tau 0.966; font 0.792, 0.965; top 200 page 0.795, 0.953; combined 0.650, 0.939).
+// the order with session 11's model, trees and recall (top 500 outline order exact 0.788,
+// tau 0.970; font 0.808, 0.967; top 200 page 0.805, 0.958; combined 0.685, 0.947).
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -54,13 +54,13 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.975, 0.92, 0.865, 0.75, 0.95}, {"font", 0.975, 0.89, 0.89, 0.775, 0.95}});
+      {{"outline", 0.975, 0.92, 0.865, 0.77, 0.955}, {"font", 0.975, 0.89, 0.89, 0.79, 0.955}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 200,
-      {{"page", 0.972, 0.925, 0.87, 0.775, 0.94}, {"combined", 0.96, 0.86, 0.78, 0.63, 0.925}});
+      {{"page", 0.972, 0.925, 0.87, 0.785, 0.945}, {"combined", 0.96, 0.86, 0.78, 0.665, 0.93}});
 }
 
 }  // namespace

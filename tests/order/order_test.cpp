@@ -171,6 +171,9 @@ TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
     for (size_t k = 0; k < saved.strokes.size(); ++k) {
       EXPECT_LT(cv::norm(read.strokes[k].start - saved.strokes[k].start), 1e-4);
       EXPECT_LT(cv::norm(read.strokes[k].centroid - saved.strokes[k].centroid), 1e-4);
+      EXPECT_LT(cv::norm(read.strokes[k].box.tl() - saved.strokes[k].box.tl()), 1e-4);
+      EXPECT_LT(cv::norm(read.strokes[k].box.br() - saved.strokes[k].box.br()), 1e-4);
+      EXPECT_GT(saved.strokes[k].box.area(), 0);
     }
   }
 }
@@ -245,7 +248,7 @@ TEST(Recall, SharedStrokesVoteForTheExemplarsOrder) {
   // The exemplar writes its bars bottom first, against the usual rule.
   const Exemplar exemplar = barsExemplar("bars", 1, {120, 70, 20});
   const Exemplar query = barsExemplar("", 0, {20, 70, 120});  // the same strokes, other order
-  const PairRecall recall = recallPairs(query, {exemplar}, 2);
+  const PairRecall recall = recallPairs(query, ExemplarIndex({exemplar}), 2);
   const auto evidence = recallEvidence(recall, -1);
   // Query strokes 0, 1, 2 are the exemplar's 2, 1, 0; stroke 3 (the 竖) is its last.
   EXPECT_GT(evidence[2][1], 0);
@@ -259,12 +262,14 @@ TEST(Recall, SharedStrokesVoteForTheExemplarsOrder) {
     }
   }
   for (const auto& silent :
-       {recallEvidence(recall, 1), recallEvidence(recallPairs(query, {exemplar}, 2, "bars"), -1)}) {
+       {recallEvidence(recall, 1),
+        recallEvidence(recallPairs(query, ExemplarIndex({exemplar}), 2, "bars"), -1)}) {
     for (const auto& row : silent) {
       for (double value : row) EXPECT_EQ(value, 0);
     }
   }
-  EXPECT_THROW(recallPairs(query, {exemplar}, 1), OrderError);  // fold 1 of a 1-fold model
+  EXPECT_THROW(recallPairs(query, ExemplarIndex({exemplar}), 1),
+               OrderError);  // fold 1 of a 1-fold model
 }
 
 TEST(Recall, MoreSharedStrokesWeighMoreAndDistantStrokesNothing) {
@@ -272,15 +277,37 @@ TEST(Recall, MoreSharedStrokesWeighMoreAndDistantStrokesNothing) {
   Exemplar two = four;
   two.strokes.resize(2);
   const Exemplar query = barsExemplar("", 0, {20, 70, 120});
-  const double from_four = recallEvidence(recallPairs(query, {four}, 1), -1)[0][1];
-  const double from_two = recallEvidence(recallPairs(query, {two}, 1), -1)[0][1];
+  const double from_four = recallEvidence(recallPairs(query, ExemplarIndex({four}), 1), -1)[0][1];
+  const double from_two = recallEvidence(recallPairs(query, ExemplarIndex({two}), 1), -1)[0][1];
   EXPECT_GT(from_two, 0);
   EXPECT_GT(from_four, from_two);
   // The bars moved down by a fifth of the character: nothing in the same place.
   const Exemplar moved = barsExemplar("moved", 0, {50, 100, 150});
   Exemplar far = moved;
   far.strokes.pop_back();  // the 竖 would still match
-  EXPECT_EQ(recallEvidence(recallPairs(query, {far}, 1), -1)[0][1], 0);
+  EXPECT_EQ(recallEvidence(recallPairs(query, ExemplarIndex({far}), 1), -1)[0][1], 0);
+}
+
+// A part is known wherever it stands: three bars written bottom first beside a 竖 teach
+// the order of the same three bars on the other side of another 竖.
+TEST(Recall, APartIsRecalledInAnotherPlace) {
+  auto character = [](int bars_x, int stick_x, const std::vector<int>& ys, bool stick_first) {
+    std::vector<StrokeShape> strokes;
+    if (stick_first) strokes.push_back(rectStroke({stick_x, 10, 8, 140}, true));
+    for (int y : ys) strokes.push_back(rectStroke({bars_x, y, 50, 8}, false));
+    if (!stick_first) strokes.push_back(rectStroke({stick_x, 10, 8, 140}, true));
+    return strokes;
+  };
+  const Exemplar exemplar = exemplarOf("left bars", 0, character(10, 100, {120, 70, 20}, false));
+  const Exemplar query = exemplarOf("", 0, character(90, 10, {30, 80, 130}, true));
+  const ExemplarIndex index({exemplar});
+  EXPECT_FALSE(index.partsOf(3).empty());
+  const auto evidence = recallEvidence(recallPairs(query, index, 1), -1);
+  // Query: 0 the 竖, then the bars top (1), middle (2), bottom (3).
+  EXPECT_GT(evidence[3][2], 0);
+  EXPECT_GT(evidence[2][1], 0);
+  EXPECT_GT(evidence[3][1], 0);
+  EXPECT_EQ(evidence[0][1], 0);  // the 竖 stands elsewhere: nothing known about it
 }
 
 // The shipped model knows the characters it was trained on: with every fold's exemplars
