@@ -161,7 +161,7 @@ class StrokeOrderModel {
 
 /// Weight of the recall evidence against the trees' log-odds (chosen on Jun Da ranks
 /// 1-3,500, held out by fold; docs/benchmarks.md).
-constexpr double kRecallLogOdds = 6.0;
+constexpr double kRecallLogOdds = 10.0;
 
 /// The ranking that agrees best with pairwise precedence probabilities: by wins, then
 /// improved by moving single strokes while the agreement grows.

@@ -44,8 +44,8 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 // method's on 2026-12-15 after the crossing rejoin and the learned check at 0.8 (session 9:
 // top 500 outline 0.985, 0.935, 0.880; font 0.987, 0.901, 0.908; top 200 page 0.984,
 // 0.940, 0.875 after session 9's branch reach 0.885; combined 0.974, 0.874, 0.800) and
-// the order with session 11's model, trees and recall (top 500 outline order exact 0.788,
-// tau 0.970; font 0.808, 0.967; top 200 page 0.805, 0.958; combined 0.685, 0.947).
+// the order with session 11's model, trees and recall (top 500 outline order exact 0.794,
+// tau 0.973; font 0.812, 0.969; top 200 page 0.805, 0.959; combined 0.685, 0.948).
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
