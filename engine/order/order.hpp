@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <stdexcept>
@@ -58,6 +59,9 @@ std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes);
 Exemplar exemplarOf(const std::string& character, int fold,
                     const std::vector<StrokeShape>& strokes);
 
+/// Two strokes match when their starts, ends and centroids all lie this close (unit frame).
+constexpr double kRecallMatchDistance = 0.08;
+
 /// Exemplars made ready for recall: besides each whole character, its parts (cutParts and
 /// the whole), each in its own box's unit frame, filed by stroke count, so that 口 in 叫 is
 /// known wherever 口 stands.
@@ -66,16 +70,35 @@ class ExemplarIndex {
   struct Part {
     int exemplar = 0;                     ///< Index into exemplars().
     std::vector<Exemplar::Stroke> shape;  ///< In writing order, in the part's frame.
+    cv::Point2f mean_centroid;            ///< Of shape's strokes.
+  };
+  /// A stroke of an exemplar: which exemplar, and its writing rank there.
+  struct StrokeRef {
+    int exemplar = 0, rank = 0;
   };
   ExemplarIndex() = default;
   explicit ExemplarIndex(std::vector<Exemplar> exemplars);
   const std::vector<Exemplar>& exemplars() const { return exemplars_; }
-  /// Parts of exactly count strokes (empty when none).
+  /// Parts of exactly count strokes (empty when none), by mean_centroid.x.
   const std::vector<Part>& partsOf(size_t count) const;
+  /// The exemplar strokes whose centroid may lie within kRecallMatchDistance of unit_point
+  /// (a superset: the cells of a grid around it).
+  template <typename Visit>
+  void visitStrokesNear(cv::Point2f unit_point, Visit&& visit) const {
+    const int cx = cellOf(unit_point.x), cy = cellOf(unit_point.y);
+    for (int y = std::max(0, cy - 1); y <= std::min(kGridCells - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(kGridCells - 1, cx + 1); ++x) {
+        for (const StrokeRef& ref : cells_[y * kGridCells + x]) visit(ref);
+      }
+    }
+  }
 
  private:
+  static constexpr int kGridCells = 14;  // cells of kRecallMatchDistance over the unit frame
+  static int cellOf(float unit);
   std::vector<Exemplar> exemplars_;
   std::vector<std::vector<Part>> parts_by_count_;
+  std::vector<std::vector<StrokeRef>> cells_;
 };
 
 /// The strokes of a part, in the unit frame of the part's own box.
@@ -93,7 +116,6 @@ std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& s
 struct PairRecall {
   std::vector<std::vector<std::vector<double>>> weight_first;  ///< [fold][a][b]: a before b.
 };
-constexpr double kRecallMatchDistance = 0.08;
 /// Recalls over every exemplar except those of the character skip_character.
 PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int folds,
                        const std::string& skip_character = "");

@@ -41,6 +41,12 @@ std::vector<int> matchStrokes(const std::vector<Exemplar::Stroke>& query,
   return match;
 }
 
+cv::Point2f meanCentroid(const std::vector<Exemplar::Stroke>& strokes) {
+  cv::Point2f sum(0, 0);
+  for (const auto& stroke : strokes) sum += stroke.centroid;
+  return strokes.empty() ? sum : sum / static_cast<float>(strokes.size());
+}
+
 /// Whether every stroke found a stroke of its own.
 bool oneToOne(const std::vector<int>& match) {
   std::vector<int> sorted = match;
@@ -60,7 +66,16 @@ void recallParts(const Exemplar& query, const ExemplarIndex& index,
   for (const auto& part : parts) {
     const std::vector<Exemplar::Stroke> shape = inPartFrame(query.strokes, part);
     const double weight = kPartWeight * std::pow(static_cast<double>(part.size()), 3);
-    for (const auto& candidate : index.partsOf(part.size())) {
+    // Strokes matched one to one move the mean centroid by less than the match distance.
+    const cv::Point2f mean = meanCentroid(shape);
+    const auto& candidates = index.partsOf(part.size());
+    const auto first = std::lower_bound(
+        candidates.begin(), candidates.end(), mean.x - kRecallMatchDistance,
+        [](const ExemplarIndex::Part& p, double x) { return p.mean_centroid.x < x; });
+    for (auto it = first; it != candidates.end(); ++it) {
+      const auto& candidate = *it;
+      if (candidate.mean_centroid.x > mean.x + kRecallMatchDistance) break;
+      if (std::abs(candidate.mean_centroid.y - mean.y) > kRecallMatchDistance) continue;
       const Exemplar& exemplar = index.exemplars()[candidate.exemplar];
       if (!skip_character.empty() && exemplar.character == skip_character) continue;
       const std::vector<int> match = matchStrokes(shape, candidate.shape);
@@ -95,7 +110,8 @@ std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& s
   return shape;
 }
 
-ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars) : exemplars_(std::move(exemplars)) {
+ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars)
+    : exemplars_(std::move(exemplars)), cells_(kGridCells * kGridCells) {
   for (size_t e = 0; e < exemplars_.size(); ++e) {
     const auto& strokes = exemplars_[e].strokes;
     std::vector<cv::Rect2d> boxes;
@@ -108,9 +124,26 @@ ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars) : exemplars_(std::
       // Cut pieces list their strokes in writing order already: indices ascend.
       std::sort(part.begin(), part.end());
       if (parts_by_count_.size() <= part.size()) parts_by_count_.resize(part.size() + 1);
-      parts_by_count_[part.size()].push_back({static_cast<int>(e), inPartFrame(strokes, part)});
+      std::vector<Exemplar::Stroke> shape = inPartFrame(strokes, part);
+      const cv::Point2f mean = meanCentroid(shape);
+      parts_by_count_[part.size()].push_back({static_cast<int>(e), std::move(shape), mean});
+    }
+    for (size_t rank = 0; rank < strokes.size(); ++rank) {
+      const cv::Point2f c = strokes[rank].centroid;
+      cells_[cellOf(c.y) * kGridCells + cellOf(c.x)].push_back(
+          {static_cast<int>(e), static_cast<int>(rank)});
     }
   }
+  for (auto& parts : parts_by_count_) {
+    std::stable_sort(parts.begin(), parts.end(), [](const Part& a, const Part& b) {
+      return a.mean_centroid.x < b.mean_centroid.x;
+    });
+  }
+}
+
+int ExemplarIndex::cellOf(float unit) {
+  const int cell = static_cast<int>(std::floor(unit / kRecallMatchDistance));
+  return std::clamp(cell, 0, kGridCells - 1);
 }
 
 const std::vector<ExemplarIndex::Part>& ExemplarIndex::partsOf(size_t count) const {
@@ -129,15 +162,41 @@ PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int fo
       throw OrderError("stroke order: exemplar of fold " + std::to_string(exemplar.fold) +
                        " in a " + std::to_string(folds) + "-fold model");
     }
+  }
+  // Each query stroke's nearest stroke in every exemplar near it, found through the grid.
+  const size_t count = index.exemplars().size();
+  std::vector<double> nearest(n * count, kRecallMatchDistance);
+  std::vector<int> match(n * count, -1);
+  std::vector<int> touched;  // exemplars with a match, in the order first met
+  std::vector<char> seen(count, 0);
+  for (size_t a = 0; a < n; ++a) {
+    index.visitStrokesNear(query.strokes[a].centroid, [&](const ExemplarIndex::StrokeRef& ref) {
+      const Exemplar& exemplar = index.exemplars()[ref.exemplar];
+      const double d = distance(query.strokes[a], exemplar.strokes[ref.rank]);
+      const size_t slot = a * count + ref.exemplar;
+      if (d >= nearest[slot]) return;
+      nearest[slot] = d;
+      match[slot] = ref.rank;
+      if (!seen[ref.exemplar]) {
+        seen[ref.exemplar] = 1;
+        touched.push_back(ref.exemplar);
+      }
+    });
+  }
+  for (int e : touched) {
+    const Exemplar& exemplar = index.exemplars()[e];
     if (!skip_character.empty() && exemplar.character == skip_character) continue;
-    const std::vector<int> match = matchStrokes(query.strokes, exemplar.strokes);
-    const auto matched = std::count_if(match.begin(), match.end(), [](int m) { return m >= 0; });
+    int matched = 0;
+    for (size_t a = 0; a < n; ++a) matched += match[a * count + e] >= 0;
     if (matched < 2) continue;
     const double weight = std::pow(static_cast<double>(matched), 3);
     auto& weight_first = recall.weight_first[exemplar.fold];
     for (size_t a = 0; a < n; ++a) {
+      const int rank_a = match[a * count + e];
+      if (rank_a < 0) continue;
       for (size_t b = 0; b < n; ++b) {
-        if (match[a] >= 0 && match[b] >= 0 && match[a] < match[b]) weight_first[a][b] += weight;
+        const int rank_b = match[b * count + e];
+        if (rank_b >= 0 && rank_a < rank_b) weight_first[a][b] += weight;
       }
     }
   }
