@@ -1,7 +1,9 @@
 // Stroke order: which stroke a calligrapher writes first. A learned pairwise model says, for
 // two strokes of a character, how likely the first precedes the second; the order is the
-// ranking that agrees best with all pairs. Trained on the corpus order of Jun Da ranks
-// 1-3,500 only, in folds split by character so that benchmarks can hold characters out.
+// ranking that agrees best with all pairs. Beside its trees the model recalls the characters
+// it was trained on: strokes and parts in the same places as a known character's vote for
+// that character's order. Trained on the corpus order of Jun Da ranks 1-3,500 only, in folds
+// split by character so that benchmarks can hold characters out.
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -1,5 +1,6 @@
 // Recall of characters whose order is known: the votes of exemplars that share strokes with
-// the query in the same places (a radical, a component), for the order model's features.
+// the query in the same places (a radical, a component), which the order model adds to its
+// trees' log-odds.
 #include <algorithm>
 #include <cmath>
 

@@ -351,9 +351,10 @@ INSTANTIATE_TEST_SUITE_P(Order, WellKnownCharacter,
                          ::testing::Values("永", "十", "口", "国", "火"));
 
 // 小 by the model as shipped and used (all folds averaged), which writes the 竖钩, then
-// the left and the right 点. Its held-out fold model alone puts the left 点 first
-// (P(竖钩 first) = 0.40 since session 10 reads the summed votes), a known failure
-// (docs/algorithms.md), so 小 is not among the held-out cases above.
+// the left and the right 点 (小 itself is among the characters it recalls). Its held-out
+// fold model puts the left 点 first, with or without the recall of other characters
+// (session 11), a known failure, so 小 is not among the held-out
+// cases above.
 TEST(WellKnownCharacter, ShippedModelWritesXiao) {
   auto shapes = eval::truthShapes(sharedCorpus().render("小", 160));
   std::reverse(shapes.begin(), shapes.end());
