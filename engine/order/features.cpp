@@ -159,6 +159,19 @@ struct CutRelation {
 /// Boxes may overlap this much (unit frame) across a cut: 好's 女 reaches under its 子.
 constexpr double kCutOverlap = 0.03;
 
+/// Records that the cut on axis (0: x, 1: y) at this depth separates before from after.
+void markCut(const std::vector<int>& before, const std::vector<int>& after, int axis, int depth,
+             CutRelation* relation) {
+  for (int a : before) {
+    for (int b : after) {
+      relation->axis[a][b] = relation->axis[b][a] = static_cast<float>(axis + 1);
+      relation->side[a][b] = 1;
+      relation->side[b][a] = -1;
+      relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
+    }
+  }
+}
+
 /// Cuts the strokes at the widest gap between their boxes along either axis, then each
 /// side again: a character's parts (left | right, top / bottom) come apart before the
 /// strokes within them, which is how calligraphers group the writing.
@@ -188,16 +201,7 @@ void cutRecursively(const std::vector<int>& strokes, const std::vector<cv::Rect2
   std::vector<int> before, after;
   for (int i : strokes) (middle(boxes[i], cut_axis) < cut_at ? before : after).push_back(i);
   if (before.empty() || after.empty()) return;
-  for (int a : before) {
-    for (int b : after) {
-      if (relation) {
-        relation->axis[a][b] = relation->axis[b][a] = static_cast<float>(cut_axis + 1);
-        relation->side[a][b] = 1;
-        relation->side[b][a] = -1;
-        relation->depth[a][b] = relation->depth[b][a] = static_cast<float>(depth);
-      }
-    }
-  }
+  if (relation) markCut(before, after, cut_axis, depth, relation);
   for (const auto* part : {&before, &after}) {
     if (parts && part->size() >= 2) parts->push_back(*part);
     cutRecursively(*part, boxes, depth + 1, relation, parts);

@@ -209,13 +209,12 @@ const std::vector<Exemplar>& StrokeOrderModel::exemplars() const {
 }
 
 void StrokeOrderModel::setExemplars(std::vector<Exemplar> exemplars) {
-  for (const auto& exemplar : exemplars) {
-    if (exemplar.fold < 0 || exemplar.fold >= folds()) {
-      throw OrderError("stroke order: exemplar " + exemplar.character + " has fold " +
-                       std::to_string(exemplar.fold) + ", the model " + std::to_string(folds()));
-    }
+  ExemplarIndex index(std::move(exemplars));
+  if (index.foldsNeeded() > folds()) {
+    throw OrderError("stroke order: exemplars of " + std::to_string(index.foldsNeeded()) +
+                     " folds for a " + std::to_string(folds()) + "-fold model");
   }
-  impl_->exemplars = ExemplarIndex(std::move(exemplars));
+  impl_->exemplars = std::move(index);
 }
 
 std::vector<std::vector<double>> StrokeOrderModel::precedence(

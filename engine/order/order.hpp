@@ -41,7 +41,7 @@ constexpr int kPairFeatureCount = 61;
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes);
 
 /// A character whose writing order is known, as the order model recalls it: each stroke's
-/// start, end and centroid in the character's unit frame (as pairFeatures normalizes),
+/// start, end, centroid and box in the character's unit frame (as pairFeatures normalizes),
 /// in writing order.
 struct Exemplar {
   struct Stroke {
@@ -79,8 +79,11 @@ class ExemplarIndex {
     int exemplar = 0, rank = 0;
   };
   ExemplarIndex() = default;
+  /// Throws OrderError for an exemplar of negative fold.
   explicit ExemplarIndex(std::vector<Exemplar> exemplars);
   const std::vector<Exemplar>& exemplars() const { return exemplars_; }
+  /// One more than the highest fold of an exemplar (0 when there are none).
+  int foldsNeeded() const { return folds_needed_; }
   /// Parts of exactly count strokes (empty when none), by mean_centroid.x.
   const std::vector<Part>& partsOf(size_t count) const;
   /// The exemplar strokes whose centroid may lie within kRecallMatchDistance of unit_point
@@ -99,6 +102,7 @@ class ExemplarIndex {
   static constexpr int kGridCells = 14;  // cells of kRecallMatchDistance over the unit frame
   static int cellOf(float unit);
   std::vector<Exemplar> exemplars_;
+  int folds_needed_ = 0;
   std::vector<std::vector<Part>> parts_by_count_;
   std::vector<std::vector<StrokeRef>> cells_;
 };

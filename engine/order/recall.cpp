@@ -3,6 +3,7 @@
 // trees' log-odds.
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include "order/order.hpp"
 
@@ -56,15 +57,23 @@ bool oneToOne(const std::vector<int>& match) {
          std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end();
 }
 
+/// The pieces recall compares: the XY cut's pieces and the whole, when of two or more
+/// strokes. Stroke indices ascend within each piece (the cut keeps the order it is given).
+std::vector<std::vector<int>> piecesOf(const std::vector<Exemplar::Stroke>& strokes) {
+  std::vector<cv::Rect2d> boxes;
+  for (const auto& stroke : strokes) boxes.push_back(stroke.box);
+  std::vector<std::vector<int>> pieces = cutParts(boxes);
+  if (strokes.size() >= 2) {
+    std::vector<int> whole(strokes.size());
+    std::iota(whole.begin(), whole.end(), 0);
+    pieces.push_back(std::move(whole));
+  }
+  return pieces;
+}
+
 void recallParts(const Exemplar& query, const ExemplarIndex& index,
                  const std::string& skip_character, PairRecall* recall) {
-  std::vector<cv::Rect2d> boxes;
-  for (const auto& stroke : query.strokes) boxes.push_back(stroke.box);
-  std::vector<std::vector<int>> parts = cutParts(boxes);
-  std::vector<int> all(query.strokes.size());
-  for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-  parts.push_back(all);
-  for (const auto& part : parts) {
+  for (const auto& part : piecesOf(query.strokes)) {
     const std::vector<Exemplar::Stroke> shape = inPartFrame(query.strokes, part);
     const double weight = kPartWeight * std::pow(static_cast<double>(part.size()), 3);
     // Strokes matched one to one move the mean centroid by less than the match distance.
@@ -114,16 +123,14 @@ std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& s
 ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars)
     : exemplars_(std::move(exemplars)), cells_(kGridCells * kGridCells) {
   for (size_t e = 0; e < exemplars_.size(); ++e) {
+    if (exemplars_[e].fold < 0) {
+      throw OrderError("stroke order: exemplar " + exemplars_[e].character + " has fold " +
+                       std::to_string(exemplars_[e].fold));
+    }
+    folds_needed_ = std::max(folds_needed_, exemplars_[e].fold + 1);
     const auto& strokes = exemplars_[e].strokes;
-    std::vector<cv::Rect2d> boxes;
-    for (const auto& stroke : strokes) boxes.push_back(stroke.box);
-    std::vector<std::vector<int>> parts = cutParts(boxes);
-    std::vector<int> all(strokes.size());
-    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
-    if (all.size() >= 2) parts.push_back(all);
-    for (auto& part : parts) {
-      // Cut pieces list their strokes in writing order already: indices ascend.
-      std::sort(part.begin(), part.end());
+    // Ascending indices are writing ranks: each piece's shape is in writing order.
+    for (const auto& part : piecesOf(strokes)) {
       if (parts_by_count_.size() <= part.size()) parts_by_count_.resize(part.size() + 1);
       std::vector<Exemplar::Stroke> shape = inPartFrame(strokes, part);
       const cv::Point2f mean = meanCentroid(shape);
@@ -157,13 +164,11 @@ PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int fo
   const size_t n = query.strokes.size();
   PairRecall recall;
   recall.weight_first.assign(folds, squareMatrix(n));
-  if (n < 2) return recall;
-  for (const Exemplar& exemplar : index.exemplars()) {
-    if (exemplar.fold < 0 || exemplar.fold >= folds) {
-      throw OrderError("stroke order: exemplar of fold " + std::to_string(exemplar.fold) +
-                       " in a " + std::to_string(folds) + "-fold model");
-    }
+  if (index.foldsNeeded() > folds) {
+    throw OrderError("stroke order: exemplars of " + std::to_string(index.foldsNeeded()) +
+                     " folds in a " + std::to_string(folds) + "-fold model");
   }
+  if (n < 2) return recall;
   // Each query stroke's nearest stroke in every exemplar near it, found through the grid.
   const size_t count = index.exemplars().size();
   std::vector<double> nearest(n * count, kRecallMatchDistance);

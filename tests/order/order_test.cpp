@@ -353,8 +353,7 @@ INSTANTIATE_TEST_SUITE_P(Order, WellKnownCharacter,
 // 小 by the model as shipped and used (all folds averaged), which writes the 竖钩, then
 // the left and the right 点 (小 itself is among the characters it recalls). Its held-out
 // fold model puts the left 点 first, with or without the recall of other characters
-// (session 11), a known failure, so 小 is not among the held-out
-// cases above.
+// (session 11), a known failure, so 小 is not among the held-out cases above.
 TEST(WellKnownCharacter, ShippedModelWritesXiao) {
   auto shapes = eval::truthShapes(sharedCorpus().render("小", 160));
   std::reverse(shapes.begin(), shapes.end());
