@@ -89,6 +89,9 @@ struct DecomposeParams {
   double background_kernel_strokes = 3;   ///< then this many stroke widths.
   double edge_smoothing_strokes = 0.06;   ///< Gaussian sigma against ragged edges ...
   double noisy_paper_level = 3;           ///< ... when the paper's grey level varies this much.
+  double deblur_min_sigma_px = 0.5;       ///< Edges blurred by at least this Gaussian sigma are ...
+  double deblur_sigma_ratio = 3;          ///< ... sharpened by unsharp masking at this many sigmas
+  double deblur_amount = 3;               ///< ... and this gain (rounded corners would not be cut).
   double speck_width_ratio = 0.35;        ///< Ink blobs smaller than (ratio x stroke)^2 go.
   double grid_max_width_ratio = 0.5;      ///< Grid lines are thinner than this many strokes.
   double grid_min_length_strokes = 6;     ///< ... and longer than this many stroke widths.
@@ -181,6 +184,7 @@ struct Page {
   double threshold = 128;  ///< Ink is ink_grey <= threshold.
   double stroke_width_px = 0;        ///< Typical stroke width.
   int grid_lines = 0;                ///< Grid line segments found and removed.
+  double edge_blur_px = 0;           ///< Gaussian sigma of the ink's edges before sharpening.
   std::vector<cv::Rect> characters;  ///< Ink boxes in reading order (rows, left to right).
 };
 

@@ -147,6 +147,36 @@ double paperNoise(const cv::Mat& even_full, double threshold, double stroke_widt
   return deviation[0];
 }
 
+/// Gaussian sigma of the ink's edges: across a blurred step the grey passes from a quarter
+/// to three quarters of the contrast over 1.35 sigma, so the pixels in that band per pixel
+/// of outline measure it. A sharp (or binary) image reads 0.
+double edgeBlurPx(const cv::Mat& even, const cv::Mat& binary) {
+  // The ink's own level is read in its core, a few pixels in from the blurred rim.
+  cv::Mat core;
+  cv::erode(binary, core, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
+  if (cv::countNonZero(core) == 0) core = binary;
+  if (cv::countNonZero(core) == 0) return 0;
+  const double ink_level = cv::mean(even, core)[0];
+  const double contrast = 255 - ink_level;
+  const cv::Mat transition =
+      (even > ink_level + 0.25 * contrast) & (even < ink_level + 0.75 * contrast);
+  const int transition_px = cv::countNonZero(transition);
+  if (transition_px == 0) return 0;  // a binary image: no outline to trace
+  std::vector<std::vector<cv::Point>> outlines;
+  cv::findContours(binary.clone(), outlines, cv::RETR_LIST, cv::CHAIN_APPROX_SIMPLE);
+  double outline_px = 0;
+  for (const auto& outline : outlines) outline_px += cv::arcLength(outline, true);
+  return transition_px / (1.35 * std::max(1.0, outline_px));
+}
+
+/// Unsharp masking: grey + amount x (grey - its Gaussian blur). A blurred photo's rounded
+/// concave corners come back sharp enough to be found and cut.
+void sharpen(cv::Mat& grey, double sigma_px, double amount) {
+  cv::Mat soft;
+  cv::GaussianBlur(grey, soft, cv::Size(), sigma_px, sigma_px, cv::BORDER_REPLICATE);
+  cv::addWeighted(grey, 1 + amount, soft, -amount, 0, grey);  // saturates to 0..255
+}
+
 /// Pieces of ink that are nowhere as thick as max_thickness_px (leftover lines and hairs):
 /// those an erosion by that square wipes out completely.
 void dropThinPieces(cv::Mat& binary, double max_thickness_px) {
@@ -285,7 +315,15 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
       paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
     cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
   }
+  // Blur (the camera's, or the smoothing above) rounds the concave corners where strokes
+  // meet, and a rounded corner is neither found nor cut: sharpening at the scale of the
+  // measured blur brings them back.
   cv::Mat binary = inkOf(even);
+  page.edge_blur_px = edgeBlurPx(even, binary);
+  if (page.edge_blur_px >= params.deblur_min_sigma_px) {
+    sharpen(even, params.deblur_sigma_ratio * page.edge_blur_px, params.deblur_amount);
+    binary = inkOf(even);
+  }
   const double speck_side =
       (page.grid_lines > 0 ? params.grid_remnant_width_ratio : params.speck_width_ratio) *
       page.stroke_width_px;

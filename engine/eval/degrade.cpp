@@ -87,10 +87,19 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
   cv::RNG pixel_random(seed * 0x9E3779B97F4A7C15ull + 1);  // cv::randn would use a shared state
   std::uniform_int_distribution<int> place_x(0, canvas_px - glyph.cols),
       place_y(0, canvas_px - glyph.rows);
-  const cv::Rect where(place_x(random), place_y(random), glyph.cols, glyph.rows);
+  // A rotated photo shows the page beyond the frame: the page is made larger by an overscan
+  // (at 6 degrees the frame's corners reach 5% of a side beyond it) and the frame cut out of
+  // it after turning. Reflecting the frame's own content at its edge instead would mirror
+  // grid lines into V-shaped wedges that no photo has.
+  const int overscan =
+      has(degradations, "rotate") ? static_cast<int>(std::ceil(0.06 * canvas_px)) : 0;
+  const int sheet_px = canvas_px + 2 * overscan;
+  const cv::Rect frame(overscan, overscan, canvas_px, canvas_px);
+  const cv::Rect where(place_x(random) + overscan, place_y(random) + overscan, glyph.cols,
+                       glyph.rows);
 
   DegradedPage page;
-  cv::Mat paper(canvas_px, canvas_px, CV_32FC3, cv::Scalar::all(255));
+  cv::Mat paper(sheet_px, sheet_px, CV_32FC3, cv::Scalar::all(255));
   if (has(degradations, "texture")) {
     const cv::Mat fibre = smoothNoise(paper.size(), 24, random);
     cv::Mat grain(paper.size(), CV_32F);
@@ -103,7 +112,8 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
   if (has(degradations, "grid")) {
     const int pad = std::max(4, glyph.cols / 12);
     cv::Rect cell = where - cv::Point(pad, pad) + cv::Size(2 * pad, 2 * pad);
-    drawGrid(paper, cell & cv::Rect(1, 1, canvas_px - 2, canvas_px - 2), random);
+    drawGrid(paper, cell & cv::Rect(overscan + 1, overscan + 1, canvas_px - 2, canvas_px - 2),
+             random);
   }
   // Ink darkens whatever lies under it.
   cv::Mat ink_f;
@@ -114,7 +124,7 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
   cv::merge(std::vector<cv::Mat>{ink_cover, ink_cover, ink_cover}, cover3);
   cv::Mat image = paper.mul(cover3) + (cv::Scalar::all(1) - cover3) * 25.0;
   for (const cv::Mat& mask : truth.stroke_masks) {
-    cv::Mat placed = cv::Mat::zeros(canvas_px, canvas_px, CV_8U);
+    cv::Mat placed = cv::Mat::zeros(sheet_px, sheet_px, CV_8U);
     mask.copyTo(placed(where));
     page.stroke_masks.push_back(placed);
   }
@@ -124,12 +134,12 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
     std::uniform_real_distribution<double> angle(0, 2 * CV_PI);
     const double a = angle(random), b = angle(random);
     cv::Mat light(paper.size(), CV_32F);
-    for (int y = 0; y < canvas_px; ++y) {
-      for (int x = 0; x < canvas_px; ++x) {
-        const double u =
-            ((x - canvas_px / 2.0) * std::cos(a) + (y - canvas_px / 2.0) * std::sin(a)) / canvas_px;
-        const double v =
-            ((x - canvas_px / 2.0) * std::cos(b) + (y - canvas_px / 2.0) * std::sin(b)) / canvas_px;
+    for (int y = 0; y < sheet_px; ++y) {
+      for (int x = 0; x < sheet_px; ++x) {
+        // Centred on the frame, scaled by its side: the overscan only extends the field.
+        const double dx = x - sheet_px / 2.0, dy = y - sheet_px / 2.0;
+        const double u = (dx * std::cos(a) + dy * std::sin(a)) / canvas_px;
+        const double v = (dx * std::cos(b) + dy * std::sin(b)) / canvas_px;
         const double shadow = 1 - 0.3 / (1 + std::exp(-v * 25));
         light.at<float>(y, x) = static_cast<float>((0.8 + 0.35 * u) * shadow);
       }
@@ -142,14 +152,16 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
     std::uniform_real_distribution<double> degrees(2, 6);
     const double angle = degrees(random) * (random() % 2 ? 1 : -1);
     const cv::Mat turn =
-        cv::getRotationMatrix2D(cv::Point2f(canvas_px / 2.f, canvas_px / 2.f), angle, 1.0);
-    // A photo has no blank corners: the page goes on beyond the frame.
+        cv::getRotationMatrix2D(cv::Point2f(sheet_px / 2.f, sheet_px / 2.f), angle, 1.0);
+    // The overscan covers the frame's corners; reflection only fills the sheet's own.
     cv::warpAffine(image, image, turn, image.size(), cv::INTER_LINEAR, cv::BORDER_REFLECT_101);
     for (cv::Mat& mask : page.stroke_masks) {
       cv::warpAffine(mask, mask, turn, mask.size(), cv::INTER_LINEAR);
       cv::threshold(mask, mask, 127, 255, cv::THRESH_BINARY);
     }
   }
+  image = image(frame).clone();
+  for (cv::Mat& mask : page.stroke_masks) mask = mask(frame).clone();
   if (has(degradations, "blur")) {
     std::uniform_real_distribution<double> sigma(1.2, 2.0);
     const double s = sigma(random);

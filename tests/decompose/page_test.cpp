@@ -80,6 +80,43 @@ TEST(PreparePage, MeasuresTheStrokeWidth) {
   EXPECT_NEAR(preparePage(image).stroke_width_px, 20, 3);
 }
 
+TEST(PreparePage, ReadsHowBlurredTheEdgesAre) {
+  // A ring and a slanted bar: their edges cross pixels at every offset, as a photo's do.
+  cv::Mat sharp(300, 300, CV_8U, cv::Scalar(255));
+  cv::circle(sharp, {150, 150}, 100, cv::Scalar(0), 20, cv::LINE_AA);
+  cv::line(sharp, {70, 90}, {230, 200}, cv::Scalar(0), 20, cv::LINE_AA);
+  const DecomposeParams params;
+  // Anti-aliased but sharp: left as it is.
+  EXPECT_LT(preparePage(sharp, params).edge_blur_px, params.deblur_min_sigma_px);
+  for (double sigma_px : {1.0, 2.0, 3.0}) {
+    SCOPED_TRACE(sigma_px);
+    cv::Mat blurred;
+    cv::GaussianBlur(sharp, blurred, cv::Size(), sigma_px, sigma_px);
+    EXPECT_NEAR(preparePage(blurred, params).edge_blur_px, sigma_px, 0.15 * sigma_px);
+  }
+}
+
+// Golden: blurred pages, whose rounded corners (the top left of 口 and 日, where the 横折
+// leaves the 竖) were not cut before the sharpening; each of these pages failed with it off.
+TEST(DecomposePage, GoldenBlurredPhotos) {
+  for (const auto& [character, seed] : {std::pair{"日", 2},
+                                        {"日", 3},
+                                        {"口", 2},
+                                        {"口", 8},
+                                        {"国", 1},
+                                        {"国", 5},
+                                        {"和", 2},
+                                        {"和", 6}}) {
+    SCOPED_TRACE(std::string(character) + " seed " + std::to_string(seed));
+    const corpus::GroundTruth truth = sharedCorpus().render(character, 300);
+    const auto page = eval::degradePage(truth, {"blur"}, seed);
+    EXPECT_GE(preparePage(page.image).edge_blur_px, DecomposeParams{}.deblur_min_sigma_px);
+    std::vector<cv::Mat> masks;
+    for (const auto& stroke : decompose(page.image).strokes) masks.push_back(stroke.mask_input);
+    EXPECT_TRUE(eval::scoreCharacter(masks, page.stroke_masks).exact());
+  }
+}
+
 cv::Mat twoCharacters(const std::string& left, const std::string& right,
                       std::vector<cv::Mat>* left_masks, std::vector<cv::Mat>* right_masks) {
   const corpus::GroundTruth a = sharedCorpus().render(left, 200);
@@ -132,7 +169,8 @@ TEST(DecomposePage, KeepsTheSeparatePartsOfOneCharacterTogether) {
 // JPEG, all at once). 大 and 木 are not here: their crossings still fail on some pages (see
 // docs/benchmarks.md for the rate over the top 3,500).
 TEST(DecomposePage, GoldenPhotosWithGrid) {
-  for (const auto& [character, seed] : {std::pair{"十", 6}, {"十", 8}, {"王", 6}, {"王", 8}}) {
+  for (const auto& [character, seed] :
+       {std::pair{"十", 6}, {"十", 8}, {"王", 6}, {"王", 8}, {"口", 3}, {"口", 7}, {"和", 5}}) {
     SCOPED_TRACE(std::string(character) + " seed " + std::to_string(seed));
     const corpus::GroundTruth truth = sharedCorpus().render(character, 300);
     const auto page = eval::degradePage(truth, eval::degradationNames(), seed);

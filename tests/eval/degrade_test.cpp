@@ -47,6 +47,26 @@ TEST(DegradePage, MasksFollowTheInkThroughRotation) {
   }
 }
 
+TEST(DegradePage, RotationShowsThePageBeyondTheFrameNotAMirror) {
+  // Ink along the glyph's top and left edges, on a page with almost no margin: turning the
+  // page moves some of it out of the frame, and none may come back mirrored.
+  corpus::GroundTruth truth;
+  cv::Mat mask = cv::Mat::zeros(300, 300, CV_8U);
+  cv::rectangle(mask, cv::Rect(0, 0, 300, 30), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(mask, cv::Rect(0, 0, 30, 300), cv::Scalar(255), cv::FILLED);
+  truth.outline_image = cv::Mat(300, 300, CV_8U, cv::Scalar(255));
+  truth.outline_image.setTo(0, mask);
+  truth.stroke_masks = {mask};
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SCOPED_TRACE(seed);
+    const auto page = degradePage(truth, {"rotate"}, seed, 310);
+    ASSERT_EQ(page.image.size(), cv::Size(310, 310));
+    cv::Mat near_truth;
+    cv::dilate(page.stroke_masks[0], near_truth, cv::Mat(), cv::Point(-1, -1), 2);
+    EXPECT_EQ(cv::countNonZero(darkPixels(page.image, 128) & ~near_truth), 0);
+  }
+}
+
 TEST(DegradePage, EachDegradationChangesThePage) {
   const auto clean = degradePage(truthOf永(), {}, 5);
   for (const auto& name : degradationNames()) {
