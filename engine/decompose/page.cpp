@@ -321,7 +321,15 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   cv::Mat binary = inkOf(even);
   page.edge_blur_px = edgeBlurPx(even, binary);
   if (page.edge_blur_px >= params.deblur_min_sigma_px) {
-    sharpen(even, params.deblur_sigma_ratio * page.edge_blur_px, params.deblur_amount);
+    // Only near the ink does sharpening change what is ink: the paper beyond 3 sigmas is
+    // left alone (a 1000 px photo's filter is some 50 px wide).
+    const double sigma_px = params.deblur_sigma_ratio * page.edge_blur_px;
+    const int reach = static_cast<int>(std::ceil(3 * sigma_px)) + 1;
+    const cv::Rect near_ink =
+        (cv::boundingRect(binary) - cv::Point(reach, reach) + cv::Size(2 * reach, 2 * reach)) &
+        cv::Rect(0, 0, even.cols, even.rows);
+    cv::Mat region = even(near_ink);
+    sharpen(region, sigma_px, params.deblur_amount);
     binary = inkOf(even);
   }
   const double speck_side =

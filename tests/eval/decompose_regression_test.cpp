@@ -47,7 +47,7 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 // the order with session 11's model, trees and recall (top 500 outline order exact 0.794,
 // tau 0.973; font 0.812, 0.969; top 200 page 0.805, 0.959; combined 0.685, 0.948); and
 // combined after session 12's sharpening of blurred pages (and rotated pages cut from a
-// larger sheet): 0.986, 0.902, 0.885, order 0.765, tau 0.953.
+// larger sheet): 0.986, 0.902, 0.885, order 0.760, tau 0.952.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
