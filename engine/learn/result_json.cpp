@@ -128,7 +128,8 @@ json pageJson(const PageDecomposition& page,
           {"characters", characters},
           {"page",
            {{"stroke_width", rounded(page.page.stroke_width_px)},
-            {"grid_lines_removed", page.page.grid_lines}}},
+            {"grid_lines_removed", page.page.grid_lines},
+            {"edge_blur", rounded(page.page.edge_blur_px)}}},
           {"stages", stagesJson(first, reference)}};
 }
 

@@ -107,6 +107,24 @@ TEST_F(DecomposeCli, WritesTheResultContract) {
   }
 }
 
+TEST_F(DecomposeCli, ReportsHowBlurredThePhotoWas) {
+  for (const double sigma_px : {0.0, 2.0}) {
+    SCOPED_TRACE(sigma_px);
+    const fs::path path = writePlus("plus.png"), out = dir_ / "out";
+    if (sigma_px > 0) {
+      cv::Mat image = cv::imread(path.string());
+      cv::GaussianBlur(image, image, cv::Size(), sigma_px, sigma_px);
+      cv::imwrite(path.string(), image);
+    }
+    const CliRun run = shufa("decompose " + path.string() + " --out " + out.string());
+    ASSERT_EQ(run.exit_code, 0) << run.error;
+    std::ifstream in(out / "result.json");
+    const json result = json::parse(in);
+    EXPECT_NEAR(result["page"]["edge_blur"].get<double>(), sigma_px, 0.5);
+    EXPECT_EQ(result["strokes"].size(), 2u);
+  }
+}
+
 TEST_F(DecomposeCli, BothMethodsRunAndSayWhichRan) {
   for (const char* method : {"bridges", "paper"}) {
     SCOPED_TRACE(method);
