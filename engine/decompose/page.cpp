@@ -152,10 +152,10 @@ double paperNoise(const cv::Mat& even_full, double threshold, double stroke_widt
 /// of outline measure it. A sharp (or binary) image reads 0.
 double edgeBlurPx(const cv::Mat& even, const cv::Mat& binary) {
   // The ink's own level is read in its core, a few pixels in from the blurred rim.
+  if (cv::countNonZero(binary) == 0) return 0;
   cv::Mat core;
   cv::erode(binary, core, cv::getStructuringElement(cv::MORPH_RECT, {5, 5}));
-  if (cv::countNonZero(core) == 0) core = binary;
-  if (cv::countNonZero(core) == 0) return 0;
+  if (cv::countNonZero(core) == 0) core = binary;  // strokes too thin to have a core
   const double ink_level = cv::mean(even, core)[0];
   const double contrast = 255 - ink_level;
   const cv::Mat transition =
@@ -325,10 +325,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     // left alone (a 1000 px photo's filter is some 50 px wide).
     const double sigma_px = params.deblur_sigma_ratio * page.edge_blur_px;
     const int reach = static_cast<int>(std::ceil(3 * sigma_px)) + 1;
-    const cv::Rect near_ink =
-        (cv::boundingRect(binary) - cv::Point(reach, reach) + cv::Size(2 * reach, 2 * reach)) &
-        cv::Rect(0, 0, even.cols, even.rows);
-    cv::Mat region = even(near_ink);
+    cv::Mat region = even(grownWithin(cv::boundingRect(binary), reach, even.size()));
     sharpen(region, sigma_px, params.deblur_amount);
     binary = inkOf(even);
   }

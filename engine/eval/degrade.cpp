@@ -112,7 +112,7 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
   if (has(degradations, "grid")) {
     const int pad = std::max(4, glyph.cols / 12);
     cv::Rect cell = where - cv::Point(pad, pad) + cv::Size(2 * pad, 2 * pad);
-    drawGrid(paper, cell & cv::Rect(overscan + 1, overscan + 1, canvas_px - 2, canvas_px - 2),
+    drawGrid(paper, cell & cv::Rect(frame.tl() + cv::Point(1, 1), frame.size() - cv::Size(2, 2)),
              random);
   }
   // Ink darkens whatever lies under it.
