@@ -28,33 +28,43 @@ bool on(const cv::Mat& image, cv::Point p) {
 cv::Mat thin(const cv::Mat& mask) {
   cv::Mat image;
   cv::copyMakeBorder(mask, image, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
-  image = image != 0;
-  image /= 255;
-  std::vector<cv::Point> removable;
+  // Only ink can be thinned away: each pass visits the ink left, never the paper.
+  std::vector<unsigned char*> ink;
+  for (int y = 1; y < image.rows - 1; ++y) {
+    unsigned char* row = image.ptr<unsigned char>(y);
+    for (int x = 1; x < image.cols - 1; ++x) {
+      if (!row[x]) continue;
+      row[x] = 1;
+      ink.push_back(row + x);
+    }
+  }
+  std::array<std::ptrdiff_t, 8> offset{};
+  for (int k = 0; k < 8; ++k) {
+    offset[k] = kRing[k].y * static_cast<std::ptrdiff_t>(image.step) + kRing[k].x;
+  }
+  std::vector<unsigned char*> removable;
   for (bool changed = true; changed;) {
     changed = false;
     for (int pass = 0; pass < 2; ++pass) {
       removable.clear();
-      for (int y = 1; y < image.rows - 1; ++y) {
-        for (int x = 1; x < image.cols - 1; ++x) {
-          if (!image.at<unsigned char>(y, x)) continue;
-          std::array<int, 8> n{};
-          for (int k = 0; k < 8; ++k)
-            n[k] = image.at<unsigned char>(y + kRing[k].y, x + kRing[k].x);
-          int count = 0, transitions = 0;
-          for (int k = 0; k < 8; ++k) {
-            count += n[k];
-            transitions += !n[k] && n[(k + 1) % 8];
-          }
-          if (count < 2 || count > 6 || transitions != 1) continue;
-          // n[0] north, n[2] east, n[4] south, n[6] west.
-          const bool first = pass == 0 ? !(n[0] && n[2] && n[4]) && !(n[2] && n[4] && n[6])
-                                       : !(n[0] && n[2] && n[6]) && !(n[0] && n[4] && n[6]);
-          if (first) removable.emplace_back(x, y);
-        }
+      for (unsigned char* pixel : ink) {
+        std::array<int, 8> n{};
+        int count = 0;
+        for (int k = 0; k < 8; ++k) count += n[k] = pixel[offset[k]];
+        if (count < 2 || count > 6) continue;
+        int transitions = 0;
+        for (int k = 0; k < 8; ++k) transitions += !n[k] && n[(k + 1) % 8];
+        if (transitions != 1) continue;
+        // n[0] north, n[2] east, n[4] south, n[6] west.
+        const bool first = pass == 0 ? !(n[0] && n[2] && n[4]) && !(n[2] && n[4] && n[6])
+                                     : !(n[0] && n[2] && n[6]) && !(n[0] && n[4] && n[6]);
+        if (first) removable.push_back(pixel);
       }
-      for (const auto& p : removable) image.at<unsigned char>(p) = 0;
-      changed = changed || !removable.empty();
+      for (unsigned char* pixel : removable) *pixel = 0;
+      if (!removable.empty()) {
+        changed = true;
+        std::erase_if(ink, [](const unsigned char* pixel) { return *pixel == 0; });
+      }
     }
   }
   return image(cv::Rect(1, 1, mask.cols, mask.rows)).clone();

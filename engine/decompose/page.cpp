@@ -47,6 +47,17 @@ cv::Mat paperBrightness(const cv::Mat& grey, double kernel_px) {
   return background;
 }
 
+/// Whether every pixel is 0 or 255.
+bool isBlackAndWhite(const cv::Mat& grey) {
+  for (int y = 0; y < grey.rows; ++y) {
+    const unsigned char* row = grey.ptr<unsigned char>(y);
+    for (int x = 0; x < grey.cols; ++x) {
+      if (row[x] != 0 && row[x] != 255) return false;
+    }
+  }
+  return true;
+}
+
 /// grey / paper * 255: paper becomes white under any smooth lighting.
 cv::Mat evenLighting(const cv::Mat& grey, const cv::Mat& paper) {
   cv::Mat grey_f, paper_f, even;
@@ -284,10 +295,15 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   Page page;
   const cv::Mat grey = brightestChannel(toEightBit(image));
   const double shorter_side = std::min(grey.cols, grey.rows);
+  // Evening the lighting leaves black and white as they are (0 stays 0, 255 saturates), so
+  // a black-and-white image, a rendering or a scan already thresholded, skips it.
+  const bool black_and_white = isBlackAndWhite(grey);
   // First a paper estimate far wider than any stroke, to measure strokes; then one just
   // wide enough, which follows shadows more closely.
-  cv::Mat even =
-      evenLighting(grey, paperBrightness(grey, params.background_kernel_ratio * shorter_side));
+  cv::Mat even = black_and_white
+                     ? grey
+                     : evenLighting(grey, paperBrightness(
+                                              grey, params.background_kernel_ratio * shorter_side));
   auto inkOf = [&page](const cv::Mat& grey_image) {
     page.threshold = inkThreshold(grey_image);
     cv::Mat binary;
@@ -299,7 +315,8 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   // below stays small.
   page.stroke_width_px = std::min(typicalStrokeWidth(first_ink), shorter_side / 8);
   const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
-  if (fitted_kernel_px > 0 && fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
+  if (!black_and_white && fitted_kernel_px > 0 &&
+      fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
   }
   // Grid lines become paper before any smoothing can fuse them with the strokes they touch.

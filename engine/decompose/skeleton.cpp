@@ -12,16 +12,23 @@ cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& 
                    int grow_px) {
   cv::Mat mask = cv::Mat::zeros(binary.size(), CV_8UC1);
   if (stroke_contour.empty()) return mask;
-  const std::vector<std::vector<cv::Point>> polygons{stroke_contour};
-  cv::fillPoly(mask, polygons, cv::Scalar(255), cv::LINE_8);
+  // Nothing beyond the contour's box, grown, can be filled: the work stays inside it.
+  const cv::Rect box =
+      grownWithin(cv::boundingRect(stroke_contour), std::max(0, grow_px), binary.size());
+  if (box.empty()) return mask;
+  std::vector<std::vector<cv::Point>> polygons{stroke_contour};
+  for (cv::Point& p : polygons.front()) p -= box.tl();
+  cv::Mat filled = cv::Mat::zeros(box.size(), CV_8UC1);
+  cv::fillPoly(filled, polygons, cv::Scalar(255), cv::LINE_8);
   // The outline itself is ink; fillPoly's edge rule may leave some of it out.
-  cv::polylines(mask, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
+  cv::polylines(filled, polygons, true, cv::Scalar(255), 1, cv::LINE_8);
   if (grow_px > 0) {
     cv::dilate(
-        mask, mask,
-        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow_px + 1, 2 * grow_px + 1)));
+        filled, filled,
+        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow_px + 1, 2 * grow_px + 1)),
+        cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   }
-  cv::bitwise_and(mask, binary, mask);
+  cv::bitwise_and(filled, binary(box), mask(box));
   return mask;
 }
 

@@ -25,10 +25,16 @@ struct CharacterFrame {
   cv::Point2d toUnit(cv::Point2d p) const { return (p - origin) / scale; }
 };
 
-CharacterFrame characterFrame(const std::vector<StrokeShape>& strokes) {
+/// Each stroke mask's ink box, in pixels: found once, since every feature needs it.
+std::vector<cv::Rect> inkBoxes(const std::vector<StrokeShape>& strokes) {
+  std::vector<cv::Rect> boxes;
+  for (const auto& stroke : strokes) boxes.push_back(cv::boundingRect(stroke.mask));
+  return boxes;
+}
+
+CharacterFrame characterFrame(const std::vector<cv::Rect>& ink_boxes) {
   cv::Rect box;
-  for (const auto& stroke : strokes) {
-    const cv::Rect b = cv::boundingRect(stroke.mask);
+  for (const cv::Rect& b : ink_boxes) {
     if (b.area() > 0) box = box.area() > 0 ? (box | b) : b;
   }
   CharacterFrame frame;
@@ -38,9 +44,12 @@ CharacterFrame characterFrame(const std::vector<StrokeShape>& strokes) {
 }
 
 /// Connected ink of all strokes together; each stroke belongs to the piece holding most of it.
-std::vector<int> components(const std::vector<StrokeShape>& strokes, std::vector<cv::Rect>* boxes) {
+std::vector<int> components(const std::vector<StrokeShape>& strokes,
+                            const std::vector<cv::Rect>& ink_boxes, std::vector<cv::Rect>* boxes) {
   cv::Mat ink = cv::Mat::zeros(strokes.front().mask.size(), CV_8U);
-  for (const auto& stroke : strokes) ink.setTo(255, stroke.mask);
+  for (size_t i = 0; i < strokes.size(); ++i) {
+    ink(ink_boxes[i]).setTo(255, strokes[i].mask(ink_boxes[i]));
+  }
   cv::Mat labels, stats, centroids;
   const int count = cv::connectedComponentsWithStats(ink, labels, stats, centroids, 8, CV_32S);
   boxes->assign(count, cv::Rect());
@@ -50,9 +59,10 @@ std::vector<int> components(const std::vector<StrokeShape>& strokes, std::vector
                  stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
   }
   std::vector<int> owner;
-  for (const auto& stroke : strokes) {
+  for (size_t i = 0; i < strokes.size(); ++i) {
+    const StrokeShape& stroke = strokes[i];
     std::vector<int> votes(count, 0);
-    const cv::Rect box = cv::boundingRect(stroke.mask);
+    const cv::Rect& box = ink_boxes[i];
     for (int y = box.y; y < box.y + box.height; ++y) {
       const int* row = labels.ptr<int>(y);
       const unsigned char* mask = stroke.mask.ptr<unsigned char>(y);
@@ -65,17 +75,32 @@ std::vector<int> components(const std::vector<StrokeShape>& strokes, std::vector
   return owner;
 }
 
-StrokeSummary summarize(const StrokeShape& stroke, const CharacterFrame& frame) {
+/// Ink pixel count and the sums of their x and y, within the mask's ink box; whole numbers,
+/// so exactly the full-frame moments m00, m10, m01.
+cv::Vec3d inkMoments(const cv::Mat& mask, const cv::Rect& box) {
+  long long count = 0, sum_x = 0, sum_y = 0;
+  for (int y = box.y; y < box.y + box.height; ++y) {
+    const unsigned char* row = mask.ptr<unsigned char>(y);
+    for (int x = box.x; x < box.x + box.width; ++x) {
+      if (!row[x]) continue;
+      ++count;
+      sum_x += x;
+      sum_y += y;
+    }
+  }
+  return {static_cast<double>(count), static_cast<double>(sum_x), static_cast<double>(sum_y)};
+}
+
+StrokeSummary summarize(const StrokeShape& stroke, const cv::Rect& box,
+                        const CharacterFrame& frame) {
   StrokeSummary summary;
-  const cv::Rect box = cv::boundingRect(stroke.mask);
   const cv::Point2d tl = frame.toUnit(cv::Point2d(box.x, box.y));
   summary.box = cv::Rect2d(tl.x, tl.y, box.width / frame.scale, box.height / frame.scale);
-  const cv::Moments moments = cv::moments(stroke.mask, true);
-  summary.area = moments.m00 / (frame.scale * frame.scale);
+  const cv::Vec3d moments = inkMoments(stroke.mask, box);
+  summary.area = moments[0] / (frame.scale * frame.scale);
   summary.centroid =
-      moments.m00 > 0
-          ? frame.toUnit(cv::Point2d(moments.m10 / moments.m00, moments.m01 / moments.m00))
-          : tl;
+      moments[0] > 0 ? frame.toUnit(cv::Point2d(moments[1] / moments[0], moments[2] / moments[0]))
+                     : tl;
   if (stroke.skeleton.empty()) {
     summary.start = summary.end = summary.centroid;
     summary.polyline = {summary.centroid};
@@ -233,6 +258,20 @@ bool mirroredAbout(const std::vector<StrokeSummary>& summary, size_t a, size_t b
   return false;
 }
 
+/// readingOrder over the strokes' ink boxes.
+std::vector<int> readingOrderOf(const std::vector<cv::Rect>& boxes, const CharacterFrame& frame) {
+  std::vector<int> order(boxes.size());
+  std::iota(order.begin(), order.end(), 0);
+  const double row_px = frame.scale / 8;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const int row_a = static_cast<int>(std::floor((boxes[a].y - frame.origin.y) / row_px));
+    const int row_b = static_cast<int>(std::floor((boxes[b].y - frame.origin.y) / row_px));
+    if (row_a != row_b) return row_a < row_b;
+    return boxes[a].x < boxes[b].x;
+  });
+  return order;
+}
+
 }  // namespace
 
 std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes) {
@@ -244,30 +283,34 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
       throw OrderError("stroke order: every stroke mask must be CV_8UC1 of one size");
     }
   }
-  const CharacterFrame frame = characterFrame(strokes);
+  const std::vector<cv::Rect> box = inkBoxes(strokes);
+  const CharacterFrame frame = characterFrame(box);
   std::vector<cv::Rect> component_boxes;
-  const std::vector<int> component = components(strokes, &component_boxes);
+  const std::vector<int> component = components(strokes, box, &component_boxes);
   std::vector<StrokeSummary> summary;
   std::vector<cv::Rect2d> component_unit;
+  // Each stroke grown by a pixel, kept only over its box grown alike: beyond it is paper.
   std::vector<cv::Mat> grown;
+  std::vector<cv::Rect> grown_box;
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+  const cv::Rect whole(cv::Point(0, 0), strokes.front().mask.size());
   for (size_t i = 0; i < n; ++i) {
-    summary.push_back(summarize(strokes[i], frame));
+    summary.push_back(summarize(strokes[i], box[i], frame));
     const cv::Rect b = component_boxes[component[i]];
     const cv::Point2d tl = frame.toUnit(cv::Point2d(b.x, b.y));
     component_unit.emplace_back(tl.x, tl.y, b.width / frame.scale, b.height / frame.scale);
+    grown_box.push_back(box[i].empty() ? cv::Rect()
+                                       : (box[i] - cv::Point(1, 1) + cv::Size(2, 2)) & whole);
     cv::Mat dilated;
-    cv::dilate(strokes[i].mask, dilated, kernel);
+    if (!grown_box[i].empty()) {
+      cv::dilate(strokes[i].mask(grown_box[i]), dilated, kernel, cv::Point(-1, -1), 1,
+                 cv::BORDER_CONSTANT, cv::Scalar(0));
+    }
     grown.push_back(dilated);
-  }
-  std::vector<cv::Rect> box, grown_box;
-  for (size_t i = 0; i < n; ++i) {
-    box.push_back(cv::boundingRect(strokes[i].mask));
-    grown_box.push_back(cv::boundingRect(grown[i]));
   }
   // Context: where each stroke falls in reading order, and how entangled it is.
   std::vector<double> reading_position(n), crossings(n, 0), touches(n, 0);
-  const std::vector<int> reading = readingOrder(strokes);
+  const std::vector<int> reading = readingOrderOf(box, frame);
   for (size_t p = 0; p < n; ++p) reading_position[reading[p]] = static_cast<double>(p) / (n - 1);
   std::vector<std::vector<char>> touching(n, std::vector<char>(n, 0));
   for (size_t a = 0; a < n; ++a) {
@@ -276,7 +319,7 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
       const cv::Rect both = grown_box[a] & box[b];
       if (both.area() > 0) {
         cv::Mat common;
-        cv::bitwise_and(grown[a](both), strokes[b].mask(both), common);
+        cv::bitwise_and(grown[a](both - grown_box[a].tl()), strokes[b].mask(both), common);
         touching[a][b] = touching[b][a] = cv::countNonZero(common) > 0;
       }
       const bool cross = crossing(summary[a], summary[b]).first >= 0;
@@ -350,9 +393,10 @@ Exemplar exemplarOf(const std::string& character, int fold,
   exemplar.character = character;
   exemplar.fold = fold;
   if (strokes.empty()) return exemplar;
-  const CharacterFrame frame = characterFrame(strokes);
-  for (const auto& stroke : strokes) {
-    const StrokeSummary summary = summarize(stroke, frame);
+  const std::vector<cv::Rect> boxes = inkBoxes(strokes);
+  const CharacterFrame frame = characterFrame(boxes);
+  for (size_t i = 0; i < strokes.size(); ++i) {
+    const StrokeSummary summary = summarize(strokes[i], boxes[i], frame);
     exemplar.strokes.push_back({cv::Point2f(summary.start), cv::Point2f(summary.end),
                                 cv::Point2f(summary.centroid), cv::Rect2f(summary.box)});
   }
@@ -360,19 +404,8 @@ Exemplar exemplarOf(const std::string& character, int fold,
 }
 
 std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes) {
-  const CharacterFrame frame = characterFrame(strokes);
-  std::vector<cv::Rect> boxes;
-  for (const auto& stroke : strokes) boxes.push_back(cv::boundingRect(stroke.mask));
-  std::vector<int> order(strokes.size());
-  std::iota(order.begin(), order.end(), 0);
-  const double row_px = frame.scale / 8;
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const int row_a = static_cast<int>(std::floor((boxes[a].y - frame.origin.y) / row_px));
-    const int row_b = static_cast<int>(std::floor((boxes[b].y - frame.origin.y) / row_px));
-    if (row_a != row_b) return row_a < row_b;
-    return boxes[a].x < boxes[b].x;
-  });
-  return order;
+  const std::vector<cv::Rect> boxes = inkBoxes(strokes);
+  return readingOrderOf(boxes, characterFrame(boxes));
 }
 
 }  // namespace shufa::order
