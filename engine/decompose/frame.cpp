@@ -37,7 +37,12 @@ void dropSpecks(cv::Mat& binary, int min_area_px) {
   cv::Mat labels, stats, centroids;
   const int count = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8);
   std::vector<unsigned char> keep(count, 0);
-  for (int i = 1; i < count; ++i) keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area_px;
+  bool any_speck = false;
+  for (int i = 1; i < count; ++i) {
+    keep[i] = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area_px;
+    any_speck = any_speck || !keep[i];
+  }
+  if (!any_speck) return;
   for (int y = 0; y < binary.rows; ++y) {
     const int* label = labels.ptr<int>(y);
     unsigned char* pixel = binary.ptr<unsigned char>(y);

@@ -310,20 +310,28 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     cv::threshold(grey_image, binary, page.threshold, 255, cv::THRESH_BINARY_INV);
     return binary;
   };
-  const cv::Mat first_ink = inkOf(even);
+  // Thresholding is redone only once `even` has changed since (most clean images never do).
+  cv::Mat ink = inkOf(even);
+  bool ink_outdated = false;
   // Strokes wider than an eighth of the image are not strokes; bounded, every window
   // below stays small.
-  page.stroke_width_px = std::min(typicalStrokeWidth(first_ink), shorter_side / 8);
+  page.stroke_width_px = std::min(typicalStrokeWidth(ink), shorter_side / 8);
   const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
   if (!black_and_white && fitted_kernel_px > 0 &&
       fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
+    ink_outdated = true;
   }
   // Grid lines become paper before any smoothing can fuse them with the strokes they touch.
   if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
-    cv::Mat grid = gridLinePixels(inkOf(even), page.stroke_width_px, params, &page.grid_lines);
+    if (ink_outdated) ink = inkOf(even);
+    ink_outdated = false;
+    cv::Mat grid = gridLinePixels(ink, page.stroke_width_px, params, &page.grid_lines);
     cv::dilate(grid, grid, cv::Mat());  // with their anti-aliased rims
-    even.setTo(255, grid);
+    if (cv::countNonZero(grid) > 0) {
+      even.setTo(255, grid);
+      ink_outdated = true;
+    }
   }
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
   // clean image keeps its exact edges.
@@ -331,11 +339,12 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   if (smoothing_px >= 0.5 &&
       paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
     cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
+    ink_outdated = true;
   }
   // Blur (the camera's, or the smoothing above) rounds the concave corners where strokes
   // meet, and a rounded corner is neither found nor cut: sharpening at the scale of the
   // measured blur brings them back.
-  cv::Mat binary = inkOf(even);
+  cv::Mat binary = ink_outdated ? inkOf(even) : ink;
   page.edge_blur_px = edgeBlurPx(even, binary);
   if (page.edge_blur_px >= params.deblur_min_sigma_px) {
     // Only near the ink does sharpening change what is ink: the paper beyond 3 sigmas is

@@ -71,6 +71,23 @@ std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold)
   return skeleton;
 }
 
+namespace {
+
+/// The CV_32F image at p by bilinear interpolation, its edge pixels repeated beyond it.
+double bilinear(const cv::Mat& image, cv::Point2d p) {
+  const double x = std::clamp(p.x, 0.0, image.cols - 1.0);
+  const double y = std::clamp(p.y, 0.0, image.rows - 1.0);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const int x1 = std::min(x0 + 1, image.cols - 1), y1 = std::min(y0 + 1, image.rows - 1);
+  const double ax = x - x0, ay = y - y0;
+  const float* top = image.ptr<float>(y0);
+  const float* bottom = image.ptr<float>(y1);
+  return (1 - ay) * ((1 - ax) * top[x0] + ax * top[x1]) +
+         ay * ((1 - ax) * bottom[x0] + ax * bottom[x1]);
+}
+
+}  // namespace
+
 std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Point2d>& points) {
   std::vector<double> widths;
   if (points.empty()) return widths;
@@ -82,11 +99,7 @@ std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Poin
   cv::Mat distance;
   cv::distanceTransform(inside, distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
   for (const auto& p : points) {
-    const cv::Point2f local(static_cast<float>(p.x - box.x + 1),
-                            static_cast<float>(p.y - box.y + 1));
-    cv::Mat sample;
-    cv::getRectSubPix(distance, cv::Size(1, 1), local, sample);
-    widths.push_back(2.0 * sample.at<float>(0, 0));
+    widths.push_back(2.0 * bilinear(distance, p - cv::Point2d(box.x - 1, box.y - 1)));
   }
   return widths;
 }
