@@ -2,6 +2,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "decompose/steps.hpp"
@@ -12,23 +13,47 @@ namespace {
 // Below this grey-level spread there is nothing but paper (or nothing but ink).
 constexpr double kMinContrast = 24;
 
+/// Otsu's threshold of an 8-bit image, as cv::threshold computes it.
+double otsuThreshold(const cv::Mat& grey) {
+  cv::Mat discard;
+  return cv::threshold(grey, discard, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+}
+
 }  // namespace
 
 double inkThreshold(const cv::Mat& grey) {
   CV_Assert(grey.type() == CV_8UC1);
-  double lowest = 0, highest = 0;
-  cv::minMaxLoc(grey, &lowest, &highest);
+  // Everything below is read off the grey-level histogram: one pass over the image.
+  std::array<long long, 256> histogram{};
+  for (int y = 0; y < grey.rows; ++y) {
+    const unsigned char* row = grey.ptr<unsigned char>(y);
+    for (int x = 0; x < grey.cols; ++x) ++histogram[row[x]];
+  }
+  int lowest = 0, highest = 255;
+  while (lowest < 255 && histogram[lowest] == 0) ++lowest;
+  while (highest > 0 && histogram[highest] == 0) --highest;
   if (highest - lowest < kMinContrast) {
     throw DecomposeError("blank image: no ink found (grey levels span only " +
-                         std::to_string(static_cast<int>(highest - lowest)) + ")");
+                         std::to_string(std::max(0, highest - lowest)) + ")");
   }
-  cv::Mat paper_mask;
-  const double otsu = cv::threshold(grey, paper_mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  const double otsu = otsuThreshold(grey);
   // Otsu splits at the darker class's top level (0 for a pure black-on-white image), which
   // would count only fully black pixels as ink once the image is resampled. The midpoint
   // between the two class means splits anti-aliased edges fairly.
-  const double ink_mean = cv::mean(grey, ~paper_mask)[0];
-  const double paper_mean = cv::mean(grey, paper_mask)[0];
+  long long ink_count = 0, ink_sum = 0, paper_count = 0, paper_sum = 0;
+  for (int level = 0; level < 256; ++level) {
+    // Paper is what Otsu's binary threshold sets: grey above the threshold.
+    if (level > otsu) {
+      paper_count += histogram[level];
+      paper_sum += histogram[level] * level;
+    } else {
+      ink_count += histogram[level];
+      ink_sum += histogram[level] * level;
+    }
+  }
+  // cv::mean's convention: an empty class has mean 0.
+  const double ink_mean = ink_count > 0 ? static_cast<double>(ink_sum) / ink_count : 0;
+  const double paper_mean = paper_count > 0 ? static_cast<double>(paper_sum) / paper_count : 0;
   return std::max(otsu, (ink_mean + paper_mean) / 2);
 }
 
