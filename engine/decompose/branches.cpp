@@ -12,6 +12,7 @@
 
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -454,7 +455,7 @@ std::vector<cv::Mat> splitBranchesInBox(const cv::Mat& mask, const DecomposePara
 
 std::vector<cv::Mat> splitBranches(const cv::Mat& mask, const DecomposeParams& params) {
   // The stroke's own box (with a pixel of paper round it) is all the work needs.
-  const cv::Rect box = cv::boundingRect(mask);
+  const cv::Rect box = math::maskBox(mask);
   if (box.empty()) return {mask};
   const cv::Rect padded =
       (box - cv::Point(1, 1) + cv::Size(2, 2)) & cv::Rect(0, 0, mask.cols, mask.rows);

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -84,7 +85,7 @@ cv::Mat binarize(const cv::Mat& grey, double threshold, int min_area_px) {
 
 WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, double threshold,
                             const DecomposeParams& params) {
-  const cv::Rect ink = cv::boundingRect(binary_input);
+  const cv::Rect ink = math::maskBox(binary_input);
   if (ink.area() == 0) throw DecomposeError("blank image: no ink found");
   const int inner_px = params.working_size_px - 2 * params.margin_px;
   if (inner_px < 8) throw DecomposeError("working frame too small for its margin");

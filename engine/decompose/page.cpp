@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -273,7 +274,7 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
     const double row_span = params.character_max_span_ratio * std::max<double>(size, bottom - top);
     for (const auto& [left, right] : joinRuns(occupiedRuns(columns), row_span)) {
       const cv::Rect cell(left, top, right - left, bottom - top);
-      const cv::Rect box = cv::boundingRect(ink(cell)) + cell.tl();
+      const cv::Rect box = math::maskBox(ink(cell)) + cell.tl();
       if (box.area() > 0) characters.push_back(box);
     }
   }
@@ -351,7 +352,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     // left alone (a 1000 px photo's filter is some 50 px wide).
     const double sigma_px = params.deblur_sigma_ratio * page.edge_blur_px;
     const int reach = static_cast<int>(std::ceil(3 * sigma_px)) + 1;
-    cv::Mat region = even(grownWithin(cv::boundingRect(binary), reach, even.size()));
+    cv::Mat region = even(grownWithin(math::maskBox(binary), reach, even.size()));
     sharpen(region, sigma_px, params.deblur_amount);
     binary = inkOf(even);
   }

@@ -10,6 +10,7 @@
 
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -88,7 +89,7 @@ std::vector<RunOn> contactRunOns(const std::vector<StrokePiece>& pieces, double 
   std::vector<cv::Rect> boxes(n), grown_boxes(n);
   std::vector<cv::Mat> grown(n);
   for (int k = 0; k < n; ++k) {
-    boxes[k] = cv::boundingRect(pieces[k].mask);
+    boxes[k] = math::maskBox(pieces[k].mask);
     grown_boxes[k] = (boxes[k] - cv::Point(1, 1) + cv::Size(2, 2)) & frame;
     cv::dilate(pieces[k].mask, grown[k], cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
   }

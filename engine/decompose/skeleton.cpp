@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 
@@ -33,7 +34,7 @@ cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& 
 }
 
 std::vector<cv::Point2d> scanSkeleton(const cv::Mat& mask, double rho_threshold) {
-  const cv::Rect box = cv::boundingRect(mask);
+  const cv::Rect box = math::maskBox(mask);
   std::vector<cv::Point2d> skeleton;
   if (box.area() == 0) return skeleton;
   const double rho = box.height / static_cast<double>(box.width);
@@ -92,7 +93,7 @@ std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Poin
   std::vector<double> widths;
   if (points.empty()) return widths;
   // Only the stroke's neighbourhood matters: a large photo's full-frame transform is waste.
-  cv::Rect box = cv::boundingRect(mask);
+  cv::Rect box = math::maskBox(mask);
   box = (box - cv::Point(2, 2) + cv::Size(4, 4)) & cv::Rect(0, 0, mask.cols, mask.rows);
   cv::Mat inside;
   cv::copyMakeBorder(mask(box), inside, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));

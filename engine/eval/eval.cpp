@@ -1,5 +1,6 @@
 // Scoring decomposed strokes against ground truth: Hungarian assignment on mask IoU.
 #include "eval/eval.hpp"
+#include "math/mask_box.hpp"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -31,7 +32,7 @@ PreparedMask prepareMask(const cv::Mat& mask, const char* what) {
   // Normalize so bitwise AND is a set intersection even for 0/1 vs 0/255 style masks.
   cv::compare(mask, 0, prepared.binary, cv::CMP_NE);
   prepared.area = cv::countNonZero(prepared.binary);
-  if (prepared.area > 0) prepared.box = cv::boundingRect(prepared.binary);
+  if (prepared.area > 0) prepared.box = math::maskBox(prepared.binary);
   return prepared;
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 
+#include "math/mask_box.hpp"
 #include "order/order.hpp"
 
 namespace shufa::order {
@@ -28,7 +29,7 @@ struct CharacterFrame {
 /// Each stroke mask's ink box, in pixels: found once, since every feature needs it.
 std::vector<cv::Rect> inkBoxes(const std::vector<StrokeShape>& strokes) {
   std::vector<cv::Rect> boxes;
-  for (const auto& stroke : strokes) boxes.push_back(cv::boundingRect(stroke.mask));
+  for (const auto& stroke : strokes) boxes.push_back(math::maskBox(stroke.mask));
   return boxes;
 }
 
