@@ -207,7 +207,9 @@ Page inkOf(const cv::Mat& image, const DecomposeParams& params, bool find_charac
 DecompositionResult decomposeImage(const cv::Mat& image, const DecomposeParams& params) {
   const Page page = inkOf(image, params, false);
   if (cv::countNonZero(page.ink) == 0) throw DecomposeError("blank image: no ink found");
-  return decomposeInk(page.ink_grey, page.ink, page.threshold, params);
+  DecompositionResult result = decomposeInk(page.ink_grey, page.ink, page.threshold, params);
+  result.page_skew_rad = page.skew_rad;
+  return result;
 }
 
 PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams& params) {
@@ -235,6 +237,7 @@ PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams
     page.ink(box).copyTo(ink(box));
     try {
       result.characters.push_back(decomposeInk(grey, ink, page.threshold, params));
+      result.characters.back().page_skew_rad = page.skew_rad;
       result.boxes.push_back(box);
     } catch (const DecomposeError& error) {
       if (first_error.empty()) first_error = error.what();

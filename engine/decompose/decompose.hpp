@@ -175,6 +175,7 @@ struct DecompositionResult {
   std::vector<CornerLink> links;
   std::vector<Stroke> strokes;  ///< Traversal order; order::orderStrokes sorts them.
   int hole_count = 0;
+  double page_skew_rad = 0;  ///< Page::skew_rad of the photo it came from (0: none read).
 };
 
 /// A photographed page made ready for decomposition, in the input's pixel frame.
@@ -182,8 +183,11 @@ struct Page {
   cv::Mat ink_grey;        ///< CV_8U: lighting evened out, paper (and removed lines, specks) 255.
   cv::Mat ink;             ///< CV_8U ink = 255.
   double threshold = 128;  ///< Ink is ink_grey <= threshold.
-  double stroke_width_px = 0;        ///< Typical stroke width.
-  int grid_lines = 0;                ///< Grid line segments found and removed.
+  double stroke_width_px = 0;  ///< Typical stroke width.
+  int grid_lines = 0;          ///< Grid line segments found and removed.
+  /// How far the grid is turned from the image's axes (radians, image frame: positive turns
+  /// x towards y; the median over its segments); 0 without a grid.
+  double skew_rad = 0;
   double edge_blur_px = 0;           ///< Gaussian sigma of the ink's edges before sharpening.
   std::vector<cv::Rect> characters;  ///< Ink boxes in reading order (rows, left to right).
 };

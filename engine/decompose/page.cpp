@@ -103,10 +103,18 @@ bool nearGridAngle(const cv::Vec4i& line, double tolerance_rad) {
   return off <= tolerance_rad;
 }
 
+/// The grid lines a page holds: the pixels to remove, how many segments, and how far they
+/// are turned from the axes.
+struct GridLines {
+  cv::Mat pixels;
+  int count = 0;
+  double skew_rad = 0;  ///< Length-weighted median of the segments' turn (image frame).
+};
+
 /// Grid lines: long straight runs of ink thinner than half a stroke, dashed or solid, at
-/// the angles a 田字格 or 米字格 uses. Returns the pixels to remove.
-cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const DecomposeParams& params,
-                       int* lines_found) {
+/// the angles a 田字格 or 米字格 uses.
+GridLines findGridLines(const cv::Mat& binary, double stroke_width_px,
+                        const DecomposeParams& params) {
   const int opening = odd(stroke_width_px * params.grid_max_width_ratio);
   cv::Mat thick, thin;
   // Beyond the border is paper: a line along the edge is thin too.
@@ -126,11 +134,15 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
   cv::HoughLinesP(thin_small, lines, 1, CV_PI / 360, std::max(10, static_cast<int>(min_length / 2)),
                   min_length, 1.5 * stroke_width_px * shrink);
   cv::Mat band = cv::Mat::zeros(binary.size(), CV_8U);
-  *lines_found = 0;
+  GridLines grid;
+  std::vector<std::pair<double, double>> turns;  // (radians off the nearest axis, length)
   const double reach = binary.cols + binary.rows;
   for (const auto& line : lines) {
     if (!nearGridAngle(line, 0.12)) continue;
-    ++*lines_found;
+    ++grid.count;
+    const double angle = std::atan2(line[3] - line[1], line[2] - line[0]);
+    turns.emplace_back(std::remainder(angle, CV_PI / 4),
+                       std::hypot(line[2] - line[0], line[3] - line[1]));
     // A grid line runs on across the cell, also where a stroke hides or splits it.
     const cv::Point2d a = cv::Point2d(line[0] + 0.5, line[1] + 0.5) / shrink,
                       b = cv::Point2d(line[2] + 0.5, line[3] + 0.5) / shrink;
@@ -138,9 +150,17 @@ cv::Mat gridLinePixels(const cv::Mat& binary, double stroke_width_px, const Deco
     cv::line(band, a - along * reach, b + along * reach, cv::Scalar(255),
              std::max(3, std::max(opening, static_cast<int>(std::ceil(2 / shrink)))), cv::LINE_8);
   }
-  cv::Mat removed;
-  cv::bitwise_and(thin, band, removed);
-  return removed;
+  cv::bitwise_and(thin, band, grid.pixels);
+  if (!turns.empty()) {
+    std::sort(turns.begin(), turns.end());
+    double total = 0, seen = 0;
+    for (const auto& turn : turns) total += turn.second;
+    for (const auto& [turn, length] : turns) {
+      grid.skew_rad = turn;
+      if ((seen += length) >= total / 2) break;
+    }
+  }
+  return grid;
 }
 
 /// Standard deviation of the paper's grey level, a stroke width away from any ink.
@@ -327,7 +347,10 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
     if (ink_outdated) ink = inkOf(even);
     ink_outdated = false;
-    cv::Mat grid = gridLinePixels(ink, page.stroke_width_px, params, &page.grid_lines);
+    GridLines lines = findGridLines(ink, page.stroke_width_px, params);
+    page.grid_lines = lines.count;
+    page.skew_rad = lines.skew_rad;
+    cv::Mat& grid = lines.pixels;
     cv::dilate(grid, grid, cv::Mat());  // with their anti-aliased rims
     if (cv::countNonZero(grid) > 0) {
       even.setTo(255, grid);

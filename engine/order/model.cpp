@@ -331,7 +331,11 @@ std::vector<StrokeShape> shapesOf(const decompose::DecompositionResult& result) 
 
 void orderStrokes(decompose::DecompositionResult& result, const StrokeOrderModel* model, int fold) {
   if (result.strokes.size() < 2) return;
-  const std::vector<StrokeShape> shapes = shapesOf(result);
+  std::vector<StrokeShape> shapes = shapesOf(result);
+  // The order rules hold on the page's axes: a turned photo is turned back first.
+  if (std::abs(result.page_skew_rad) >= kMinDeskewRad) {
+    shapes = turnedShapes(shapes, -result.page_skew_rad);
+  }
   const std::vector<int> order = model ? model->order(shapes, fold) : readingOrder(shapes);
   std::vector<decompose::Stroke> sorted;
   sorted.reserve(order.size());

@@ -195,11 +195,19 @@ constexpr double kRecallLogOdds = 10.0;
 /// improved by moving single strokes while the agreement grows.
 std::vector<int> rankByPrecedence(const std::vector<std::vector<double>>& precedes);
 
+/// The strokes turned by angle_rad about the centre of their frame (masks nearest-pixel).
+std::vector<StrokeShape> turnedShapes(const std::vector<StrokeShape>& strokes, double angle_rad);
+
 /// The strokes of a decomposition as the model sees them (working frame).
 std::vector<StrokeShape> shapesOf(const decompose::DecompositionResult& result);
 
+/// Page turns from this on are undone before ordering (0.5 deg; a grid's turn reads within
+/// about as much, docs/algorithms.md "Turned pages").
+constexpr double kMinDeskewRad = 0.0087;
+
 /// Sorts result.strokes into writing order: by the model (fold as in precedence), or by
-/// readingOrder when model is null.
+/// readingOrder when model is null. Strokes of a photo whose grid is turned
+/// (result.page_skew_rad) are ordered as if turned back.
 void orderStrokes(decompose::DecompositionResult& result, const StrokeOrderModel* model,
                   int fold = -1);
 

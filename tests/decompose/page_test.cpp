@@ -46,6 +46,29 @@ TEST(PreparePage, RemovesRedAndGreyGridsUnderTheInk) {
   }
 }
 
+// The page's turn is read off its grid lines: a grid page turned by a known angle reads
+// that angle (image frame, y down: OpenCV's counter-clockwise degrees turn x away from y),
+// the page as drawn reads square, and a page without a grid reads nothing. A red grid is
+// paper in the brightest channel from the start, so only a grey or black one tells.
+TEST(PreparePage, ReadsHowFarTheGridIsTurned) {
+  const corpus::GroundTruth truth = sharedCorpus().render("国", 300);
+  for (std::uint64_t seed : {2}) {  // a grey dashed 米字格
+    SCOPED_TRACE(seed);
+    const cv::Mat square = eval::degradePage(truth, {"grid"}, seed).image;
+    EXPECT_NEAR(preparePage(square).skew_rad, 0, 0.005);
+    for (double degrees : {-5.0, -2.0, 3.0, 6.0}) {
+      SCOPED_TRACE(degrees);
+      const cv::Mat turn =
+          cv::getRotationMatrix2D(cv::Point2f(square.cols / 2.f, square.rows / 2.f), degrees, 1.0);
+      cv::Mat turned;
+      cv::warpAffine(square, turned, turn, square.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                     cv::Scalar::all(255));
+      EXPECT_NEAR(preparePage(turned).skew_rad, -degrees * CV_PI / 180, 0.0122);  // 0.7 deg
+    }
+  }
+  EXPECT_EQ(preparePage(eval::degradePage(truth, {}, 1).image).skew_rad, 0);
+}
+
 TEST(PreparePage, EvensOutShadowsTextureAndNoise) {
   const corpus::GroundTruth truth = sharedCorpus().render("是", 300);
   for (const char* degradation : {"lighting", "texture", "noise", "jpeg", "blur"}) {

@@ -47,7 +47,8 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 // the order with session 11's model, trees and recall (top 500 outline order exact 0.794,
 // tau 0.973; font 0.812, 0.969; top 200 page 0.805, 0.959; combined 0.685, 0.948); and
 // combined after session 12's sharpening of blurred pages (and rotated pages cut from a
-// larger sheet): 0.986, 0.902, 0.885, order 0.760, tau 0.952.
+// larger sheet): 0.986, 0.902, 0.885, order 0.760, tau 0.952; its order after session 13's
+// turning back of pages by their grid: 0.780, tau 0.964.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -62,7 +63,7 @@ TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 200,
-      {{"page", 0.972, 0.925, 0.87, 0.785, 0.945}, {"combined", 0.975, 0.885, 0.86, 0.745, 0.94}});
+      {{"page", 0.972, 0.925, 0.87, 0.785, 0.945}, {"combined", 0.975, 0.885, 0.86, 0.765, 0.95}});
 }
 
 }  // namespace

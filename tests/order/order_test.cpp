@@ -389,5 +389,51 @@ TEST(OrderStrokes, WithoutAModelFallsBackToReadingOrder) {
   EXPECT_EQ(readingOrder(shapesOf(result)), identity);
 }
 
+/// A horizontal bar of the given thickness between two points, with its skeleton.
+StrokeShape barShape(cv::Point from, cv::Point to, int thickness_px) {
+  StrokeShape shape;
+  shape.mask = cv::Mat::zeros(160, 160, CV_8U);
+  cv::line(shape.mask, from, to, cv::Scalar(255), thickness_px);
+  for (int x = from.x; x <= to.x; ++x) shape.skeleton.emplace_back(x, from.y);
+  return shape;
+}
+
+TEST(TurnedShapes, TurnsMaskAndSkeletonTogether) {
+  const StrokeShape bar = barShape({30, 60}, {130, 60}, 7);
+  const double angle_rad = 0.1;
+  const StrokeShape turned = turnedShapes({bar}, angle_rad).front();
+  const cv::Point2d chord = turned.skeleton.back() - turned.skeleton.front();
+  EXPECT_NEAR(std::atan2(chord.y, chord.x), angle_rad, 1e-9);  // x turns towards y
+  // The mask went with its skeleton: the turned skeleton's middle lies on turned ink.
+  const cv::Point2d middle = turned.skeleton[turned.skeleton.size() / 2];
+  EXPECT_GT(turned.mask.at<unsigned char>(cv::Point(middle)), 0);
+  EXPECT_NEAR(cv::countNonZero(turned.mask), cv::countNonZero(bar.mask),
+              0.05 * cv::countNonZero(bar.mask));
+  const StrokeShape back = turnedShapes({turned}, -angle_rad).front();
+  EXPECT_GT(eval::maskIoU(back.mask, bar.mask), 0.85);
+}
+
+// Two bars side by side, read left to right; a photo turned by -0.3 rad lifts the right
+// one into an earlier row of the reading rule, unless the page's turn is undone first.
+TEST(OrderStrokes, ATurnedPhotoIsOrderedAsIfTurnedBack) {
+  const double page_turn_rad = -0.3;
+  const std::vector<StrokeShape> turned = turnedShapes(
+      {barShape({20, 80}, {70, 80}, 6), barShape({90, 80}, {140, 80}, 6)}, page_turn_rad);
+  decompose::DecompositionResult result;
+  for (const StrokeShape& shape : turned) {
+    decompose::Stroke stroke;
+    stroke.mask_working = shape.mask;
+    stroke.skeleton_working = shape.skeleton;
+    result.strokes.push_back(stroke);
+  }
+  decompose::DecompositionResult unturned = result;
+  orderStrokes(unturned, nullptr);
+  ASSERT_EQ(unturned.strokes.front().skeleton_working.front().x,
+            turned[1].skeleton.front().x);  // as photographed, the right bar reads first
+  result.page_skew_rad = page_turn_rad;
+  orderStrokes(result, nullptr);
+  EXPECT_EQ(result.strokes.front().skeleton_working.front().x, turned[0].skeleton.front().x);
+}
+
 }  // namespace
 }  // namespace shufa::order
