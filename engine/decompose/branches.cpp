@@ -457,8 +457,7 @@ std::vector<cv::Mat> splitBranches(const cv::Mat& mask, const DecomposeParams& p
   // The stroke's own box (with a pixel of paper round it) is all the work needs.
   const cv::Rect box = math::maskBox(mask);
   if (box.empty()) return {mask};
-  const cv::Rect padded =
-      (box - cv::Point(1, 1) + cv::Size(2, 2)) & cv::Rect(0, 0, mask.cols, mask.rows);
+  const cv::Rect padded = math::grownWithin(box, 1, mask.size());
   std::vector<cv::Mat> parts = splitBranchesInBox(mask(padded).clone(), params);
   if (parts.size() == 1) return {mask};
   for (cv::Mat& part : parts) {

@@ -97,7 +97,7 @@ WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, do
 
   // Crop a little beyond the ink first so that smoothing a large photo stays cheap.
   const int pad = static_cast<int>(std::ceil(params.margin_px / scale)) + 2;
-  const cv::Rect crop = grownWithin(ink, pad, grey.size());
+  const cv::Rect crop = math::grownWithin(ink, pad, grey.size());
   cv::Mat source = grey(crop).clone();
   if (scale < 1) {
     // Anti-aliasing before shrinking: thin strokes must not vanish between samples.

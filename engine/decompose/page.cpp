@@ -375,7 +375,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     // left alone (a 1000 px photo's filter is some 50 px wide).
     const double sigma_px = params.deblur_sigma_ratio * page.edge_blur_px;
     const int reach = static_cast<int>(std::ceil(3 * sigma_px)) + 1;
-    cv::Mat region = even(grownWithin(math::maskBox(binary), reach, even.size()));
+    cv::Mat region = even(math::grownWithin(math::maskBox(binary), reach, even.size()));
     sharpen(region, sigma_px, params.deblur_amount);
     binary = inkOf(even);
   }

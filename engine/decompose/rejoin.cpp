@@ -85,12 +85,11 @@ cv::Point2d runningInto(const cv::Mat& mask, const cv::Rect& box, cv::Point2d at
 std::vector<RunOn> contactRunOns(const std::vector<StrokePiece>& pieces, double width_px,
                                  const DecomposeParams& params) {
   const int n = static_cast<int>(pieces.size());
-  const cv::Rect frame(0, 0, pieces.front().mask.cols, pieces.front().mask.rows);
   std::vector<cv::Rect> boxes(n), grown_boxes(n);
   std::vector<cv::Mat> grown(n);
   for (int k = 0; k < n; ++k) {
     boxes[k] = math::maskBox(pieces[k].mask);
-    grown_boxes[k] = (boxes[k] - cv::Point(1, 1) + cv::Size(2, 2)) & frame;
+    grown_boxes[k] = math::grownWithin(boxes[k], 1, pieces.front().mask.size());
     cv::dilate(pieces[k].mask, grown[k], cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
   }
   std::vector<RunOn> found;

@@ -15,7 +15,7 @@ cv::Mat fillStroke(const std::vector<cv::Point>& stroke_contour, const cv::Mat& 
   if (stroke_contour.empty()) return mask;
   // Nothing beyond the contour's box, grown, can be filled: the work stays inside it.
   const cv::Rect box =
-      grownWithin(cv::boundingRect(stroke_contour), std::max(0, grow_px), binary.size());
+      math::grownWithin(cv::boundingRect(stroke_contour), std::max(0, grow_px), binary.size());
   if (box.empty()) return mask;
   std::vector<std::vector<cv::Point>> polygons{stroke_contour};
   for (cv::Point& p : polygons.front()) p -= box.tl();
@@ -94,7 +94,7 @@ std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Poin
   if (points.empty()) return widths;
   // Only the stroke's neighbourhood matters: a large photo's full-frame transform is waste.
   cv::Rect box = math::maskBox(mask);
-  box = (box - cv::Point(2, 2) + cv::Size(4, 4)) & cv::Rect(0, 0, mask.cols, mask.rows);
+  box = math::grownWithin(box, 2, mask.size());
   cv::Mat inside;
   cv::copyMakeBorder(mask(box), inside, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::Mat distance;

@@ -19,12 +19,6 @@ cv::Mat toGrey(const cv::Mat& image);
 /// (near-uniform) image.
 double inkThreshold(const cv::Mat& grey);
 
-/// box grown by pad_px on every side, clipped to an image of the given size.
-inline cv::Rect grownWithin(const cv::Rect& box, int pad_px, cv::Size image) {
-  return (box - cv::Point(pad_px, pad_px) + cv::Size(2 * pad_px, 2 * pad_px)) &
-         cv::Rect(cv::Point(0, 0), image);
-}
-
 /// Clears the 8-connected pieces of ink (nonzero) smaller than min_area_px.
 void dropSpecks(cv::Mat& binary, int min_area_px);
 

@@ -294,14 +294,13 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
   std::vector<cv::Mat> grown;
   std::vector<cv::Rect> grown_box;
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
-  const cv::Rect whole(cv::Point(0, 0), strokes.front().mask.size());
   for (size_t i = 0; i < n; ++i) {
     summary.push_back(summarize(strokes[i], box[i], frame));
     const cv::Rect b = component_boxes[component[i]];
     const cv::Point2d tl = frame.toUnit(cv::Point2d(b.x, b.y));
     component_unit.emplace_back(tl.x, tl.y, b.width / frame.scale, b.height / frame.scale);
     grown_box.push_back(box[i].empty() ? cv::Rect()
-                                       : (box[i] - cv::Point(1, 1) + cv::Size(2, 2)) & whole);
+                                       : math::grownWithin(box[i], 1, strokes.front().mask.size()));
     cv::Mat dilated;
     if (!grown_box[i].empty()) {
       cv::dilate(strokes[i].mask(grown_box[i]), dilated, kernel, cv::Point(-1, -1), 1,
