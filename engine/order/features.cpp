@@ -395,10 +395,12 @@ Exemplar exemplarOf(const std::string& character, int fold,
   if (strokes.empty()) return exemplar;
   const std::vector<cv::Rect> boxes = inkBoxes(strokes);
   const CharacterFrame frame = characterFrame(boxes);
+  std::vector<cv::Rect> piece_boxes;
+  const std::vector<int> piece = components(strokes, boxes, &piece_boxes);
   for (size_t i = 0; i < strokes.size(); ++i) {
     const StrokeSummary summary = summarize(strokes[i], boxes[i], frame);
     exemplar.strokes.push_back({cv::Point2f(summary.start), cv::Point2f(summary.end),
-                                cv::Point2f(summary.centroid), cv::Rect2f(summary.box)});
+                                cv::Point2f(summary.centroid), cv::Rect2f(summary.box), piece[i]});
   }
   return exemplar;
 }

@@ -73,7 +73,9 @@ std::vector<Exemplar> exemplarsOf(const std::vector<OrderExample>& examples, int
   return exemplars;
 }
 
-constexpr int kExemplarColumns = 12;
+constexpr int kExemplarColumns = 13;
+/// Files written before the ink pieces were stored (session 11's) lack the last column.
+constexpr int kExemplarColumnsWithoutPieces = 12;
 /// Unit-frame coordinates are stored in these steps: far finer than the match distance, and
 /// integers keep the file small.
 constexpr double kExemplarUnitSteps = 10000;
@@ -82,7 +84,8 @@ int quantized(float unit) { return static_cast<int>(std::lround(unit * kExemplar
 float unquantized(int steps) { return static_cast<float>(steps / kExemplarUnitSteps); }
 
 /// Exemplars as a CV_32S table, a row per stroke in writing order: exemplar index, fold,
-/// then start, end and centroid (x, y) and box (x, y, width, height) in kExemplarUnitSteps.
+/// then start, end and centroid (x, y) and box (x, y, width, height) in kExemplarUnitSteps,
+/// then the stroke's ink piece.
 cv::Mat exemplarTable(const std::vector<Exemplar>& exemplars) {
   cv::Mat table(0, kExemplarColumns, CV_32S);
   for (size_t i = 0; i < exemplars.size(); ++i) {
@@ -91,7 +94,7 @@ cv::Mat exemplarTable(const std::vector<Exemplar>& exemplars) {
                      quantized(stroke.start.x), quantized(stroke.start.y), quantized(stroke.end.x),
                      quantized(stroke.end.y), quantized(stroke.centroid.x),
                      quantized(stroke.centroid.y), quantized(stroke.box.x), quantized(stroke.box.y),
-                     quantized(stroke.box.width), quantized(stroke.box.height));
+                     quantized(stroke.box.width), quantized(stroke.box.height), stroke.ink_piece);
       table.push_back(row);
     }
   }
@@ -101,7 +104,8 @@ cv::Mat exemplarTable(const std::vector<Exemplar>& exemplars) {
 std::vector<Exemplar> exemplarsFromTable(const cv::Mat& table, int folds) {
   std::vector<Exemplar> exemplars;
   if (table.empty()) return exemplars;
-  if (table.cols != kExemplarColumns || table.type() != CV_32S) {
+  if ((table.cols != kExemplarColumns && table.cols != kExemplarColumnsWithoutPieces) ||
+      table.type() != CV_32S) {
     throw OrderError("exemplars: not a table of " + std::to_string(kExemplarColumns) +
                      " integer columns");
   }
@@ -120,8 +124,9 @@ std::vector<Exemplar> exemplarsFromTable(const cv::Mat& table, int folds) {
     auto point = [&](int column) {
       return cv::Point2f(unquantized(row[column]), unquantized(row[column + 1]));
     };
+    const int ink_piece = table.cols == kExemplarColumns ? row[12] : -1;
     exemplars.back().strokes.push_back(
-        {point(2), point(4), point(6), cv::Rect2f(point(8), cv::Size2f(point(10)))});
+        {point(2), point(4), point(6), cv::Rect2f(point(8), cv::Size2f(point(10))), ink_piece});
   }
   return exemplars;
 }

@@ -47,6 +47,7 @@ struct Exemplar {
   struct Stroke {
     cv::Point2f start, end, centroid;
     cv::Rect2f box;
+    int ink_piece = -1;  ///< Which connected piece of the character's ink holds it; -1 unknown.
   };
   std::string character;  ///< May be empty once loaded from a model file.
   int fold = 0;           ///< foldOf(character, folds) of the model that holds it.
@@ -63,10 +64,13 @@ Exemplar exemplarOf(const std::string& character, int fold,
 
 /// Two strokes match when their starts, ends and centroids all lie this close (unit frame).
 constexpr double kRecallMatchDistance = 0.08;
+/// The same within a part, in the part's own frame: looser, since a part is matched only
+/// whole, one to one (chosen on Jun Da ranks 1-3,500, held out by fold; docs/algorithms.md).
+constexpr double kRecallPartMatchDistance = 0.16;
 
-/// Exemplars made ready for recall: besides each whole character, its parts (cutParts and
-/// the whole), each in its own box's unit frame, filed by stroke count, so that 口 in 叫 is
-/// known wherever 口 stands.
+/// Exemplars made ready for recall: besides each whole character, its parts (cutParts, the
+/// strokes of each connected piece of ink, and the whole), each in its own box's unit frame,
+/// filed by stroke count, so that 口 in 叫 is known wherever 口 stands.
 class ExemplarIndex {
  public:
   struct Part {
@@ -74,9 +78,11 @@ class ExemplarIndex {
     std::vector<Exemplar::Stroke> shape;  ///< In writing order, in the part's frame.
     cv::Point2f mean_centroid;            ///< Of shape's strokes.
   };
-  /// A stroke of an exemplar: which exemplar, and its writing rank there.
+  /// A stroke of an exemplar: which exemplar, its writing rank there, and its centroid (kept
+  /// here too, so that a scan of a cell rules out most strokes without leaving it).
   struct StrokeRef {
     int exemplar = 0, rank = 0;
+    cv::Point2f centroid;
   };
   ExemplarIndex() = default;
   /// Throws OrderError for an exemplar of negative fold.
@@ -118,7 +124,7 @@ std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& s
 /// the cube of how many of the query's strokes it matches: a shared radical or component in
 /// the same place says much, a lone stroke in the same place little. A part of the query
 /// whose every stroke matches one of an exemplar's parts of as many strokes, both in their
-/// own frames, votes the same way on the pairs within it.
+/// own frames (within kRecallPartMatchDistance), votes the same way on the pairs within it.
 struct PairRecall {
   std::vector<std::vector<std::vector<double>>> weight_first;  ///< [fold][a][b]: a before b.
 };
@@ -189,7 +195,7 @@ class StrokeOrderModel {
 
 /// Weight of the recall evidence against the trees' log-odds (chosen on Jun Da ranks
 /// 1-3,500, held out by fold; docs/benchmarks.md).
-constexpr double kRecallLogOdds = 10.0;
+constexpr double kRecallLogOdds = 16.0;
 
 /// The ranking that agrees best with pairwise precedence probabilities: by wins, then
 /// improved by moving single strokes while the agreement grows.

@@ -3,6 +3,7 @@
 // trees' log-odds.
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 
 #include "order/order.hpp"
@@ -12,35 +13,56 @@ namespace {
 
 /// A part's weight against a whole character's sharing as many strokes.
 constexpr double kPartWeight = 16.0;
+/// A character matched stroke for stroke, both ways, is that character (a served model
+/// recalls its own training characters): its vote outweighs the parts of all others.
+/// Held out, no other character ever matches so (top 3,500), so it changes no figure there.
+constexpr double kCompleteMatchWeight = 1000.0;
 
-double distance(const Exemplar::Stroke& a, const Exemplar::Stroke& b) {
-  return std::max(
-      {cv::norm(a.start - b.start), cv::norm(a.end - b.end), cv::norm(a.centroid - b.centroid)});
+inline float squared(cv::Point2f v) { return v.x * v.x + v.y * v.y; }
+
+/// The largest of the squared distances between the starts, the ends and the centroids:
+/// squared, so that the many comparisons need no square root.
+inline float squaredDistance(const Exemplar::Stroke& a, const Exemplar::Stroke& b) {
+  return std::max(squared(a.centroid - b.centroid),
+                  std::max(squared(a.start - b.start), squared(a.end - b.end)));
+}
+
+/// Whether the writing ranks in [first, last) are all different.
+bool distinct(std::vector<int>::const_iterator first, std::vector<int>::const_iterator last) {
+  std::vector<int> ranks(first, last);
+  std::sort(ranks.begin(), ranks.end());
+  return std::adjacent_find(ranks.begin(), ranks.end()) == ranks.end();
 }
 
 using Matrix = std::vector<std::vector<double>>;
 
 Matrix squareMatrix(size_t n) { return Matrix(n, std::vector<double>(n, 0)); }
 
-/// For each query stroke, the nearest stroke of the exemplar within the match distance (its
-/// writing rank), or -1.
-std::vector<int> matchStrokes(const std::vector<Exemplar::Stroke>& query,
-                              const std::vector<Exemplar::Stroke>& exemplar) {
-  std::vector<int> match(query.size(), -1);
+/// Whether every stroke of a query part has a stroke of the exemplar part within the part
+/// match distance, each its own: match[a] is then the writing rank of query stroke a's
+/// nearest. Most candidates fail on an early stroke, so it stops at the first without one.
+bool matchOneToOne(const std::vector<Exemplar::Stroke>& query,
+                   const std::vector<Exemplar::Stroke>& exemplar, std::vector<int>* match) {
+  constexpr float kLimit = static_cast<float>(kRecallPartMatchDistance);
+  match->assign(query.size(), -1);
   for (size_t a = 0; a < query.size(); ++a) {
-    double nearest = kRecallMatchDistance;
+    float nearest = kLimit * kLimit;
     for (size_t t = 0; t < exemplar.size(); ++t) {
       // The centroids alone rule out most candidates cheaply.
       const cv::Point2f gap = query[a].centroid - exemplar[t].centroid;
-      if (std::abs(gap.x) >= nearest || std::abs(gap.y) >= nearest) continue;
-      const double d = distance(query[a], exemplar[t]);
+      if (std::abs(gap.x) >= kLimit || std::abs(gap.y) >= kLimit) continue;
+      const float d = squaredDistance(query[a], exemplar[t]);
       if (d < nearest) {
         nearest = d;
-        match[a] = static_cast<int>(t);
+        (*match)[a] = static_cast<int>(t);
       }
     }
+    if ((*match)[a] < 0) return false;
+    for (size_t earlier = 0; earlier < a; ++earlier) {
+      if ((*match)[earlier] == (*match)[a]) return false;
+    }
   }
-  return match;
+  return true;
 }
 
 cv::Point2f meanCentroid(const std::vector<Exemplar::Stroke>& strokes) {
@@ -49,20 +71,32 @@ cv::Point2f meanCentroid(const std::vector<Exemplar::Stroke>& strokes) {
   return strokes.empty() ? sum : sum / static_cast<float>(strokes.size());
 }
 
-/// Whether every stroke found a stroke of its own.
-bool oneToOne(const std::vector<int>& match) {
-  std::vector<int> sorted = match;
-  std::sort(sorted.begin(), sorted.end());
-  return (sorted.empty() || sorted.front() >= 0) &&
-         std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end();
+/// The strokes of each connected piece of ink that holds two or more but not all of them,
+/// indices ascending.
+std::vector<std::vector<int>> inkPieces(const std::vector<Exemplar::Stroke>& strokes) {
+  std::map<int, std::vector<int>> by_piece;
+  for (size_t i = 0; i < strokes.size(); ++i) {
+    if (strokes[i].ink_piece >= 0) by_piece[strokes[i].ink_piece].push_back(static_cast<int>(i));
+  }
+  std::vector<std::vector<int>> pieces;
+  for (auto& [piece, members] : by_piece) {
+    if (members.size() >= 2 && members.size() < strokes.size()) pieces.push_back(members);
+  }
+  return pieces;
 }
 
-/// The pieces recall compares: the XY cut's pieces and the whole, when of two or more
-/// strokes. Stroke indices ascend within each piece (the cut keeps the order it is given).
+/// The pieces recall compares: the XY cut's pieces, the connected pieces of ink (字's 子,
+/// which no straight cut frees from 宀) and the whole, when of two or more strokes. Stroke
+/// indices ascend within each piece (the cut keeps the order it is given).
 std::vector<std::vector<int>> piecesOf(const std::vector<Exemplar::Stroke>& strokes) {
   std::vector<cv::Rect2d> boxes;
   for (const auto& stroke : strokes) boxes.push_back(stroke.box);
   std::vector<std::vector<int>> pieces = cutParts(boxes);
+  for (auto& piece : inkPieces(strokes)) {
+    if (std::find(pieces.begin(), pieces.end(), piece) == pieces.end()) {
+      pieces.push_back(std::move(piece));
+    }
+  }
   if (strokes.size() >= 2) {
     std::vector<int> whole(strokes.size());
     std::iota(whole.begin(), whole.end(), 0);
@@ -73,6 +107,7 @@ std::vector<std::vector<int>> piecesOf(const std::vector<Exemplar::Stroke>& stro
 
 void recallParts(const Exemplar& query, const ExemplarIndex& index,
                  const std::string& skip_character, PairRecall* recall) {
+  std::vector<int> match;
   for (const auto& part : piecesOf(query.strokes)) {
     const std::vector<Exemplar::Stroke> shape = inPartFrame(query.strokes, part);
     const double weight = kPartWeight * std::pow(static_cast<double>(part.size()), 3);
@@ -80,16 +115,15 @@ void recallParts(const Exemplar& query, const ExemplarIndex& index,
     const cv::Point2f mean = meanCentroid(shape);
     const auto& candidates = index.partsOf(part.size());
     const auto first = std::lower_bound(
-        candidates.begin(), candidates.end(), mean.x - kRecallMatchDistance,
+        candidates.begin(), candidates.end(), mean.x - kRecallPartMatchDistance,
         [](const ExemplarIndex::Part& p, double x) { return p.mean_centroid.x < x; });
     for (auto it = first; it != candidates.end(); ++it) {
       const auto& candidate = *it;
-      if (candidate.mean_centroid.x > mean.x + kRecallMatchDistance) break;
-      if (std::abs(candidate.mean_centroid.y - mean.y) > kRecallMatchDistance) continue;
+      if (candidate.mean_centroid.x > mean.x + kRecallPartMatchDistance) break;
+      if (std::abs(candidate.mean_centroid.y - mean.y) > kRecallPartMatchDistance) continue;
       const Exemplar& exemplar = index.exemplars()[candidate.exemplar];
       if (!skip_character.empty() && exemplar.character == skip_character) continue;
-      const std::vector<int> match = matchStrokes(shape, candidate.shape);
-      if (!oneToOne(match)) continue;
+      if (!matchOneToOne(shape, candidate.shape, &match)) continue;
       auto& weight_first = recall->weight_first[exemplar.fold];
       for (size_t i = 0; i < part.size(); ++i) {
         for (size_t j = 0; j < part.size(); ++j) {
@@ -115,7 +149,8 @@ std::vector<Exemplar::Stroke> inPartFrame(const std::vector<Exemplar::Stroke>& s
   for (int index : part) {
     const Exemplar::Stroke& stroke = strokes[index];
     shape.push_back({toPart(stroke.start), toPart(stroke.end), toPart(stroke.centroid),
-                     cv::Rect2f(toPart(stroke.box.tl()), stroke.box.size() / scale)});
+                     cv::Rect2f(toPart(stroke.box.tl()), stroke.box.size() / scale),
+                     stroke.ink_piece});
   }
   return shape;
 }
@@ -139,7 +174,7 @@ ExemplarIndex::ExemplarIndex(std::vector<Exemplar> exemplars)
     for (size_t rank = 0; rank < strokes.size(); ++rank) {
       const cv::Point2f c = strokes[rank].centroid;
       cells_[cellOf(c.y) * kGridCells + cellOf(c.x)].push_back(
-          {static_cast<int>(e), static_cast<int>(rank)});
+          {static_cast<int>(e), static_cast<int>(rank), c});
     }
   }
   for (auto& parts : parts_by_count_) {
@@ -171,15 +206,18 @@ PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int fo
   if (n < 2) return recall;
   // Each query stroke's nearest stroke in every exemplar near it, found through the grid.
   const size_t count = index.exemplars().size();
-  std::vector<double> nearest(n * count, kRecallMatchDistance);
+  constexpr float kLimit = static_cast<float>(kRecallMatchDistance);
+  std::vector<float> nearest(n * count, kLimit * kLimit);
   std::vector<int> match(n * count, -1);
   std::vector<int> touched;  // exemplars with a match, in the order first met
   std::vector<char> seen(count, 0);
   for (size_t a = 0; a < n; ++a) {
-    index.visitStrokesNear(query.strokes[a].centroid, [&](const ExemplarIndex::StrokeRef& ref) {
-      const Exemplar& exemplar = index.exemplars()[ref.exemplar];
-      const double d = distance(query.strokes[a], exemplar.strokes[ref.rank]);
-      const size_t slot = a * count + ref.exemplar;
+    const Exemplar::Stroke& stroke = query.strokes[a];
+    index.visitStrokesNear(stroke.centroid, [&](const ExemplarIndex::StrokeRef& ref) {
+      // The grid's cells are wider than the limit: the centroids rule out most cheaply.
+      const size_t slot = ref.exemplar * n + a;
+      if (squared(stroke.centroid - ref.centroid) >= nearest[slot]) return;
+      const float d = squaredDistance(stroke, index.exemplars()[ref.exemplar].strokes[ref.rank]);
       if (d >= nearest[slot]) return;
       nearest[slot] = d;
       match[slot] = ref.rank;
@@ -193,15 +231,19 @@ PairRecall recallPairs(const Exemplar& query, const ExemplarIndex& index, int fo
     const Exemplar& exemplar = index.exemplars()[e];
     if (!skip_character.empty() && exemplar.character == skip_character) continue;
     int matched = 0;
-    for (size_t a = 0; a < n; ++a) matched += match[a * count + e] >= 0;
+    for (size_t a = 0; a < n; ++a) matched += match[e * n + a] >= 0;
     if (matched < 2) continue;
-    const double weight = std::pow(static_cast<double>(matched), 3);
+    double weight = std::pow(static_cast<double>(matched), 3);
+    if (static_cast<size_t>(matched) == n && exemplar.strokes.size() == n &&
+        distinct(match.begin() + e * n, match.begin() + e * n + n)) {
+      weight *= kCompleteMatchWeight;
+    }
     auto& weight_first = recall.weight_first[exemplar.fold];
     for (size_t a = 0; a < n; ++a) {
-      const int rank_a = match[a * count + e];
+      const int rank_a = match[e * n + a];
       if (rank_a < 0) continue;
       for (size_t b = 0; b < n; ++b) {
-        const int rank_b = match[b * count + e];
+        const int rank_b = match[e * n + b];
         if (rank_b >= 0 && rank_a < rank_b) weight_first[a][b] += weight;
       }
     }

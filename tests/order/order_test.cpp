@@ -174,6 +174,8 @@ TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
       EXPECT_LT(cv::norm(read.strokes[k].box.tl() - saved.strokes[k].box.tl()), 1e-4);
       EXPECT_LT(cv::norm(read.strokes[k].box.br() - saved.strokes[k].box.br()), 1e-4);
       EXPECT_GT(saved.strokes[k].box.area(), 0);
+      EXPECT_EQ(read.strokes[k].ink_piece, saved.strokes[k].ink_piece);
+      EXPECT_GE(saved.strokes[k].ink_piece, 1);  // the bars lie apart: each its own piece
     }
   }
 }
@@ -310,6 +312,49 @@ TEST(Recall, APartIsRecalledInAnotherPlace) {
   EXPECT_EQ(evidence[0][1], 0);  // the 竖 stands elsewhere: nothing known about it
 }
 
+// A connected piece of ink is a part even where no straight cut frees it: the three strokes
+// of a 土 inside an L-shaped stroke that wraps it (whose box covers it, so the XY cut keeps
+// them together, and whose frame moves the 土 off the exemplar's places) are known from a 土
+// written alone, bottom bar first. Without the pieces (a model file from before they were
+// stored) nothing is recalled.
+TEST(Recall, AConnectedPieceIsRecalledWhereNoCutFreesIt) {
+  auto tu = [](int left, int top, int size) {
+    const int bar = size / 12;
+    return std::vector<StrokeShape>{
+        rectStroke({left, top + size - bar, size, bar}, false),                    // bottom bar
+        rectStroke({left + size / 2 - bar / 2, top, bar, size}, true),             // the 竖
+        rectStroke({left + size / 6, top + size / 3, size * 2 / 3, bar}, false)};  // upper
+  };
+  const Exemplar exemplar = exemplarOf("tu", 0, tu(40, 40, 80));
+  std::vector<StrokeShape> query = tu(30, 20, 96);
+  StrokeShape wrap{cv::Mat::zeros(160, 160, CV_8U), {}};
+  cv::rectangle(wrap.mask, cv::Rect(5, 10, 8, 142), cv::Scalar(255), cv::FILLED);
+  cv::rectangle(wrap.mask, cv::Rect(5, 145, 150, 8), cv::Scalar(255), cv::FILLED);
+  wrap.skeleton = {{9, 10}, {9, 149}, {154, 149}};
+  query.push_back(wrap);
+  const Exemplar query_exemplar = exemplarOf("", 0, query);
+  ASSERT_EQ(query_exemplar.strokes[0].ink_piece, query_exemplar.strokes[2].ink_piece);
+  ASSERT_NE(query_exemplar.strokes[0].ink_piece, query_exemplar.strokes[3].ink_piece);
+  std::vector<cv::Rect2d> boxes;
+  for (const auto& stroke : query_exemplar.strokes) boxes.push_back(stroke.box);
+  EXPECT_TRUE(cutParts(boxes).empty());
+
+  const auto evidence =
+      recallEvidence(recallPairs(query_exemplar, ExemplarIndex({exemplar}), 1), -1);
+  EXPECT_GT(evidence[0][1], 0);  // the exemplar's order: bottom bar, 竖, upper bar
+  EXPECT_GT(evidence[1][2], 0);
+  EXPECT_GT(evidence[0][2], 0);
+  EXPECT_EQ(evidence[0][3], 0);  // the wrap is nowhere in the exemplar
+
+  Exemplar unknown_pieces = query_exemplar, old_exemplar = exemplar;
+  for (auto& stroke : unknown_pieces.strokes) stroke.ink_piece = -1;
+  for (auto& stroke : old_exemplar.strokes) stroke.ink_piece = -1;
+  const auto without =
+      recallEvidence(recallPairs(unknown_pieces, ExemplarIndex({old_exemplar}), 1), -1);
+  EXPECT_EQ(without[0][1], 0);
+  EXPECT_EQ(without[1][2], 0);
+}
+
 // The shipped model knows the characters it was trained on: with every fold's exemplars
 // (as served), their true strokes come out in corpus order, given in a shuffle.
 TEST(StrokeOrderModel, ShippedModelWritesTheCharactersItKnowsInCorpusOrder) {
@@ -348,21 +393,11 @@ TEST_P(WellKnownCharacter, HeldOutModelWritesTheCorpusOrder) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Order, WellKnownCharacter,
-                         ::testing::Values("永", "十", "口", "国", "火"));
-
-// 小 by the model as shipped and used (all folds averaged), which writes the 竖钩, then
-// the left and the right 点 (小 itself is among the characters it recalls). Its held-out
-// fold model puts the left 点 first, with or without the recall of other characters
-// (session 11), a known failure, so 小 is not among the held-out cases above.
-TEST(WellKnownCharacter, ShippedModelWritesXiao) {
-  auto shapes = eval::truthShapes(sharedCorpus().render("小", 160));
-  std::reverse(shapes.begin(), shapes.end());
-  EXPECT_EQ(shippedModel().order(shapes), (std::vector<int>{2, 1, 0}));
-}
+                         ::testing::Values("永", "十", "口", "国", "火", "小"));
 
 // End to end: decomposed from the rendered outline, then ordered.
 TEST(OrderStrokes, DecomposedStrokesComeInWritingOrder) {
-  for (const char* character : {"十", "火", "川", "大"}) {  // 小: see ShippedModelWritesXiao
+  for (const char* character : {"十", "火", "川", "大", "小"}) {
     SCOPED_TRACE(character);
     const corpus::GroundTruth truth = sharedCorpus().render(character, 160);
     decompose::DecompositionResult result = decompose::decompose(truth.outline_image);
