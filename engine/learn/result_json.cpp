@@ -129,6 +129,7 @@ json pageJson(const PageDecomposition& page,
           {"page",
            {{"stroke_width", rounded(page.page.stroke_width_px)},
             {"grid_lines_removed", page.page.grid_lines},
+            {"grid_turn_deg", rounded(page.page.skew_rad * 180 / CV_PI)},
             {"edge_blur", rounded(page.page.edge_blur_px)}}},
           {"stages", stagesJson(first, reference)}};
 }

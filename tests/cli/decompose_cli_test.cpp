@@ -125,6 +125,36 @@ TEST_F(DecomposeCli, ReportsHowBlurredThePhotoWas) {
   }
 }
 
+// A photo of a 田字格 practice sheet turned 4 degrees anticlockwise: the grid's turn is
+// reported, clockwise positive, and the plus inside it still splits in two.
+TEST_F(DecomposeCli, ReportsHowFarTheGridIsTurned) {
+  for (const double degrees : {0.0, 4.0}) {
+    SCOPED_TRACE(degrees);
+    cv::Mat sheet(480, 480, CV_8UC3, cv::Scalar(245, 245, 245));
+    const cv::Scalar grey(95, 95, 95);
+    cv::rectangle(sheet, cv::Rect(40, 40, 400, 400), grey, 3);
+    for (int at = 50; at < 430; at += 24) {  // dashed centre lines
+      cv::line(sheet, {at, 240}, {at + 12, 240}, grey, 2);
+      cv::line(sheet, {240, at}, {240, at + 12}, grey, 2);
+    }
+    cv::rectangle(sheet, cv::Rect(110, 200, 260, 26), cv::Scalar(15, 15, 15), cv::FILLED);
+    cv::rectangle(sheet, cv::Rect(252, 90, 26, 290), cv::Scalar(15, 15, 15), cv::FILLED);
+    const cv::Mat turn = cv::getRotationMatrix2D(cv::Point2f(240, 240), degrees, 1.0);
+    cv::Mat photo;
+    cv::warpAffine(sheet, photo, turn, sheet.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                   cv::Scalar::all(245));
+    const fs::path path = dir_ / "sheet.png", out = dir_ / "out";
+    cv::imwrite(path.string(), photo);
+    const CliRun run = shufa("decompose " + path.string() + " --out " + out.string());
+    ASSERT_EQ(run.exit_code, 0) << run.error;
+    std::ifstream in(out / "result.json");
+    const json result = json::parse(in);
+    EXPECT_GT(result["page"]["grid_lines_removed"].get<int>(), 0);
+    EXPECT_NEAR(result["page"]["grid_turn_deg"].get<double>(), -degrees, 0.7);
+    EXPECT_EQ(result["strokes"].size(), 2u);
+  }
+}
+
 TEST_F(DecomposeCli, BothMethodsRunAndSayWhichRan) {
   for (const char* method : {"bridges", "paper"}) {
     SCOPED_TRACE(method);
