@@ -33,25 +33,6 @@ cv::Mat brightestChannel(const cv::Mat& eight_bit) {
   return grey;
 }
 
-/// Pixels of strong colour, far from grey and not dark: a red or blue grid, which the
-/// brightest channel reads as paper. Dark ink is left out, where noise alone spreads the
-/// channels apart.
-cv::Mat colouredPixels(const cv::Mat& eight_bit) {
-  std::vector<cv::Mat> channels;
-  cv::split(eight_bit, channels);
-  cv::Mat high = channels[0].clone(), low = channels[0].clone();
-  for (int c = 1; c < std::min(3, eight_bit.channels()); ++c) {
-    cv::max(high, channels[c], high);
-    cv::min(low, channels[c], low);
-  }
-  cv::Mat spread, least_spread;
-  cv::subtract(high, low, spread);
-  high.convertTo(least_spread, CV_8U, 0.3);
-  cv::Mat coloured;
-  cv::bitwise_and(spread > least_spread, high > 80, coloured);
-  return coloured;
-}
-
 /// Paper brightness everywhere: a closing wider than any stroke, smoothed, computed on a
 /// reduced copy because lighting varies slowly.
 cv::Mat paperBrightness(const cv::Mat& grey, double kernel_px) {
@@ -374,14 +355,6 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     if (cv::countNonZero(grid) > 0) {
       even.setTo(255, grid);
       ink_outdated = true;
-    }
-  }
-  // A coloured grid is paper already, and nothing to remove; only its turn is read.
-  if (page.grid_lines == 0 && page.stroke_width_px >= params.grid_min_stroke_width_px &&
-      image.channels() >= 3 && !black_and_white) {
-    const cv::Mat coloured = colouredPixels(toEightBit(image));
-    if (cv::countNonZero(coloured) > 0) {
-      page.skew_rad = findGridLines(coloured, page.stroke_width_px, params).skew_rad;
     }
   }
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a

@@ -69,31 +69,6 @@ TEST(PreparePage, ReadsHowFarTheGridIsTurned) {
   EXPECT_EQ(preparePage(eval::degradePage(truth, {}, 1).image).skew_rad, 0);
 }
 
-// A red 田字格 is paper in the brightest channel, so none of it is removed, but its turn is
-// read all the same, off the strongly coloured pixels.
-TEST(PreparePage, ReadsHowFarARedGridIsTurned) {
-  const corpus::GroundTruth truth = sharedCorpus().render("国", 300);
-  const cv::Mat square = eval::degradePage(truth, {"grid"}, 1).image;
-  cv::Mat red_pixels;
-  cv::inRange(square, cv::Scalar(0, 0, 150), cv::Scalar(120, 120, 255), red_pixels);
-  ASSERT_GT(cv::countNonZero(red_pixels), 500);  // the seed draws a red grid
-  EXPECT_EQ(preparePage(square).grid_lines, 0);
-  EXPECT_NEAR(preparePage(square).skew_rad, 0, 0.005);
-  for (double degrees : {-4.0, 3.0}) {
-    SCOPED_TRACE(degrees);
-    const cv::Mat turn =
-        cv::getRotationMatrix2D(cv::Point2f(square.cols / 2.f, square.rows / 2.f), degrees, 1.0);
-    cv::Mat turned;
-    cv::warpAffine(square, turned, turn, square.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
-                   cv::Scalar::all(255));
-    EXPECT_NEAR(preparePage(turned).skew_rad, -degrees * CV_PI / 180, 0.0122);  // 0.7 deg
-  }
-  // Colour without lines, the whole page tinted: no turn.
-  cv::Mat tinted = eval::degradePage(truth, {}, 1).image.clone();
-  tinted.forEach<cv::Vec3b>([](cv::Vec3b& pixel, const int*) { pixel[0] = pixel[0] * 3 / 5; });
-  EXPECT_EQ(preparePage(tinted).skew_rad, 0);
-}
-
 TEST(PreparePage, EvensOutShadowsTextureAndNoise) {
   const corpus::GroundTruth truth = sharedCorpus().render("是", 300);
   for (const char* degradation : {"lighting", "texture", "noise", "jpeg", "blur"}) {

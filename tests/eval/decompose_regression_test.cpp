@@ -48,7 +48,9 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 // tau 0.973; font 0.812, 0.969; top 200 page 0.805, 0.959; combined 0.685, 0.948); and
 // combined after session 12's sharpening of blurred pages (and rotated pages cut from a
 // larger sheet): 0.986, 0.902, 0.885, order 0.760, tau 0.952; its order after session 13's
-// turning back of pages by their grid: 0.780, tau 0.964.
+// turning back of pages by their grid: 0.780, tau 0.964; the order after session 14's
+// connected pieces in recall (and a red grid's turn): top 500 outline 0.796, tau 0.973;
+// font 0.826, 0.974; top 200 page 0.825, 0.971; combined 0.815, 0.977.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
@@ -57,13 +59,13 @@ TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 500,
-      {{"outline", 0.975, 0.92, 0.865, 0.77, 0.955}, {"font", 0.975, 0.89, 0.89, 0.79, 0.955}});
+      {{"outline", 0.975, 0.92, 0.865, 0.78, 0.96}, {"font", 0.975, 0.89, 0.89, 0.81, 0.96}});
 }
 
 TEST(DecomposeRegression, BridgeMethodOnDegradedPagesTop200HoldsItsFloor) {
   expectFloors(
       decompose::Method::kBridges, 200,
-      {{"page", 0.972, 0.925, 0.87, 0.785, 0.945}, {"combined", 0.975, 0.885, 0.86, 0.765, 0.95}});
+      {{"page", 0.972, 0.925, 0.87, 0.805, 0.955}, {"combined", 0.975, 0.885, 0.86, 0.80, 0.96}});
 }
 
 }  // namespace
