@@ -84,6 +84,17 @@ void App::Impl::addCharacterRoutes() {
     if (bytes.empty()) {
       throw HttpError(400, "no image: send it as multipart field \"image\" or as the raw body");
     }
+    // The paper's method beside the default, as the CLI's --method: ?method= or a form field.
+    std::string method_name = request.get_param_value("method");
+    if (request.is_multipart_form_data() && request.has_file("method")) {
+      method_name = request.get_file_value("method").content;
+    }
+    decompose::DecomposeParams params;
+    try {
+      params.method = decompose::parseMethod(method_name.empty() ? "bridges" : method_name);
+    } catch (const decompose::DecomposeError& error) {
+      throw HttpError(400, error.what());
+    }
     const std::vector<unsigned char> data(bytes.begin(), bytes.end());
     const auto [model, model_id] = activeClassifier();
     decompose_slots.acquire();
@@ -91,7 +102,6 @@ void App::Impl::addCharacterRoutes() {
       std::counting_semaphore<4>& slots;
       ~Release() { slots.release(); }
     } release{decompose_slots};
-    decompose::DecomposeParams params;
     cv::Mat image;
     try {
       image = decompose::decodeImage(data, params);
@@ -117,7 +127,7 @@ void App::Impl::addCharacterRoutes() {
     files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
     json document =
         learn::pageJson(page, predictions, [](const std::string& name) { return name; });
-    document["method"] = "bridges";
+    document["method"] = decompose::methodName(params.method);
     document["order"] = "model";
     document["model"] = model_id;
     // The classifier's features, kept so that teacher labels become training data.

@@ -85,6 +85,34 @@ TEST_F(ServerTest, UploadDecomposesAndServesEveryFile) {
   EXPECT_TRUE(again["stages"]["contours"].is_array());
 }
 
+// The paper's method runs beside the default when asked (?method= or a form field), says so,
+// and splits 永 otherwise than the bridge method (into fewer strokes: it cannot cut the
+// joins); an unknown method is refused and stores nothing.
+TEST_F(ServerTest, UploadsChooseThePapersMethod) {
+  RunningServer server(data_dir_);
+  const json bridges = server.upload(kYongPng);
+  EXPECT_EQ(bridges["method"], "bridges");
+  auto by_query =
+      server.client().Post("/api/characters?method=paper", server.auth(), kYongPng, "image/png");
+  ASSERT_TRUE(by_query);
+  ASSERT_EQ(by_query->status, 201) << by_query->body;
+  const json paper = json::parse(by_query->body);
+  EXPECT_EQ(paper["method"], "paper");
+  EXPECT_LT(paper["strokes"].size(), bridges["strokes"].size());
+  httplib::MultipartFormDataItems items = {{"image", kYongPng, "yong.png", "image/png"},
+                                           {"method", "paper", "", ""}};
+  auto by_field = server.client().Post("/api/characters", server.auth(), items);
+  ASSERT_TRUE(by_field);
+  ASSERT_EQ(by_field->status, 201) << by_field->body;
+  EXPECT_EQ(json::parse(by_field->body)["strokes"].size(), paper["strokes"].size());
+  auto unknown =
+      server.client().Post("/api/characters?method=magic", server.auth(), kYongPng, "image/png");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 400);
+  EXPECT_TRUE(json::parse(unknown->body)["error"].is_string());
+  EXPECT_EQ(server.get("/api/characters")["characters"].size(), 3u);
+}
+
 TEST_F(ServerTest, BadUploadsAreRefusedClearly) {
   RunningServer server(data_dir_);
   EXPECT_EQ(server.upload("not an image at all", 400)["error"].is_string(), true);
