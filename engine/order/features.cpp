@@ -273,29 +273,64 @@ std::vector<int> readingOrderOf(const std::vector<cv::Rect>& boxes, const Charac
   return order;
 }
 
-}  // namespace
+/// What both the pair features and the exemplar of a character begin with: each stroke's
+/// ink box, summary and connected piece of ink, in the character's frame.
+struct Described {
+  std::vector<cv::Rect> box;
+  CharacterFrame frame;
+  std::vector<int> component;
+  std::vector<cv::Rect> component_boxes;
+  std::vector<StrokeSummary> summary;
+};
 
-std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes) {
-  const size_t n = strokes.size();
-  std::vector<std::vector<std::vector<float>>> features(n, std::vector<std::vector<float>>(n));
-  if (n < 2) return features;
+Described describe(const std::vector<StrokeShape>& strokes) {
+  Described d;
+  d.box = inkBoxes(strokes);
+  d.frame = characterFrame(d.box);
+  d.component = components(strokes, d.box, &d.component_boxes);
+  for (size_t i = 0; i < strokes.size(); ++i) {
+    d.summary.push_back(summarize(strokes[i], d.box[i], d.frame));
+  }
+  return d;
+}
+
+void requireOneMaskFormat(const std::vector<StrokeShape>& strokes) {
   for (const auto& stroke : strokes) {
     if (stroke.mask.type() != CV_8UC1 || stroke.mask.size() != strokes.front().mask.size()) {
       throw OrderError("stroke order: every stroke mask must be CV_8UC1 of one size");
     }
   }
-  const std::vector<cv::Rect> box = inkBoxes(strokes);
-  const CharacterFrame frame = characterFrame(box);
-  std::vector<cv::Rect> component_boxes;
-  const std::vector<int> component = components(strokes, box, &component_boxes);
-  std::vector<StrokeSummary> summary;
+}
+
+Exemplar exemplarFrom(const std::string& character, int fold, const Described& d) {
+  Exemplar exemplar;
+  exemplar.character = character;
+  exemplar.fold = fold;
+  for (size_t i = 0; i < d.summary.size(); ++i) {
+    const StrokeSummary& summary = d.summary[i];
+    exemplar.strokes.push_back({cv::Point2f(summary.start), cv::Point2f(summary.end),
+                                cv::Point2f(summary.centroid), cv::Rect2f(summary.box),
+                                d.component[i]});
+  }
+  return exemplar;
+}
+
+std::vector<std::vector<std::vector<float>>> featuresOf(const std::vector<StrokeShape>& strokes,
+                                                        const Described& d) {
+  const size_t n = strokes.size();
+  std::vector<std::vector<std::vector<float>>> features(n, std::vector<std::vector<float>>(n));
+  if (n < 2) return features;
+  const std::vector<cv::Rect>& box = d.box;
+  const CharacterFrame& frame = d.frame;
+  const std::vector<cv::Rect>& component_boxes = d.component_boxes;
+  const std::vector<int>& component = d.component;
+  const std::vector<StrokeSummary>& summary = d.summary;
   std::vector<cv::Rect2d> component_unit;
   // Each stroke grown by a pixel, kept only over its box grown alike: beyond it is paper.
   std::vector<cv::Mat> grown;
   std::vector<cv::Rect> grown_box;
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
   for (size_t i = 0; i < n; ++i) {
-    summary.push_back(summarize(strokes[i], box[i], frame));
     const cv::Rect b = component_boxes[component[i]];
     const cv::Point2d tl = frame.toUnit(cv::Point2d(b.x, b.y));
     component_unit.emplace_back(tl.x, tl.y, b.width / frame.scale, b.height / frame.scale);
@@ -379,6 +414,21 @@ std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<Stro
   return features;
 }
 
+}  // namespace
+
+std::vector<std::vector<std::vector<float>>> pairFeatures(const std::vector<StrokeShape>& strokes) {
+  if (strokes.size() < 2) return featuresOf(strokes, {});
+  requireOneMaskFormat(strokes);
+  return featuresOf(strokes, describe(strokes));
+}
+
+ModelInput modelInput(const std::vector<StrokeShape>& strokes) {
+  if (strokes.empty()) return {};
+  requireOneMaskFormat(strokes);
+  const Described d = describe(strokes);
+  return {featuresOf(strokes, d), exemplarFrom("", 0, d)};
+}
+
 std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes) {
   std::vector<std::vector<int>> parts;
   std::vector<int> all(boxes.size());
@@ -389,20 +439,8 @@ std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes) {
 
 Exemplar exemplarOf(const std::string& character, int fold,
                     const std::vector<StrokeShape>& strokes) {
-  Exemplar exemplar;
-  exemplar.character = character;
-  exemplar.fold = fold;
-  if (strokes.empty()) return exemplar;
-  const std::vector<cv::Rect> boxes = inkBoxes(strokes);
-  const CharacterFrame frame = characterFrame(boxes);
-  std::vector<cv::Rect> piece_boxes;
-  const std::vector<int> piece = components(strokes, boxes, &piece_boxes);
-  for (size_t i = 0; i < strokes.size(); ++i) {
-    const StrokeSummary summary = summarize(strokes[i], boxes[i], frame);
-    exemplar.strokes.push_back({cv::Point2f(summary.start), cv::Point2f(summary.end),
-                                cv::Point2f(summary.centroid), cv::Rect2f(summary.box), piece[i]});
-  }
-  return exemplar;
+  if (strokes.empty()) return exemplarFrom(character, fold, {});
+  return exemplarFrom(character, fold, describe(strokes));
 }
 
 std::vector<int> readingOrder(const std::vector<StrokeShape>& strokes) {

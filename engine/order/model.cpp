@@ -231,7 +231,8 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   const size_t n = strokes.size();
   std::vector<std::vector<double>> precedes(n, std::vector<double>(n, 0.5));
   if (n < 2) return precedes;
-  const auto features = pairFeatures(strokes);
+  const ModelInput input = modelInput(strokes);
+  const auto& features = input.features;
   cv::Mat samples;
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
@@ -258,8 +259,7 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   const std::vector<std::vector<double>> evidence =
       impl_->exemplars.exemplars().empty()
           ? std::vector<std::vector<double>>(n, std::vector<double>(n, 0))
-          : recallEvidence(recallPairs(exemplarOf("", 0, strokes), impl_->exemplars, folds()),
-                           fold);
+          : recallEvidence(recallPairs(input.exemplar, impl_->exemplars, folds()), fold);
   std::vector<std::vector<float>> half_log_odds(n, std::vector<float>(n, 0));
   int row = 0;
   for (size_t a = 0; a < n; ++a) {

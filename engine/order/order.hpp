@@ -62,6 +62,14 @@ std::vector<std::vector<int>> cutParts(const std::vector<cv::Rect2d>& boxes);
 Exemplar exemplarOf(const std::string& character, int fold,
                     const std::vector<StrokeShape>& strokes);
 
+/// pairFeatures(strokes) and exemplarOf("", 0, strokes) at once, sharing the per-stroke
+/// work both begin with: what the model needs of every character it orders.
+struct ModelInput {
+  std::vector<std::vector<std::vector<float>>> features;
+  Exemplar exemplar;
+};
+ModelInput modelInput(const std::vector<StrokeShape>& strokes);
+
 /// Two strokes match when their starts, ends and centroids all lie this close (unit frame).
 constexpr double kRecallMatchDistance = 0.08;
 /// The same within a part, in the part's own frame: looser, since a part is matched only
