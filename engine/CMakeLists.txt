@@ -1,5 +1,5 @@
 # One library, a folder per module (decompose, order, gesture, learn, style, control, corpus,
-# eval, math, dispatch, render).
+# eval, math, dispatch, machine, render).
 file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
@@ -10,6 +10,7 @@ file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/style/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/machine/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
 add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})

@@ -103,6 +103,9 @@ void App::Impl::startController() {
   // The built-in simulator always runs, so that "builtin" can be chosen at any time.
   armsim::SimulatorOptions sim;
   sim.time_scale = options.armsim_time_scale;
+  // Homed and configured from the arm file, so that the embedded default writes at once.
+  sim.power_on = "home";
+  sim.settings = "arm";
   simulator = std::make_unique<armsim::Simulator>(sim);
   simulator->start();
   const std::string builtin = "tcp://127.0.0.1:" + std::to_string(simulator->port());
@@ -113,8 +116,10 @@ void App::Impl::startController() {
   }
   if (url != builtin) dispatch::parseTransportUrl(url);
   runner = std::make_unique<JobRunner>(url, [this](const std::string& id, const JobStatus& status) {
+    if (isMachineJobId(id)) return;  // a park belongs to the controller, not to a character
     try {
-      store.updateJob(id, status.state, status.progress, status.error, status.last_acked_line);
+      store.updateJob(id, status.state, status.progress, status.error, status.last_acked_line,
+                      runJson(status).dump());
     } catch (const std::exception& error) {
       std::cerr << "shufa-server: job " << id << ": " << error.what() << "\n";
     }
@@ -230,7 +235,11 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
     try {
       handler(request, response);
     } catch (const HttpError& error) {
-      sendError(response, error.status, error.what());
+      sendError(response, error.status, error.what(), error.details);
+    } catch (const machine::MachineRefused& error) {
+      sendError(response, 409, error.what());
+    } catch (const dispatch::DispatchError& error) {
+      sendError(response, 502, std::string("the controller: ") + error.what());
     } catch (const decompose::DecomposeError& error) {
       sendError(response, 422, error.what());
     } catch (const StoreFullError& error) {

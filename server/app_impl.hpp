@@ -52,7 +52,8 @@ struct App::Impl {
   // queue inside the CPU.
   std::counting_semaphore<4> decompose_slots{
       static_cast<std::ptrdiff_t>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u))};
-  std::mutex styles_mutex;  // style files are read, changed and written whole
+  std::mutex styles_mutex;          // style files are read, changed and written whole
+  std::atomic<int> park_count_{0};  // park-N ids of the runner's own jobs
 
   explicit Impl(ServerOptions given);
   ~Impl();
@@ -103,6 +104,8 @@ struct App::Impl {
   void addLearnRoutes();       // routes_learn.cpp: data sets and models
   void addControllerRoutes();  // routes_controller.cpp: arm files; configure, test the controller
   void addRenderRoutes();      // routes_render.cpp: frames, streams and ink of a job
+  /// POST /api/jobs/{id}/dispatch: checks and starts the job (routes_jobs.cpp).
+  void dispatchJob(const JobRow& row, const nlohmann::json& body);
 
   /// The job's preview data (cached); HttpError 404/409 when there is no such planned job.
   std::shared_ptr<const JobPreview> jobPreview(const std::string& job_id);

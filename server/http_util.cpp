@@ -34,8 +34,11 @@ json parseUserJson(const std::string& text, const std::string& what) {
   }
 }
 
-void sendError(httplib::Response& response, int status, const std::string& message) {
-  sendJson(response, {{"error", message}}, status);
+void sendError(httplib::Response& response, int status, const std::string& message,
+               const json& details) {
+  json body = details.is_object() ? details : json::object();
+  body["error"] = message;
+  sendJson(response, body, status);
 }
 
 json parseBody(const httplib::Request& request) {

@@ -14,17 +14,22 @@ struct Response;
 
 namespace shufa::server {
 
-/// An HTTP error with its status: thrown by handlers, answered as {"error": ...}.
+/// An HTTP error with its status: thrown by handlers, answered as {"error": ...} and the
+/// fields of `details` (what a client can do about it, as {"remedy": "park"}).
 struct HttpError : std::runtime_error {
-  HttpError(int status, const std::string& message) : std::runtime_error(message), status(status) {}
+  HttpError(int status, const std::string& message,
+            nlohmann::json details = nlohmann::json::object())
+      : std::runtime_error(message), status(status), details(std::move(details)) {}
   int status;
+  nlohmann::json details;
 };
 
 /// Ids in URLs: 16 lowercase hex characters.
 inline constexpr const char* kIdPattern = "([0-9a-f]{16})";
 
 void sendJson(httplib::Response& response, const nlohmann::json& body, int status = 200);
-void sendError(httplib::Response& response, int status, const std::string& message);
+void sendError(httplib::Response& response, int status, const std::string& message,
+               const nlohmann::json& details = nlohmann::json::object());
 
 /// JSON from a client: HttpError 400 for malformed text, numbers out of range, and nesting
 /// deeper than 64 (serializing deeper documents would recurse past the stack). `what` names

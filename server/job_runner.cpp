@@ -1,8 +1,42 @@
 #include "job_runner.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 
 namespace shufa::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point then) {
+  return std::chrono::duration<double>(Clock::now() - then).count();
+}
+
+}  // namespace
+
+nlohmann::json runJson(const JobStatus& status) {
+  const auto rounded = [](double seconds) { return std::round(seconds * 10) / 10; };
+  return {{"elapsed_s", rounded(status.elapsed_s)},
+          {"remaining_s", rounded(std::max(0.0, status.remaining_s))},
+          {"last_acked_stroke", status.last_acked_stroke},
+          {"lines_total", status.lines_total}};
+}
+
+std::vector<int> strokeOfLines(const std::vector<std::string>& lines) {
+  std::vector<int> strokes;
+  strokes.reserve(lines.size());
+  int stroke = 0;
+  for (const std::string& line : lines) {
+    int c = 0, s = 0, k = 0;
+    if (line.rfind("; character", 0) == 0 &&
+        std::sscanf(line.c_str(), "; character %d stroke %d, job stroke %d", &c, &s, &k) == 3)
+      stroke = k;
+    strokes.push_back(stroke);
+  }
+  return strokes;
+}
 
 JobRunner::JobRunner(std::string controller_url, ChangeCallback on_change)
     : controller_url_(std::move(controller_url)), on_change_(std::move(on_change)) {}
@@ -11,22 +45,38 @@ JobRunner::~JobRunner() {
   {
     std::lock_guard lock(mutex_);
     stop_requested_ = true;
-    if (streamer_) streamer_->stop();
+    if (streamer_) streamer_->halt();
   }
   if (thread_.joinable()) thread_.join();
 }
 
-bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
-                      FirstMoveCheck first_move, std::string* why) {
-  JobStatus running;
+bool JobRunner::waitUntilFree(std::unique_lock<std::mutex>& lock) {
+  // Operations take milliseconds (a homing cycle longer); jobs are not waited for.
+  released_.wait_for(lock, std::chrono::seconds(3), [this] { return !running_ || job_holds_; });
+  return !running_;
+}
+
+void JobRunner::release() {
   {
     std::lock_guard lock(mutex_);
-    if (running_) {
-      if (why) *why = "the controller is busy with job " + job_id_;
+    streamer_ = nullptr;
+    running_ = job_holds_ = false;
+  }
+  released_.notify_all();
+}
+
+bool JobRunner::start(const std::string& job_id, control::Arm arm, Builder builder,
+                      std::string* why) {
+  JobStatus running;
+  {
+    std::unique_lock lock(mutex_);
+    if (!waitUntilFree(lock)) {
+      if (why) *why = "the controller is busy with " + holder_;
       return false;
     }
     if (thread_.joinable()) thread_.join();  // the last job's thread has finished
-    running_ = true;  // from here on the controller is this job's: other starts are refused
+    running_ = job_holds_ = true;            // from here on the controller is this job's
+    holder_ = "job " + job_id;
     stop_requested_ = false;
     job_id_ = job_id;
     status_ = JobStatus{};
@@ -37,15 +87,47 @@ bool JobRunner::start(const std::string& job_id, std::vector<std::string> lines,
   // job's end (a controller that refuses the connection ends a job within microseconds).
   if (on_change_) on_change_(job_id, running);
   std::lock_guard lock(mutex_);
-  thread_ = std::thread(&JobRunner::run, this, job_id, controller_url_, std::move(lines),
-                        std::move(first_move));
+  thread_ = std::thread(&JobRunner::run, this, job_id, controller_url_, std::move(arm),
+                        std::move(builder));
+  return true;
+}
+
+bool JobRunner::exclusive(const control::Arm& arm,
+                          const std::function<void(machine::Machine&)>& operation,
+                          std::string* why) {
+  std::string url;
+  {
+    std::unique_lock lock(mutex_);
+    if (!waitUntilFree(lock)) {
+      if (why) *why = "the controller is busy with " + holder_;
+      return false;
+    }
+    running_ = true;
+    holder_ = "a machine command";
+    stop_requested_ = false;
+    url = controller_url_;
+  }
+  // Declared before the release, so that the pointer others stop through is cleared first.
+  std::unique_ptr<machine::Machine> machine;
+  struct Release {
+    JobRunner& runner;
+    ~Release() { runner.release(); }
+  } release{*this};
+  machine = std::make_unique<machine::Machine>(dispatch::openTransport(url, 3), arm);
+  machine->connect();
+  {
+    std::lock_guard lock(mutex_);
+    if (stop_requested_) throw machine::MachineRefused("stopped before it started");
+    streamer_ = &machine->streamer();
+  }
+  operation(*machine);
   return true;
 }
 
 bool JobRunner::setControllerUrl(const std::string& url, std::string* why) {
-  std::lock_guard lock(mutex_);
-  if (running_) {
-    if (why) *why = "the controller is busy with job " + job_id_;
+  std::unique_lock lock(mutex_);
+  if (!waitUntilFree(lock)) {
+    if (why) *why = "the controller is busy with " + holder_;
     return false;
   }
   controller_url_ = url;
@@ -69,54 +151,74 @@ void JobRunner::update(const std::function<void(JobStatus&)>& change, bool notif
   if (notify && on_change_) on_change_(id, copy);
 }
 
-void JobRunner::run(std::string job_id, std::string controller_url, std::vector<std::string> lines,
-                    FirstMoveCheck first_move) {
+dispatch::StreamResult JobRunner::streamJob(machine::Machine& machine, const Builder& builder) {
+  dispatch::StreamResult result;
+  std::vector<std::string> lines;
+  try {
+    lines = builder(machine);
+  } catch (const std::exception& error) {
+    std::lock_guard lock(mutex_);
+    // A STOP while the job was being made ready cuts its commands short: cancelled.
+    result.outcome = stop_requested_ ? dispatch::Outcome::Cancelled : dispatch::Outcome::Failed;
+    result.error = std::string("nothing sent: ") + error.what();
+    return result;
+  }
+  const std::vector<double> line_times = dispatch::plannedLineTimes(lines);
+  const std::vector<int> strokes = strokeOfLines(lines);
+  const double total_s = line_times.empty() ? 0 : line_times.back();
+  const auto start = Clock::now();
+  auto last_notice = start;
+  update(
+      [&](JobStatus& s) {
+        s.lines_total = static_cast<long>(lines.size());
+        s.remaining_s = total_s;
+      },
+      false);
+  const auto on_progress = [&](const dispatch::Progress& progress) {
+    {
+      // A stop that came between the check before streaming and its start.
+      std::lock_guard lock(mutex_);
+      if (stop_requested_) machine.stop();
+    }
+    const bool notify = Clock::now() - last_notice > std::chrono::seconds(1);
+    if (notify) last_notice = Clock::now();
+    const long acked = std::min<long>(progress.lines_acked, static_cast<long>(lines.size()));
+    update(
+        [&](JobStatus& s) {
+          s.progress = progress.lines_total ? double(acked) / progress.lines_total : 0;
+          s.position_deg = progress.position;
+          s.last_acked_line = acked - 1;
+          s.last_acked_stroke = acked > 0 ? strokes[acked - 1] : 0;
+          s.elapsed_s = secondsSince(start);
+          s.remaining_s = total_s - (acked > 0 ? line_times[acked - 1] : 0);
+          if (s.state == "running" || s.state == "paused")
+            s.state = progress.state == dispatch::MachineState::Hold ? "paused" : "running";
+        },
+        notify);
+  };
+  return machine.stream(lines, on_progress);
+}
+
+void JobRunner::run(std::string job_id, std::string controller_url, control::Arm arm,
+                    Builder builder) {
   dispatch::StreamResult result;
   // Owned here so that the pointer others stop through is cleared before it is destroyed.
-  std::unique_ptr<dispatch::Streamer> streamer;
+  std::unique_ptr<machine::Machine> machine;
   try {
-    streamer = std::make_unique<dispatch::Streamer>(dispatch::openTransport(controller_url));
-    streamer->connect();
-    {
-      std::lock_guard lock(mutex_);
-      streamer_ = streamer.get();
-    }
-    auto last_notice = std::chrono::steady_clock::now();
-    const auto on_progress = [&](const dispatch::Progress& progress) {
-      {
-        // A stop that came between the check below and the start of streaming.
-        std::lock_guard lock(mutex_);
-        if (stop_requested_) streamer->stop();
-      }
-      const bool notify = std::chrono::steady_clock::now() - last_notice > std::chrono::seconds(1);
-      if (notify) last_notice = std::chrono::steady_clock::now();
-      update(
-          [&](JobStatus& s) {
-            s.progress =
-                progress.lines_total ? double(progress.lines_acked) / progress.lines_total : 0;
-            s.position_deg = progress.position;
-            s.last_acked_line = progress.lines_acked - 1;
-            if (s.state == "running" || s.state == "paused") {
-              s.state = progress.state == dispatch::MachineState::Hold ? "paused" : "running";
-            }
-          },
-          notify);
-    };
+    machine =
+        std::make_unique<machine::Machine>(dispatch::openTransport(controller_url), std::move(arm));
+    machine->connect();
     bool stopped_early = false;
     {
       std::lock_guard lock(mutex_);
+      streamer_ = &machine->streamer();
       stopped_early = stop_requested_;
     }
-    const std::string first_move_problem =
-        first_move ? first_move(streamer->info().status.machine_pos) : std::string();
     if (stopped_early) {
       result.outcome = dispatch::Outcome::Cancelled;
       result.error = "cancelled before the first line was sent";
-    } else if (!first_move_problem.empty()) {
-      result.outcome = dispatch::Outcome::Failed;
-      result.error = "nothing sent: " + first_move_problem;
     } else {
-      result = streamer->stream(lines, on_progress);
+      result = streamJob(*machine, builder);
     }
   } catch (const std::exception& error) {
     result.outcome = dispatch::Outcome::Failed;
@@ -126,7 +228,7 @@ void JobRunner::run(std::string job_id, std::string controller_url, std::vector<
     std::lock_guard lock(mutex_);
     streamer_ = nullptr;
   }
-  streamer.reset();
+  machine.reset();
   JobStatus end;
   {
     std::lock_guard lock(mutex_);
@@ -135,21 +237,32 @@ void JobRunner::run(std::string job_id, std::string controller_url, std::vector<
   end.state = result.outcome == dispatch::Outcome::Done        ? "done"
               : result.outcome == dispatch::Outcome::Cancelled ? "cancelled"
                                                                : "failed";
-  if (result.outcome == dispatch::Outcome::Done) end.progress = 1;
+  if (result.outcome == dispatch::Outcome::Done) {
+    end.progress = 1;
+    end.remaining_s = 0;
+  }
   end.error = result.error;
   end.last_acked_line = result.last_acked_line;
   if (!result.position.empty()) end.position_deg = result.position;
   // Stored before it is shown: a client that has seen the end finds it after a restart.
   if (on_change_) on_change_(job_id, end);
-  std::lock_guard lock(mutex_);
-  status_ = end;
-  running_ = false;
+  {
+    std::lock_guard lock(mutex_);
+    status_ = end;
+  }
+  release();
 }
 
 std::optional<JobStatus> JobRunner::status(const std::string& job_id) const {
   std::lock_guard lock(mutex_);
   if (job_id != job_id_) return std::nullopt;
   return status_;
+}
+
+std::optional<std::pair<std::string, JobStatus>> JobRunner::current() const {
+  std::lock_guard lock(mutex_);
+  if (job_id_.empty()) return std::nullopt;
+  return std::pair{job_id_, status_};
 }
 
 bool JobRunner::pause(const std::string& job_id) {
@@ -170,7 +283,9 @@ bool JobRunner::resume(const std::string& job_id) {
 
 bool JobRunner::cancel(const std::string& job_id) {
   std::lock_guard lock(mutex_);
-  if (job_id != job_id_ || !running_) return false;
+  if (job_id != job_id_ || !running_ || status_.state == "done" || status_.state == "failed" ||
+      status_.state == "cancelled")
+    return false;
   stop_requested_ = true;
   if (streamer_) streamer_->stop();
   return true;
@@ -181,11 +296,11 @@ int JobRunner::stopAll() {
     std::lock_guard lock(mutex_);
     if (running_) {
       stop_requested_ = true;
-      if (streamer_) streamer_->stop();
+      if (streamer_) streamer_->halt();
       return 1;
     }
   }
-  // Nothing of ours streams; the arm may still move (another sender, a dropped job): halt it.
+  // Nothing of ours holds it; the arm may still move (another sender, a jog left running).
   try {
     auto transport = dispatch::openTransport(controllerUrl(), 2);
     transport->write(std::string(1, dispatch::kFeedHold), 1);

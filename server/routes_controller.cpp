@@ -1,5 +1,6 @@
 // The arm controller: which one jobs go to, and a connection test.
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <numbers>
 #include <set>
@@ -7,6 +8,7 @@
 
 #include "control/kinematics.hpp"
 #include "dispatch/dispatch.hpp"
+#include "machine/machine.hpp"
 #include "storage/files.hpp"
 #include "style/style.hpp"
 
@@ -49,6 +51,51 @@ json armJson(const std::string& name, const control::Arm& arm, bool builtin) {
             {"depth_mm", arm.pen.depth_mm},
             {"max_depth_mm", arm.pen.max_depth_mm},
             {"width_to_depth_mm", curve}}}};
+}
+
+json machineStatusJson(const machine::MachineStatus& status) {
+  json body = {{"state", std::string(dispatch::toString(status.state))},
+               {"joints_deg", status.joints_deg},
+               {"machine_deg", status.machine_deg},
+               {"work_offset_deg", status.work_offset_deg},
+               {"pose_source", status.pose_source},
+               {"pen_down", status.pen_down},
+               {"range_problem", status.range_problem}};
+  if (!status.joints_deg.empty())
+    body["tip"] = {{"u_mm", status.tip.board_mm.x},
+                   {"v_mm", status.tip.board_mm.y},
+                   {"height_mm", status.tip.height_mm}};
+  return body;
+}
+
+std::vector<double> jointsField(const json& body, const char* key, size_t joints) {
+  const json& value = body.at(key);
+  if (!value.is_array() || value.size() != joints)
+    throw HttpError(400, std::string("\"") + key + "\" is an array of " + std::to_string(joints) +
+                             " numbers (degrees)");
+  std::vector<double> values;
+  for (const auto& number : value) {
+    if (!number.is_number() || !std::isfinite(number.get<double>()))
+      throw HttpError(400, std::string("\"") + key + "\" holds finite numbers (degrees)");
+    values.push_back(number.get<double>());
+  }
+  return values;
+}
+
+// Raw console lines may read and set, never move: motion goes through jog, park and jobs,
+// which are checked against the arm first.
+void requireConsoleLine(const std::string& line) {
+  if (line.empty() || line.size() > 80) throw HttpError(400, "\"line\" holds 1 to 80 characters");
+  for (const char c : line)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f || c == '?' ||
+        c == '!' || c == '~')
+      throw HttpError(400, "\"line\" is one line of printable ASCII without ? ! ~");
+  const bool system = line[0] == '$';
+  const bool motion = line.rfind("$J=", 0) == 0 || line == "$H" || line == "$h";
+  if (!system || motion)
+    throw HttpError(400,
+                    "the console sends $ commands ($$, $#, $G, $I, $N=V, $X); motion goes "
+                    "through jog, home, park and jobs, which are checked against the arm");
 }
 
 }  // namespace
@@ -166,6 +213,7 @@ void App::Impl::addControllerRoutes() {
           std::string why;
           if (!runner->setControllerUrl(url, &why)) throw HttpError(409, why);
           store.setSetting("controller_url", builtin ? "builtin" : url);
+          store.setSetting("controller_pose", "null");  // another controller, nothing declared
           sendJson(response, describe());
         });
   guard(Method::kPost, "/api/controller/test",
@@ -192,6 +240,174 @@ void App::Impl::addControllerRoutes() {
           } catch (const std::exception& error) {
             sendJson(response, {{"ok", false}, {"url", url}, {"error", error.what()}});
           }
+        });
+  // Machine control (docs/api.md "Machine"): each runs on a connection of its own while no
+  // job holds the controller (409 otherwise; STOP always goes through).
+  const auto armOf = [this](const json& body) {
+    const std::string name = stringField(body, "arm", "paper-4dof");
+    const fs::path file = armFile(name);
+    if (file.empty()) throw HttpError(404, "no arm " + name);
+    return control::readArm(file.string());
+  };
+  const auto exclusive = [this](const control::Arm& arm,
+                                const std::function<void(machine::Machine&)>& operation) {
+    std::string why;
+    if (!runner->exclusive(arm, operation, &why)) throw HttpError(409, why + ": only STOP now");
+  };
+  // Where shufa's belief about the pose came from, beyond what the controller reports.
+  const auto remember = [this](const std::string& how, const std::vector<double>& joints_deg) {
+    store.setSetting(
+        "controller_pose",
+        json{{"how", how}, {"joints_deg", joints_deg}, {"at", detail::utcNow()}}.dump());
+  };
+  const auto statusBody = [this, describe](const machine::MachineStatus& status) {
+    json body = describe();
+    body["busy"] = false;  // this request holds the controller: no job does
+    body.update(machineStatusJson(status));
+    const auto declared = store.setting("controller_pose");
+    body["declared"] = declared ? json::parse(*declared) : json(nullptr);
+    return body;
+  };
+  guard(Method::kGet, "/api/controller/status",
+        [this, armOf, describe, statusBody](const httplib::Request& request,
+                                            httplib::Response& response) {
+          const control::Arm arm = armOf(json{{"arm", request.get_param_value("arm").empty()
+                                                          ? "paper-4dof"
+                                                          : request.get_param_value("arm")}});
+          json body;
+          std::string why;
+          const bool free = runner->exclusive(
+              arm, [&](machine::Machine& m) { body = statusBody(m.status()); }, &why);
+          if (!free) {
+            // A job holds the connection: what it last heard.
+            body = describe();
+            if (const auto current = runner->current()) {
+              body["job"] = {{"id", current->first},
+                             {"state", current->second.state},
+                             {"progress", current->second.progress},
+                             {"position_deg", current->second.position_deg}};
+              body.update(runJson(current->second));
+            }
+          }
+          sendJson(response, body);
+        });
+  guard(Method::kPost, "/api/controller/set-pose",
+        [armOf, exclusive, remember, statusBody](const httplib::Request& request,
+                                                 httplib::Response& response) {
+          const json body = parseBody(request);
+          const control::Arm arm = armOf(body);
+          const bool home = body.value("home", false);
+          if (home == body.contains("joints_deg"))
+            throw HttpError(400, "set-pose takes {\"home\": true} or {\"joints_deg\": [...]}");
+          const std::vector<double> pose = home
+                                               ? machine::toDegrees(arm.home_rad)
+                                               : jointsField(body, "joints_deg", arm.joints.size());
+          json answer;
+          exclusive(arm, [&](machine::Machine& m) {
+            m.setPose(pose);
+            remember("set-pose", pose);
+            answer = statusBody(m.status());
+          });
+          sendJson(response, answer);
+        });
+  guard(
+      Method::kPost, "/api/controller/configure",
+      [armOf, exclusive, statusBody](const httplib::Request& request, httplib::Response& response) {
+        const control::Arm arm = armOf(parseBody(request));
+        json changes = json::array(), status;
+        exclusive(arm, [&](machine::Machine& m) {
+          for (const auto& change : m.configure())
+            changes.push_back({{"key", change.key},
+                               {"old", change.old_value ? json(*change.old_value) : json()},
+                               {"new", change.new_value}});
+          status = statusBody(m.status());
+        });
+        sendJson(response, {{"changes", changes}, {"status", status}});
+      });
+  guard(Method::kPost, "/api/controller/home",
+        [armOf, exclusive, remember, statusBody](const httplib::Request& request,
+                                                 httplib::Response& response) {
+          const control::Arm arm = armOf(parseBody(request));
+          json answer;
+          exclusive(arm, [&](machine::Machine& m) {
+            m.home();
+            remember("home", machine::toDegrees(arm.home_rad));
+            answer = statusBody(m.status());
+          });
+          sendJson(response, answer);
+        });
+  guard(
+      Method::kPost, "/api/controller/unlock",
+      [armOf, exclusive, statusBody](const httplib::Request& request, httplib::Response& response) {
+        const control::Arm arm = armOf(parseBody(request));
+        json answer;
+        exclusive(arm, [&](machine::Machine& m) {
+          const std::string warning = m.unlock();
+          answer = {{"warning", warning}, {"status", statusBody(m.status())}};
+        });
+        sendJson(response, answer);
+      });
+  guard(
+      Method::kPost, "/api/controller/jog",
+      [armOf, exclusive, statusBody](const httplib::Request& request, httplib::Response& response) {
+        const json body = parseBody(request);
+        const control::Arm arm = armOf(body);
+        const bool cancel = body.value("cancel", false);
+        const bool by_joint = body.contains("joint");
+        if (!cancel && by_joint == body.contains("board_mm"))
+          throw HttpError(400,
+                          "jog takes {\"joint\": N, \"by_deg\": D}, {\"board_mm\": [du, "
+                          "dv, dh]} or {\"cancel\": true}");
+        const bool wait = body.value("wait", false);
+        json answer;
+        exclusive(arm, [&](machine::Machine& m) {
+          if (cancel) {
+            m.cancelJog();
+          } else if (by_joint) {
+            const int joint = static_cast<int>(
+                numberField(body, "joint", 0, 1, static_cast<double>(arm.joints.size())));
+            const double by_deg = numberField(body, "by_deg", 0, -360, 360);
+            m.jogTo(m.jointJogTarget(joint - 1, by_deg, body.value("clamp", false)), 0.25, wait);
+          } else {
+            const auto steps = jointsField(body, "board_mm", 3);
+            m.jogTo(m.boardJogTarget(steps[0], steps[1], steps[2]), 0.25, wait);
+          }
+          answer = statusBody(m.status());
+        });
+        sendJson(response, answer);
+      });
+  guard(Method::kPost, "/api/controller/console",
+        [armOf, exclusive](const httplib::Request& request, httplib::Response& response) {
+          const json body = parseBody(request);
+          const std::string line = stringField(body, "line", "");
+          requireConsoleLine(line);
+          json answer;
+          exclusive(armOf(body), [&](machine::Machine& m) {
+            const dispatch::CommandAnswer reply = m.streamer().command(line);
+            answer = {{"line", line},
+                      {"lines", reply.lines},
+                      {"final", reply.final.text},
+                      {"ok", reply.ok()},
+                      {"meaning", dispatch::describeResponse(reply.final)}};
+          });
+          sendJson(response, answer);
+        });
+  // Lift and park streams like a job (STOP stops it); its progress is the controller's.
+  guard(Method::kPost, "/api/controller/park",
+        [this, armOf](const httplib::Request& request, httplib::Response& response) {
+          const control::Arm arm = armOf(parseBody(request));
+          const std::string id = "park-" + std::to_string(++park_count_);
+          std::string why;
+          auto note = std::make_shared<std::string>();
+          const bool started = runner->start(
+              id, arm, [note](machine::Machine& m) { return m.parkLines(note.get()); }, &why);
+          if (!started) throw HttpError(409, why);
+          json body = {{"id", id}};
+          if (const auto status = runner->status(id)) {
+            body["state"] = status->state;
+            body.update(runJson(*status));
+          }
+          sendJson(response, body, 202);
         });
 }
 

@@ -1,9 +1,12 @@
 // Jobs: planning (with preflight), dispatch to the controller, pause, resume, cancel, and
 // their Server-Sent Events.
 #include <chrono>
+#include <cstdio>
 #include <numbers>
 #include <thread>
 
+#include "control/recovery.hpp"
+#include "machine/machine.hpp"
 #include "render/render.hpp"
 #include "style/style.hpp"
 
@@ -15,6 +18,12 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+std::string formatSeconds(double seconds) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f s", seconds);
+  return text;
+}
 
 json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   json plan = row.plan_json.empty() ? json::object() : json::parse(row.plan_json);
@@ -30,6 +39,10 @@ json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   plan["error"] = live ? live->error : row.error;
   plan["last_acked_line"] = live ? live->last_acked_line : row.last_acked_line;
   plan["position_deg"] = live ? json(live->position_deg) : json::array();
+  const json run = live ? runJson(*live) : json::parse(row.run_json.empty() ? "{}" : row.run_json);
+  for (const char* key : {"elapsed_s", "remaining_s", "last_acked_stroke", "lines_total"})
+    plan[key] = run.value(key, json(0));
+  if (plan.contains("board")) plan["strokes"] = plan["board"]["strokes"].size();
   plan["created_at"] = row.created_at;
   plan["updated_at"] = row.updated_at;
   return plan;
@@ -151,6 +164,68 @@ json planJob(App::Impl& impl, const json& body) {
 
 }  // namespace
 
+// Checked whole against the arm, then on the controller from where the arm is (so that a
+// refusal is an answer, 409 with what to do, not a failed job), then started; the runner
+// checks again on its own connection before the first line.
+void App::Impl::dispatchJob(const JobRow& row, const json& body) {
+  const json plan = json::parse(row.plan_json);
+  if (!plan["preflight"]["ok"].get<bool>())
+    throw HttpError(409,
+                    "the job failed preflight: " + plan["preflight"]["message"].get<std::string>());
+  // A stopped or failed job may go again (whole, or from a stroke); a done one is history.
+  if (row.state != "planned" && row.state != "cancelled" && row.state != "failed")
+    throw HttpError(409, "the job is " + row.state + ", not planned, cancelled or failed");
+  const fs::path arm_file = armFile(row.arm);
+  if (arm_file.empty())
+    throw HttpError(409, "the job's arm " + row.arm + " is gone: plan the job again");
+  if (!plan.contains("arm_file") || readFileBytes(arm_file) != plan["arm_file"])
+    throw HttpError(
+        409, "the arm file " + row.arm + " has changed since the job was planned: plan it again");
+  const control::Arm arm = control::readArm(arm_file.string());
+  const auto lines = plan["gcode"].get<std::vector<std::string>>();
+  const control::JointProgram job = render::programFromGcode(lines, arm);
+  for (const auto& waypoint : job.waypoints)
+    if (!control::withinLimits(arm, waypoint.q_rad))
+      throw HttpError(
+          409, "the job has a joint value beyond arm " + row.arm + "'s limits: plan it again");
+  const int from_stroke = body.contains("from_stroke")
+                              ? static_cast<int>(numberField(body, "from_stroke", 1, 1, 1e6))
+                              : 0;
+  if (from_stroke > 0 && from_stroke > control::strokeCount(job))
+    throw HttpError(400, "\"from_stroke\" is 1 to " + std::to_string(control::strokeCount(job)));
+  const bool allow_slow = body.value("allow_slow", false);
+  machine::JobStart start;
+  std::string why;
+  try {
+    if (!runner->exclusive(
+            arm, [&](machine::Machine& m) { start = machine::prepareJob(m, job, from_stroke - 1); },
+            &why))
+      throw HttpError(409, why);
+  } catch (const dispatch::DispatchError&) {
+    // A controller that does not answer fails the job itself, stored with the reason.
+    start = machine::JobStart{};
+  }
+  if (!start.problem.empty())
+    throw HttpError(409, "nothing sent: " + start.problem,
+                    {{"remedy", std::string(machine::toString(start.remedy))}});
+  if (start.slowed() && !allow_slow)
+    throw HttpError(
+        409,
+        "the controller's own rates and accelerations would slow this job from " +
+            formatSeconds(start.planned_s) + " to about " + formatSeconds(start.controller_s) +
+            ": configure the controller from the arm file (POST /api/controller/configure), "
+            "or dispatch with {\"allow_slow\": true}",
+        {{"remedy", "configure"},
+         {"planned_s", start.planned_s},
+         {"controller_s", start.controller_s}});
+  const auto builder = [job, lines, from_stroke](machine::Machine& m) {
+    const machine::JobStart again = machine::prepareJob(m, job, from_stroke - 1);
+    if (!again.problem.empty()) throw machine::MachineRefused(again.problem);
+    return from_stroke > 0 ? again.lines : lines;
+  };
+  if (!runner->start(row.id, arm, builder, &why)) throw HttpError(409, why);
+}
+
 void App::Impl::addJobRoutes() {
   guard(Method::kPost, "/api/jobs",
         [this](const httplib::Request& request, httplib::Response& response) {
@@ -185,43 +260,7 @@ void App::Impl::addJobRoutes() {
           const auto row = store.job(id);
           if (!row) throw HttpError(404, "no job " + id);
           if (action == "dispatch") {
-            const json plan = json::parse(row->plan_json);
-            if (!plan["preflight"]["ok"].get<bool>()) {
-              throw HttpError(409, "the job failed preflight: " +
-                                       plan["preflight"]["message"].get<std::string>());
-            }
-            if (row->state != "planned")
-              throw HttpError(409, "the job is " + row->state + ", not planned");
-            std::string why;
-            const fs::path arm_file = armFile(row->arm);
-            if (arm_file.empty())
-              throw HttpError(409, "the job's arm " + row->arm + " is gone: plan the job again");
-            if (!plan.contains("arm_file") || readFileBytes(arm_file) != plan["arm_file"]) {
-              throw HttpError(409, "the arm file " + row->arm +
-                                       " has changed since the job was planned: plan it again");
-            }
-            const control::Arm arm = control::readArm(arm_file.string());
-            // What goes out is checked against the arm once more, whole, before the first line.
-            const auto lines = plan["gcode"].get<std::vector<std::string>>();
-            for (const auto& waypoint : render::programFromGcode(lines, arm).waypoints) {
-              if (!control::withinLimits(arm, waypoint.q_rad))
-                throw HttpError(409, "the job has a joint value beyond arm " + row->arm +
-                                         "'s limits: plan it again");
-            }
-            control::JointProgram first;
-            first.waypoints.resize(1);
-            for (double deg : plan.at("first_q_deg")) {
-              first.waypoints[0].q_rad.push_back(deg * std::numbers::pi / 180);
-            }
-            const auto check = [arm, first](const std::vector<double>& position_deg) {
-              std::vector<double> position_rad;
-              for (double deg : position_deg) position_rad.push_back(deg * std::numbers::pi / 180);
-              const auto result = control::checkFirstMove(arm, first, position_rad);
-              return result.ok ? std::string() : result.message;
-            };
-            if (!runner->start(id, plan["gcode"].get<std::vector<std::string>>(), check, &why)) {
-              throw HttpError(409, why);
-            }
+            dispatchJob(*row, parseBody(request));
             // The runner stored "running" itself, before its thread could store the end.
             sendJson(response, jobJson(*store.job(id), runner->status(id)), 202);
             return;

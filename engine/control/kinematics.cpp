@@ -122,6 +122,11 @@ Arm readArm(const std::string& path) {
       throw ArmError(path + ": home_deg is outside the joint ranges");
     }
   }
+  if (json.contains("homing_switches")) {
+    if (!json["homing_switches"].is_boolean())
+      throw ArmError(path + ": homing_switches is true or false");
+    arm.homing_switches = json["homing_switches"].get<bool>();
+  }
   return arm;
 }
 

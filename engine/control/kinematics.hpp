@@ -41,6 +41,8 @@ struct Arm {
   std::vector<Joint> joints;
   Pen pen;
   std::vector<double> home_rad;  ///< Where the arm rests at power-on; all 0 when not given.
+  /// Whether its controller can home it ($H): switches that find home_rad.
+  bool homing_switches = false;
 };
 
 /// The depth that writes a line `width_mm` wide with this pen (its width_to_depth_mm curve).
@@ -49,7 +51,8 @@ double depthForWidth(const Pen& pen, double width_mm);
 /// Reads an arm file (assets/arms/*.json: joints[] with a_mm, alpha_deg, d_mm,
 /// theta_offset_deg, min_deg, max_deg, max_velocity_deg_s, max_acceleration_deg_s2,
 /// link_radius_mm; optional pen {lift_mm, depth_mm, max_depth_mm, width_to_depth_mm:
-/// [[w, d], ...]}; optional home_deg, one value per joint within its range); throws ArmError
+/// [[w, d], ...]}; optional home_deg, one value per joint within its range; optional
+/// homing_switches, true when $H finds home_deg); throws ArmError
 /// naming the file and the joint or field.
 Arm readArm(const std::string& path);
 

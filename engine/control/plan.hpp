@@ -147,7 +147,8 @@ struct Waypoint {
   cv::Point2d board_mm;
   double height_mm = 0;  ///< Off the board toward the arm; negative while pressing.
   bool pen_down = false;
-  int character = -1, stroke = -1;                   ///< -1 while travelling.
+  int character = -1, stroke = -1;  ///< -1 while travelling.
+  int job_stroke = -1;  ///< The stroke's place in the whole job, 0-based; -1 while travelling.
   Eigen::Vector3d tip_mm = Eigen::Vector3d::Zero();  ///< Base frame.
   std::vector<double> q_rad;
   double duration_s = 0;  ///< Of the move from the previous waypoint (0 for the first).
@@ -188,6 +189,15 @@ Preflight solveJoints(const Arm& arm, const Board& board, std::vector<Waypoint>&
 /// Returns the total.
 double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints,
                         const TipSpeeds& tip = {});
+
+/// How long a controller whose per-joint limits are `controller`'s max_velocity_rad_s and
+/// max_acceleration_rad_s2 (its other fields unused) takes for the moves after the first: no
+/// move faster than planned nor than any joint's rate, then neighbouring moves slowed until
+/// every joint's change of velocity between them stays within its acceleration (the rule
+/// the plan was timed by). program.duration_s when the controller's limits are the arm's
+/// or above; more when the controller will slow the job. Throws PlanError when `controller`
+/// has fewer joints than the program.
+double controllerDuration(const Arm& controller, const JointProgram& program);
 
 /// Checks a solved, timed program whole: every value within its joint's range, every
 /// move within the velocity and acceleration limits (the change of mean joint velocity

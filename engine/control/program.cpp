@@ -280,6 +280,27 @@ double timeParameterize(const Arm& arm, std::vector<Waypoint>& waypoints, const 
   return total_s;
 }
 
+double controllerDuration(const Arm& controller, const JointProgram& program) {
+  const auto& w = program.waypoints;
+  for (const auto& waypoint : w)
+    if (waypoint.q_rad.size() > controller.joints.size())
+      throw PlanError("the controller's limits cover fewer joints than the program moves");
+  Arm limits = controller;
+  limits.joints.resize(w.empty() ? 0 : w.front().q_rad.size());
+  Moves moves = movesOf(limits, w);
+  for (size_t m = 0; m < moves.rate.size(); ++m) {
+    double duration = std::max(w[m + 1].duration_s, kMinMove_s);
+    for (size_t j = 0; j < limits.joints.size(); ++j)
+      duration =
+          std::max(duration, std::abs(moves.delta_rad[m][j]) / limits.joints[j].max_velocity_rad_s);
+    moves.rate[m] = 1 / duration;
+  }
+  settleAccelerations(limits, moves);
+  double total_s = 0;
+  for (double rate : moves.rate) total_s += 1 / rate;
+  return total_s;
+}
+
 Preflight preflight(const Arm& arm, const Board& board, const JointProgram& program) {
   const auto& w = program.waypoints;
   for (size_t i = 0; i < w.size(); ++i) {
@@ -417,8 +438,10 @@ std::vector<std::string> toGcode(const Arm& arm, const JointProgram& program) {
   for (size_t i = 1; i < program.waypoints.size(); ++i) {
     const Waypoint& w = program.waypoints[i];
     if (w.stroke >= 0 && (w.stroke != stroke || w.character != character)) {
-      lines.push_back("; character " + std::to_string(w.character + 1) + " stroke " +
-                      std::to_string(w.stroke + 1));
+      lines.push_back(
+          "; character " + std::to_string(w.character + 1) + " stroke " +
+          std::to_string(w.stroke + 1) +
+          (w.job_stroke >= 0 ? ", job stroke " + std::to_string(w.job_stroke + 1) : std::string()));
     }
     stroke = w.stroke;
     character = w.character;

@@ -286,13 +286,16 @@ std::vector<Waypoint> toolPath(const std::vector<BoardStroke>& strokes, const Pe
   if (strokes.empty()) return path;
   const double approach_height = pen.lift_mm + params.approach_mm;
   path.push_back(waypointAt(strokes.front().points_mm.front(), approach_height, -1, -1));
-  for (const auto& stroke : strokes) {
+  for (size_t index = 0; index < strokes.size(); ++index) {
+    const BoardStroke& stroke = strokes[index];
     appendLine(path, stroke.points_mm.front(), pen.lift_mm, params.travel_sample_mm, -1, -1);
+    const size_t first = path.size();
     appendLine(path, stroke.points_mm.front(), -stroke.depth_mm.front(), params.sample_mm,
                stroke.character, stroke.stroke);
     appendStroke(path, stroke, params.sample_mm);
     appendLine(path, path.back().board_mm, pen.lift_mm, params.sample_mm, stroke.character,
                stroke.stroke);
+    for (size_t i = first; i < path.size(); ++i) path[i].job_stroke = static_cast<int>(index);
   }
   appendLine(path, path.back().board_mm, approach_height, params.travel_sample_mm, -1, -1);
   return path;

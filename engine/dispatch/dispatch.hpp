@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -119,6 +120,22 @@ std::optional<StatusReport> parseStatusReport(std::string_view line);
 std::vector<double> machinePosition(const StatusReport& report,
                                     const std::vector<double>& last_offset = {});
 
+/// The joints in work coordinates (the pose jobs are written in): WPos, else MPos minus the
+/// work offset (the report's WCO, else `last_offset`); empty when neither can be had.
+std::vector<double> workPosition(const StatusReport& report,
+                                 const std::vector<double>& last_offset = {});
+
+/// What `$#` says: `[G54:0.000,60.000,-90.000,30.000]`, `[G92:...]`, ... by name (G54-G59,
+/// G28, G30, G92, TLO); lines that are not parameters are ignored.
+std::map<std::string, std::vector<double>> parseParameters(const std::vector<std::string>& lines);
+
+/// The work offset that `$#` implies for G54 (the coordinate system shufa writes in): G54
+/// plus G92, axis by axis; empty when either is missing.
+std::vector<double> workOffsetOf(const std::map<std::string, std::vector<double>>& parameters);
+
+/// What `$$` says: `$110=500.000` as {110, 500}; malformed lines are skipped.
+std::map<int, double> parseSettings(const std::vector<std::string>& lines);
+
 /// What `$I` says: `[VER:1.1h.20190830:]`, `[OPT:V,15,128]` (grbl: codes, planner blocks, rx
 /// bytes), `[OPT:VNML+,100,1024,4,0]` (grblHAL: ..., axes, ...), `[AXS:4:XYZA]`.
 struct BuildInfo {
@@ -157,6 +174,7 @@ inline constexpr char kStatusQuery = '?';
 inline constexpr char kFeedHold = '!';
 inline constexpr char kCycleResume = '~';
 inline constexpr char kSoftReset = '\x18';
+inline constexpr char kJogCancel = '\x85';
 
 struct StreamerParams {
   double timeout_s = 5;            ///< Fail when no byte at all arrives for this long.
@@ -179,6 +197,18 @@ struct ControllerInfo {
   int rx_buffer_bytes = 128;  ///< Used for flow control (params override, `$I`, 128).
   int rx_bound_bytes = 127;   ///< Most unacknowledged bytes ever in flight: rx - 1.
   StatusReport status;        ///< The first status report.
+  /// The work offset (WPos = MPos - offset): the report's WCO, else `$#`'s G54 + G92; empty
+  /// when the controller reports WPos and no WCO.
+  std::vector<double> work_offset;
+  std::string offset_source;     ///< "WCO", "$#" or "WPos" (reported directly).
+  std::vector<double> work_pos;  ///< The joints in work coordinates: what jobs are checked from.
+};
+
+/// A command's answer: the lines before the final response (`[...]`, `$N=V`), and that.
+struct CommandAnswer {
+  std::vector<std::string> lines;
+  Response final;
+  bool ok() const { return final.kind == ResponseKind::Ok; }
 };
 
 enum class Outcome { Done, Failed, Cancelled };
@@ -194,7 +224,7 @@ struct StreamResult {
   int alarm_code = 0;            ///< N of ALARM:N.
   long lines_sent = 0;           ///< Lines written (each at most once), from index 0.
   int max_unacked_bytes = 0;     ///< Most bytes in flight at any time (<= rx bound).
-  std::vector<double> position;  ///< Last known machine position (degrees per joint).
+  std::vector<double> position;  ///< Last known joints in work coordinates (degrees).
   MachineState state = MachineState::Unknown;  ///< Last known state.
   double elapsed_s = 0;
 };
@@ -203,7 +233,7 @@ struct StreamResult {
 struct Progress {
   long lines_acked = 0;
   long lines_total = 0;
-  std::vector<double> position;
+  std::vector<double> position;  ///< Joints in work coordinates (degrees).
   MachineState state = MachineState::Unknown;
 };
 using ProgressCallback = std::function<void(const Progress&)>;
@@ -229,12 +259,30 @@ class Streamer {
   /// controller is not Idle (Alarm: see unlock_alarm).
   StreamResult stream(const std::vector<std::string>& lines, const ProgressCallback& progress = {});
 
-  /// Feed hold (`!`) / resume (`~`) now; false when not connected.
+  /// Sends one line outside a job (`$$`, `$X`, `G10 L20 P1 ...`, `$J=...`) and returns its
+  /// answer; throws DispatchError when not connected, while a job streams, or when no
+  /// answer comes within timeout_s (`wait_s` when given: a homing cycle takes longer).
+  CommandAnswer command(const std::string& line, double wait_s = 0);
+  /// A fresh status report (polls `?`); the work offset is noted when it carries WCO.
+  StatusReport queryStatus();
+  /// The work offset known now, read again from `$#` when `refresh` (after G10, G92, $H).
+  std::vector<double> workOffset(bool refresh = false);
+  /// The joints in work coordinates from the last status report and the known work offset.
+  std::vector<double> workPosition() const;
+
+  /// Feed hold (`!`) / resume (`~`) / jog cancel (0x85) now; false when not connected.
   bool hold();
   bool resume();
+  bool cancelJog();
+  /// Soft reset (0x18) outside a job, then waits for the banner and a status report; throws
+  /// DispatchError while a job streams or when not connected.
+  void reset();
   /// Ends the running job, cancelled: feed hold, then a soft reset. Called before stream(),
   /// the next stream() sends nothing and returns Cancelled.
   void stop();
+  /// Emergency stop from any thread: stop() while a job streams; otherwise (a jog, a homing
+  /// cycle, a command) a feed hold and a soft reset at once. False when not connected.
+  bool halt();
 
   /// What connect() found; read it on the thread that calls connect().
   const ControllerInfo& info() const;
@@ -245,6 +293,11 @@ class Streamer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// For each line of a job, the planned time (s) at which the controller has run it: the sum
+/// of the G93 (inverse-time) moves' 60 / F up to and including it. G94 moves add nothing
+/// (their time depends on the controller), so the first move of a shufa job is not counted.
+std::vector<double> plannedLineTimes(const std::vector<std::string>& lines);
 
 /// Writes a job file (one line each, LF), whole or not at all: a temporary file renamed
 /// over `path`. Throws DispatchError naming the path.

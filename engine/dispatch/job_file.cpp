@@ -1,13 +1,48 @@
-// Job files for people with their own sender: the same lines, written whole or not at all.
+// Job files for people with their own sender (the same lines, written whole or not at all),
+// and the planned times of a job's lines.
 #include "dispatch/dispatch.hpp"
 
 #include <unistd.h>
 
+#include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
+#include <sstream>
+#include <string_view>
 
 namespace shufa::dispatch {
+
+std::vector<double> plannedLineTimes(const std::vector<std::string>& lines) {
+  std::vector<double> times;
+  times.reserve(lines.size());
+  bool inverse_time = false;
+  double total_s = 0;
+  for (const std::string& raw : lines) {
+    const std::string line = raw.substr(0, raw.find_first_of(";("));
+    bool motion = false;
+    std::optional<double> feed;
+    std::istringstream words(line);
+    std::string word;
+    while (words >> word) {
+      const char letter = static_cast<char>(std::toupper(static_cast<unsigned char>(word[0])));
+      char* end = nullptr;
+      const double value = std::strtod(word.c_str() + 1, &end);
+      if (word.size() < 2 || *end != '\0' || !std::isfinite(value)) continue;
+      if (letter == 'G' && (value == 93 || value == 94)) inverse_time = value == 93;
+      if (letter == 'G' && (value == 0 || value == 1)) motion = true;
+      if (letter == 'F') feed = value;
+      if (letter >= 'A' && letter <= 'Z' &&
+          std::string_view("XYZABC").find(letter) != std::string_view::npos)
+        motion = true;
+    }
+    if (motion && inverse_time && feed && *feed > 0) total_s += 60 / *feed;
+    times.push_back(total_s);
+  }
+  return times;
+}
 
 void writeGcodeFile(const std::vector<std::string>& lines, const std::string& path) {
   namespace fs = std::filesystem;

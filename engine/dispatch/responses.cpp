@@ -289,6 +289,56 @@ std::vector<double> machinePosition(const StatusReport& report,
   return position;
 }
 
+std::vector<double> workPosition(const StatusReport& report,
+                                 const std::vector<double>& last_offset) {
+  if (!report.work_pos.empty()) return report.work_pos;
+  const std::vector<double>& offset = report.work_offset.empty() ? last_offset : report.work_offset;
+  if (report.machine_pos.empty() || offset.size() != report.machine_pos.size()) return {};
+  std::vector<double> position = report.machine_pos;
+  for (std::size_t i = 0; i < position.size(); ++i) position[i] -= offset[i];
+  return position;
+}
+
+std::map<std::string, std::vector<double>> parseParameters(const std::vector<std::string>& lines) {
+  std::map<std::string, std::vector<double>> parameters;
+  for (const auto& line : lines) {
+    for (const char* name :
+         {"G54", "G55", "G56", "G57", "G58", "G59", "G28", "G30", "G92", "TLO"}) {
+      const auto body = messageBody(line, name);
+      if (!body) continue;
+      // `[PRB:x,y,z:1]` style suffixes do not occur for these; a malformed list is skipped.
+      if (auto values = parseNumbers(*body); !values.empty()) parameters[name] = std::move(values);
+    }
+  }
+  return parameters;
+}
+
+std::vector<double> workOffsetOf(const std::map<std::string, std::vector<double>>& parameters) {
+  const auto g54 = parameters.find("G54"), g92 = parameters.find("G92");
+  if (g54 == parameters.end() || g92 == parameters.end() ||
+      g54->second.size() != g92->second.size())
+    return {};
+  std::vector<double> offset = g54->second;
+  for (std::size_t i = 0; i < offset.size(); ++i) offset[i] += g92->second[i];
+  return offset;
+}
+
+std::map<int, double> parseSettings(const std::vector<std::string>& lines) {
+  std::map<int, double> settings;
+  for (const auto& raw : lines) {
+    const std::string_view line = trimRight(raw);
+    const auto equals = line.find('=');
+    if (line.size() < 4 || line.front() != '$' || equals == std::string_view::npos) continue;
+    const auto key = parseInt(line.substr(1, equals - 1));
+    // grbl 0.9 follows the value with a comment: `$110=500.000 (x max rate, mm/min)`.
+    std::string_view text = line.substr(equals + 1);
+    text = text.substr(0, text.find(' '));
+    const auto value = parseNumber(text);
+    if (key && value && *key >= 0) settings[*key] = *value;
+  }
+  return settings;
+}
+
 BuildInfo parseBuildInfo(const std::vector<std::string>& lines) {
   BuildInfo info;
   for (const auto& line : lines) {

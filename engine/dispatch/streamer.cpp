@@ -216,7 +216,24 @@ struct Streamer::Impl {
 
   std::vector<double> position() const {
     std::lock_guard lock(mutex);
-    return machinePosition(status, work_offset);
+    return dispatch::workPosition(status, work_offset);
+  }
+
+  void setWorkOffset(std::vector<double> offset) {
+    std::lock_guard lock(mutex);
+    work_offset = std::move(offset);
+  }
+
+  std::vector<double> workOffset() const {
+    std::lock_guard lock(mutex);
+    return work_offset;
+  }
+
+  // `$#`'s G54 + G92; empty when the answer lacks them.
+  std::vector<double> readWorkOffset() {
+    const Answer answer = command("$#");
+    return answer.final.kind == ResponseKind::Ok ? workOffsetOf(parseParameters(answer.lines))
+                                                 : std::vector<double>{};
   }
 
   // What arrives within timeout_s, classified; status reports are noted on the way.
@@ -260,15 +277,13 @@ struct Streamer::Impl {
         (said.empty() ? ": is a GRBL 1.1 controller there, at the right baud?" : saying()));
   }
 
-  struct Answer {
-    std::vector<std::string> lines;  ///< Before the final response.
-    Response final;                  ///< ok, error:N or ALARM:N.
-  };
+  using Answer = CommandAnswer;
 
   // Sends a line and collects its answer up to ok / error / alarm.
-  Answer command(const std::string& line) {
+  Answer command(const std::string& line, double wait_s = 0) {
     write(line + "\n");
-    const auto deadline = after(params.timeout_s);
+    const double limit_s = wait_s > 0 ? wait_s : params.timeout_s;
+    const auto deadline = after(limit_s);
     Answer answer;
     while (Clock::now() < deadline) {
       for (auto& response : receive(std::min(secondsUntil(deadline), kLoopSliceS))) {
@@ -283,7 +298,7 @@ struct Streamer::Impl {
       }
     }
     throw DispatchError("no answer to `" + line + "` from " + transport->describe() + " within " +
-                        seconds(params.timeout_s));
+                        seconds(limit_s));
   }
 
   // Feed hold, then a soft reset, so that nothing queued moves; waits up to halt_settle_s for
@@ -556,6 +571,19 @@ ControllerInfo Streamer::Impl::wake() {
           ? (reported >= 2 ? std::min(params.rx_buffer_bytes, reported) : params.rx_buffer_bytes)
           : known;
   info.rx_bound_bytes = info.rx_buffer_bytes - 1;
+  // The pose is read in work coordinates, whatever the report carries ($10) and whether it
+  // carries WCO this time (every 10-30 reports): else `$#` says the offset.
+  if (!info.status.work_offset.empty()) {
+    info.work_offset = info.status.work_offset;
+    info.offset_source = "WCO";
+  } else if (!info.status.work_pos.empty()) {
+    info.offset_source = "WPos";
+  } else {
+    info.work_offset = readWorkOffset();
+    info.offset_source = info.work_offset.empty() ? "" : "$#";
+  }
+  setWorkOffset(info.work_offset);
+  info.work_pos = dispatch::workPosition(info.status, info.work_offset);
   woken = true;
   return info;
 }
@@ -638,10 +666,58 @@ StreamResult Streamer::stream(const std::vector<std::string>& lines,
   return job.run();
 }
 
+CommandAnswer Streamer::command(const std::string& line, double wait_s) {
+  Impl& s = *impl_;
+  if (!s.woken || !s.isOpen()) throw DispatchError("not connected: call Streamer::connect() first");
+  if (s.streaming) throw DispatchError("a job is streaming: `" + line + "` must wait");
+  if (const auto c = forbiddenCharacter(line))
+    throw DispatchError("`" + line + "` holds " + describeByte(*c) + ", which acts at once");
+  return s.command(trimmed(line), wait_s);
+}
+
+StatusReport Streamer::queryStatus() {
+  Impl& s = *impl_;
+  if (!s.woken || !s.isOpen()) throw DispatchError("not connected: call Streamer::connect() first");
+  return s.awaitStatus(s.params.timeout_s);
+}
+
+std::vector<double> Streamer::workOffset(bool refresh) {
+  Impl& s = *impl_;
+  if (refresh) {
+    if (!s.woken || !s.isOpen())
+      throw DispatchError("not connected: call Streamer::connect() first");
+    if (auto offset = s.readWorkOffset(); !offset.empty()) s.setWorkOffset(std::move(offset));
+  }
+  return s.workOffset();
+}
+
+std::vector<double> Streamer::workPosition() const { return impl_->position(); }
+
+void Streamer::reset() {
+  Impl& s = *impl_;
+  if (!s.woken || !s.isOpen()) throw DispatchError("not connected: call Streamer::connect() first");
+  if (s.streaming) throw DispatchError("a job is streaming: stop it instead");
+  s.write(std::string(1, kSoftReset));
+  s.drainUntilBanner();
+  s.awaitStatus(s.params.timeout_s);
+}
+
+bool Streamer::cancelJog() { return impl_->tryWrite(std::string(1, kJogCancel)); }
+
 bool Streamer::hold() { return impl_->tryWrite(std::string(1, kFeedHold)); }
 
 bool Streamer::resume() { return impl_->tryWrite(std::string(1, kCycleResume)); }
 
 void Streamer::stop() { impl_->requestStop(); }
+
+bool Streamer::halt() {
+  Impl& s = *impl_;
+  if (s.streaming) {
+    s.requestStop();
+    return true;
+  }
+  // Between lines nothing waits for the hold to settle: the reset stops a jog or homing now.
+  return s.tryWrite(std::string(1, kFeedHold)) && s.tryWrite(std::string(1, kSoftReset));
+}
 
 }  // namespace shufa::dispatch

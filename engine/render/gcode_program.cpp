@@ -16,7 +16,7 @@ std::string where(size_t line) { return "G-code line " + std::to_string(line + 1
 /// One G1 line's axis values (degrees, by axis index) and feed; nullopt entries unset.
 struct Motion {
   std::vector<std::optional<double>> axes = std::vector<std::optional<double>>(6);
-  std::optional<double> feed;
+  double feed = 0;  // F; 0 when the line has none (every F this reads must be > 0)
 };
 
 int axisIndex(char letter) {
@@ -37,17 +37,20 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
   program.arm_name = arm.name;
   program.board = board;
   bool inverse_time = false;
-  int character = -1, stroke = -1;
+  int character = -1, stroke = -1, job_stroke = -1;
   std::vector<double> q_deg;
   for (size_t n = 0; n < lines.size(); ++n) {
     if (waypoint_of_line && n > 0)
       waypoint_of_line->push_back(static_cast<int>(program.waypoints.size()) - 1);
     std::string line = lines[n];
     if (const size_t comment = line.find(';'); comment != std::string::npos) {
-      int c = 0, s = 0;
-      if (std::sscanf(line.c_str() + comment, "; character %d stroke %d", &c, &s) == 2) {
+      int c = 0, s = 0, k = 0;
+      const int read = std::sscanf(line.c_str() + comment,
+                                   "; character %d stroke %d, job stroke %d", &c, &s, &k);
+      if (read >= 2) {
         character = c - 1;
         stroke = s - 1;
+        job_stroke = read == 3 ? k - 1 : -1;
       }
       line.resize(comment);
     }
@@ -92,16 +95,16 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
         if (!motion.axes[j]) throw RenderError(where(n) + "the first move must give every axis");
       if (inverse_time)
         throw RenderError(where(n) + "the first move must be G94 (feed per minute)");
-      program.first_move_feed_deg_min = motion.feed.value_or(0);
+      program.first_move_feed_deg_min = motion.feed;
     } else if (!inverse_time) {
       throw RenderError(where(n) + "moves after the first must be G93 (inverse time)");
     }
     control::Waypoint w;
     for (double deg : q_deg) w.q_rad.push_back(deg * kRad);
     if (!program.waypoints.empty()) {
-      if (!motion.feed || !(*motion.feed > 0))
-        throw RenderError(where(n) + "a G93 move needs F > 0");
-      w.duration_s = 60 / *motion.feed;
+      const double feed = motion.feed;
+      if (!(feed > 0)) throw RenderError(where(n) + "a G93 move needs F > 0");
+      w.duration_s = 60 / feed;
       if (w.duration_s > kLongestMove_s) throw RenderError(where(n) + "a move longer than an hour");
       program.duration_s += w.duration_s;
     }
@@ -114,6 +117,7 @@ control::JointProgram programFromGcode(const std::vector<std::string>& lines,
     if (w.pen_down) {
       w.character = character;
       w.stroke = stroke;
+      w.job_stroke = job_stroke;
     }
     program.waypoints.push_back(std::move(w));
   }

@@ -36,8 +36,8 @@ std::vector<double> jointsAt(const control::JointProgram& program, double t_s);
 /// Z A B C as the arm's joints in degrees, F) makes the arm run: one waypoint per G1, timed by
 /// its inverse-time F (the first, G94 move is the approach and takes no time), tip and board
 /// point from forward kinematics on `board`, the pen down where the tip is at or into the
-/// board. `; character C stroke S` comments name the strokes. Throws RenderError naming the
-/// line for anything else (a missing axis, a G94 move after the first, an unknown word).
+/// board. `; character C stroke S, job stroke K` comments name the strokes. Throws RenderError
+/// naming the line for anything else (a missing axis, a G94 move after the first, an unknown word).
 /// `waypoint_of_line`, if given, gets for each line the waypoint its move (or the last move
 /// before it) reaches, -1 before the first: how far an acknowledged line has taken the arm.
 control::JointProgram programFromGcode(const std::vector<std::string>& lines,

@@ -103,6 +103,11 @@ CREATE TABLE settings (
   value TEXT NOT NULL
 );
 )sql",
+    // How far a job's run got, beyond state and progress: elapsed and remaining time, the
+    // stroke the last acknowledged line reached, lines sent (JSON, as the API shows it).
+    R"sql(
+ALTER TABLE jobs ADD COLUMN run_json TEXT NOT NULL DEFAULT '{}';
+)sql",
 };
 
 constexpr int kLatestSchemaVersion = static_cast<int>(std::size(kMigrations));
@@ -174,7 +179,7 @@ LabelRow readLabel(const Statement& row) {
 
 constexpr const char* kSelectJob =
     "SELECT id, character_id, style, arm, state, progress, error, last_acked_line, plan_json, "
-    "created_at, updated_at FROM jobs ";
+    "created_at, updated_at, run_json FROM jobs ";
 
 JobRow readJob(const Statement& row) {
   JobRow job;
@@ -189,6 +194,7 @@ JobRow readJob(const Statement& row) {
   job.plan_json = row.text(8);
   job.created_at = row.text(9);
   job.updated_at = row.text(10);
+  job.run_json = row.text(11);
   return job;
 }
 
@@ -458,20 +464,21 @@ std::string Store::addJob(JobRow job) {
 }
 
 void Store::updateJob(const std::string& id, const std::string& state, double progress,
-                      const std::string& error, long last_acked_line) {
+                      const std::string& error, long last_acked_line, const std::string& run_json) {
   const std::string action = "update the job";
   if (state.empty()) throw StoreError("cannot " + action + ": the state is empty");
   std::lock_guard lock(mutex_);
   Statement(database(),
             "UPDATE jobs SET state = ?, progress = ?, error = ?, last_acked_line = ?, "
-            "updated_at = ? WHERE id = ?",
+            "updated_at = ?, run_json = ? WHERE id = ?",
             action)
       .bindText(1, state)
       .bindReal(2, progress)
       .bindText(3, error)
       .bindInteger(4, last_acked_line)
       .bindText(5, detail::utcNow())
-      .bindText(6, id)
+      .bindText(6, run_json)
+      .bindText(7, id)
       .run();
   if (sqlite3_changes(db_.get()) == 0)
     throw StoreError("cannot " + action + ": there is no job \"" + id + "\"");

@@ -65,6 +65,7 @@ struct JobRow {
   long last_acked_line = -1;
   std::string plan_json;
   std::string created_at, updated_at;  ///< ISO 8601 UTC, set by the store.
+  std::string run_json = "{}";         ///< How far its last run got (elapsed_s, remaining_s, ...).
 };
 
 /// A demonstrated stroke as it was recorded or imported.
@@ -151,10 +152,11 @@ class Store {
   /// Stores a job and returns its new id (id, created_at and updated_at of `job` are ignored).
   /// Throws StoreError for an empty state or a character_id that names no character.
   std::string addJob(JobRow job);
-  /// Sets a job's state, progress, error and last acknowledged line (and updated_at); throws
-  /// StoreError for an unknown id. Each call is one fsync: throttle progress updates.
+  /// Sets a job's state, progress, error, last acknowledged line and run (and updated_at);
+  /// throws StoreError for an unknown id. Each call is one fsync: throttle progress updates.
   void updateJob(const std::string& id, const std::string& state, double progress,
-                 const std::string& error, long last_acked_line);
+                 const std::string& error, long last_acked_line,
+                 const std::string& run_json = "{}");
   /// The job, or nullopt when there is none.
   std::optional<JobRow> job(const std::string& id) const;
   /// Up to `limit` jobs, newest first.

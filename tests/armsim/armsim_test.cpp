@@ -35,6 +35,8 @@ SimulatorOptions optionsWith(double time_scale) {
   // The shipped paper-4dof arm, powered on at 0 so that positions read as the moves sent.
   options.arm = control::readArm(control::defaultArmPath());
   options.arm.home_rad.assign(4, 0);
+  options.power_on = "home";  // these tests predate the power-on mode: soft limits on
+  options.settings = "arm";
   return options;
 }
 
@@ -417,7 +419,7 @@ TEST(ArmsimRealtime, StatusMidMotionShowsRunAndAnIntermediatePosition) {
   EXPECT_GT(position[0], 0.5);
   EXPECT_LT(position[0], 19.5);
   EXPECT_NE(report.find("|Bf:99,1023|"), std::string::npos) << report;
-  EXPECT_NE(report.find("|FS:600,0>"), std::string::npos) << report;
+  EXPECT_NE(report.find("|FS:600,0"), std::string::npos) << report;
   const auto now = simulator->position_deg();
   EXPECT_GE(now[0], position[0]);
   client->send("\x18");  // done: no need to wait for the block
@@ -439,7 +441,7 @@ TEST(ArmsimRealtime, FeedHoldFreezesAndResumeCompletes) {
   const std::string still = client->status();
   EXPECT_EQ(stateOf(still), "Hold:0");
   EXPECT_EQ(mposOf(still), frozen);
-  EXPECT_NE(still.find("|FS:0,0>"), std::string::npos) << still;
+  EXPECT_NE(still.find("|FS:0,0"), std::string::npos) << still;
   client->send("~");
   EXPECT_EQ(stateOf(client->status()), "Run");
   EXPECT_EQ(client->answer("G4 P0", 10), "ok");

@@ -28,6 +28,8 @@ armsim::SimulatorOptions fastSimulator() {
   armsim::SimulatorOptions options;
   options.time_scale = 0;
   options.rx_buffer_bytes = 128;
+  options.power_on = "home";  // an arm already set up; tests/cli/arm_cli_test.cpp starts at 0
+  options.settings = "arm";
   return options;
 }
 
@@ -72,7 +74,8 @@ TEST(WriteCli, GcodeFileReplaysInArmsimToTheSameJointLog) {
   ASSERT_EQ(b.size(), a.size());
   const control::Arm arm = control::readArm(control::defaultArmPath());
   for (size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].line, b[i].line);
+    // Counted from the job's first move: the streamed run asks `$$` and `$#` before it.
+    EXPECT_EQ(a[i].line - a[0].line, b[i].line - b[0].line);
     for (int j = 0; j < 4; ++j) {
       EXPECT_EQ(a[i].joints_deg[j], b[i].joints_deg[j]) << "move " << i << " joint " << j;
       EXPECT_GE(a[i].joints_deg[j], arm.joints[j].min_rad * 180 / std::numbers::pi - 1e-9);
@@ -143,8 +146,9 @@ TEST(WriteCli, ArmsimKilledMidJobFailsCleanly) {
   // The real shufa-armsim process, killed with SIGKILL while the job runs.
   const fs::path log = fs::temp_directory_path() / "shufa-write-killed.csv";
   fs::remove(log);
-  test::Child armsim = test::Child::spawn({SHUFA_ARMSIM_BINARY, "--listen", "127.0.0.1:0",
-                                           "--time-scale", "0.3", "--log", log.string()});
+  test::Child armsim =
+      test::Child::spawn({SHUFA_ARMSIM_BINARY, "--listen", "127.0.0.1:0", "--time-scale", "0.3",
+                          "--log", log.string(), "--power-on", "home", "--settings", "arm"});
   const std::string banner = armsim.readLine(10);
   const size_t at = banner.find("tcp://");
   ASSERT_NE(at, std::string::npos) << banner;

@@ -33,6 +33,8 @@ armsim::SimulatorOptions simOptions(const std::string& flavor, int rx_buffer_byt
   options.rx_buffer_bytes = rx_buffer_bytes;
   options.time_scale = time_scale;
   options.planner_blocks = planner_blocks;
+  options.power_on = "home";
+  options.settings = "arm";
   return options;
 }
 

@@ -140,7 +140,9 @@ TEST(RenderGcode, ReadsBackTheProgramItWasWrittenFrom) {
   for (size_t i = 0; i < a.size(); ++i) {
     for (size_t j = 0; j < a[i].q_rad.size(); ++j)
       ASSERT_NEAR(b[i].q_rad[j], a[i].q_rad[j], 0.0006 * std::numbers::pi / 180) << i;
-    if (i > 0) ASSERT_NEAR(b[i].duration_s, a[i].duration_s, 1e-3 * a[i].duration_s + 1e-6) << i;
+    if (i > 0) {
+      ASSERT_NEAR(b[i].duration_s, a[i].duration_s, 1e-3 * a[i].duration_s + 1e-6) << i;
+    }
     EXPECT_EQ(b[i].pen_down, a[i].pen_down) << i << " at height " << a[i].height_mm;
     EXPECT_LT(cv::norm(b[i].board_mm - a[i].board_mm), 0.05) << i;
   }

@@ -33,6 +33,8 @@ std::unique_ptr<armsim::Simulator> startController(double time_scale,
   options.rx_buffer_bytes = 128;
   options.planner_blocks = 15;
   options.arm = std::move(arm);
+  options.power_on = "home";
+  options.settings = "arm";
   auto sim = std::make_unique<armsim::Simulator>(options);
   sim->start();
   return sim;
@@ -136,12 +138,27 @@ std::string planJob(RunningServer& server, const std::string& character) {
 
 /// After a fault the arm stands where it stopped (perhaps with the pen on the board), still
 /// runs what its planner holds, or is in Alarm: a new job on it runs, or is refused before
-/// its first line with the reason, sending nothing.
+/// its first line with the reason (409 at once, or failed when the controller answered
+/// only to the job), sending nothing.
 void expectNextJobSafe(RunningServer& server, const std::string& character,
                        const armsim::Simulator& sim) {
   const size_t sent_before = receivedProgram(sim).size();
   const std::string next = planJob(server, character);
-  server.post("/api/jobs/" + next + "/dispatch", json::object(), 202);
+  auto dispatched = server.client().Post(("/api/jobs/" + next + "/dispatch").c_str(), server.auth(),
+                                         "{}", "application/json");
+  ASSERT_TRUE(dispatched);
+  if (dispatched->status == 409) {
+    const json refused = json::parse(dispatched->body);
+    const std::string why = refused["error"];
+    EXPECT_TRUE(why.find("nothing sent: the first move") != std::string::npos ||
+                why.find("is in Alarm") != std::string::npos ||
+                why.find("a job starts from Idle") != std::string::npos)
+        << why;
+    EXPECT_TRUE(refused.contains("remedy")) << refused;
+    EXPECT_EQ(receivedProgram(sim).size(), sent_before);
+    return;
+  }
+  ASSERT_EQ(dispatched->status, 202) << dispatched->body;
   const json end = waitForState(server, next, {"done", "failed", "cancelled"}, 120);
   if (end["state"] == "done") return;
   EXPECT_EQ(end["state"], "failed") << end;
@@ -173,13 +190,14 @@ TEST_F(ServerTest, ControllerAnsweringAnErrorMidJobFailsItAtThatLine) {
   const auto gcode = storedGcode(data_dir_, job);
   ASSERT_GT(gcode.size(), 40u);
   const long bad = static_cast<long>(gcode.size()) / 2;
-  // The simulator numbers the lines it took since it started: $I on connect is line 1.
-  sim->injectError(bad + 2, 33);
+  sim->injectErrorOn(gcode[static_cast<size_t>(bad)], 33);
   server.post("/api/jobs/" + job + "/dispatch", json::object(), 202);
   expectStoppedConsistently(server, data_dir_, job, *sim, "error:33");
   const json status = server.get("/api/jobs/" + job);
   EXPECT_EQ(status["last_acked_line"], bad - 1);
-  for (const auto& move : sim->log()) EXPECT_NE(move.line, bad + 2) << "the refused line moved";
+  ASSERT_GT(sim->injectedLine(), 0);
+  for (const auto& move : sim->log())
+    EXPECT_NE(move.line, sim->injectedLine()) << "the refused line moved";
   expectNextJobSafe(server, character, *sim);
   expectNextJobDoneOnAFreshController(server, character);
 }
@@ -221,14 +239,14 @@ TEST_F(ServerTest, ControllerAlarmMidJobFailsItAndTheNextJobIsToldWhy) {
     }
   }
 
-  // The controller stays in Alarm: the next job is accepted, sends nothing, and says why.
+  // The controller stays in Alarm: the next job is refused at once, sends nothing, says why
+  // and what to do, and stays planned.
   const std::string next = planJob(server, character);
   const size_t sent_before = receivedProgram(*sim).size();
-  server.post("/api/jobs/" + next + "/dispatch", json::object(), 202);
-  const json refused = waitForState(server, next, {"done", "failed", "cancelled"});
-  EXPECT_EQ(refused["state"], "failed");
+  const json refused = server.post("/api/jobs/" + next + "/dispatch", json::object(), 409);
   EXPECT_NE(refused["error"].get<std::string>().find("is in Alarm"), std::string::npos) << refused;
-  EXPECT_EQ(refused["last_acked_line"], -1);
+  EXPECT_EQ(refused["remedy"], "unlock");
+  EXPECT_EQ(server.get("/api/jobs/" + next)["state"], "planned");
   EXPECT_EQ(receivedProgram(*sim).size(), sent_before);
   expectNextJobDoneOnAFreshController(server, character);
 }

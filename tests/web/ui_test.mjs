@@ -363,6 +363,70 @@ async function main() {
     check(!(await tid('preview-play').isDisabled()) && +(await tid('preview-time').inputValue()) === +(await attr('preview-time', 'max')), 'once done: the badge gone, a frame of the end, the controls back');
   }
 
+  // ---- the Machine panel: state and pose, jogs checked by the server, a refusal that offers
+  // "Lift pen and park", the console
+  await waitFor(async () => (await text('machine-write-state')) === 'Idle', 'the Machine panel to show Idle');
+  check(/^J1 -?\d+\.\d{3}°, J2 .*J4 -?\d+\.\d{3}°$/.test(await text('machine-write-joints')), `it shows the joints where the job left them ("${await text('machine-write-joints')}")`);
+  check(/up/.test(await text('machine-write-pen')), `the pen is up ("${await text('machine-write-pen')}")`);
+  await tid('machine-write-park').click();
+  await waitFor(async () => /Parked at home/.test(await text('machine-write-message')), 'Lift pen and park to end');
+  check(/J1 0\.000°, J2 -60\.000°, J3 90\.000°, J4 -30\.000°/.test(await text('machine-write-joints')), `parked at home ("${await text('machine-write-joints')}")`);
+  check(/built-in simulator/.test(await text('machine-write-declared')), `it says where the pose comes from ("${await text('machine-write-declared')}")`);
+  await tid('machine-write-jog-joint').selectOption('1');
+  await tid('machine-write-jog-step-deg').selectOption('5');
+  await tid('machine-write-jog-plus').click();
+  await waitFor(async () => /J1 5\.000°/.test(await text('machine-write-joints')), 'J1 jogged to 5°');
+  await tid('machine-write-jog-minus').click();
+  await waitFor(async () => /J1 0\.000°/.test(await text('machine-write-joints')), 'J1 jogged back to 0°');
+  await tid('machine-write-jog-joint').selectOption('4');
+  await tid('machine-write-jog-step-deg').selectOption('10');
+  for (let i = 0; i < 8 && !/joint 4/.test(await text('machine-write-message')); i++) {
+    await tid('machine-write-jog-plus').click();
+    await page.waitForResponse((r) => /\/api\/controller\/jog$/.test(r.url()));
+  }
+  check(/refusing the jog: .*joint 4.*45\.0/.test(await text('machine-write-message')), `a jog past J4's limit is refused, naming it ("${await text('machine-write-message')}")`);
+  check(/J4 40\.000°/.test(await text('machine-write-joints')), `and the arm stayed at the last good step ("${await text('machine-write-joints')}")`);
+  // The pen brought down onto the paper (by the API: 10 mm steps would take a while), then a
+  // new job: the refusal offers to lift and park, which makes it writable again.
+  const lower = await page.evaluate(async (tok) => {
+    const s = await (await fetch('/api/controller/status')).json();
+    const r = await fetch('/api/controller/jog', { method: 'POST', headers: { Authorization: `Bearer ${tok}`, 'Content-Type': 'application/json' },
+      body: JSON.stringify({ board_mm: [0, 0, -s.tip.height_mm - 0.5], wait: true }) });
+    return r.status;
+  }, token);
+  check(lower === 200, `the pen lowered onto the board (${lower})`);
+  await tid('plan-button').click();
+  await waitFor(async () => (await attr('job-state', 'data-state')) === 'planned', 'a job planned with the pen down');
+  await tid('dispatch-button').click();
+  await waitFor(() => tid('dispatch-refusal').isVisible(), 'the refusal');
+  check((await attr('dispatch-refusal', 'data-remedy')) === 'park' && /through the board|near the board/.test(await text('refusal-message')),
+    `the refusal says why and offers parking ("${await text('refusal-message')}")`);
+  await tid('refusal-park').click();
+  await waitFor(async () => /Parked at home/.test(await text('machine-write-message')), 'the arm parked');
+  check(/J2 -60\.000°, J3 90\.000°, J4 -30\.000°/.test(await text('machine-write-joints')) && /up/.test(await text('machine-write-pen')), `parked at home, pen up ("${await text('machine-write-joints')}")`);
+  check(!(await tid('dispatch-refusal').isVisible()), 'the refusal is gone');
+  await tid('dispatch-button').click();
+  const parkedFinal = await waitFor(async () => { const st = await attr('job-state', 'data-state'); return ['done', 'failed', 'cancelled'].includes(st) && st; }, 'the job after parking to end', 60_000);
+  check(parkedFinal === 'done', `after parking the job is written (${parkedFinal})`);
+  check(/stroke 5 of 5 · line (\d+) of \1/.test(await text('job-progress-text')), `the progress names the last stroke and line ("${await text('job-progress-text')}")`);
+  check(/elapsed/.test(await text('job-time')), `the time is shown ("${await text('job-time')}")`);
+  const parkedJob = await text('job-id');
+  await waitFor(async () => (await tid(`job-row-${parkedJob}`).getAttribute('data-state')) === 'done' && (await tid('job-list').locator('tr[data-state="done"]').count()) >= 2, 'the earlier jobs listed, this one done');
+  check(/stroke 5 of 5/.test(await tid(`job-row-${parkedJob}`).textContent()), `the job list shows how far it got ("${(await tid(`job-row-${parkedJob}`).textContent()).trim()}")`);
+  await page.locator('[data-testid="machine-write-details"] details.console summary').click();
+  await tid('machine-write-console-input').fill('$$');
+  await tid('machine-write-console-input').press('Enter');
+  await waitFor(async () => /\$110=/.test(await text('machine-write-console-log')), 'the console to show $$');
+  await tid('machine-write-console-input').fill('G1 X10 F100');
+  await tid('machine-write-console-input').press('Enter');
+  await waitFor(async () => /! the console sends \$ commands/.test(await text('machine-write-console-log')), 'the console to refuse a motion line');
+  // The refusals (409 jog and dispatch, 400 console) are logged by the browser as failed loads:
+  // expected here, and only these.
+  for (let i = consoleErrors.length - 1; i >= 0; i--) {
+    if (/status of 40[09]/.test(consoleErrors[i].text) && /\/api\/(controller\/(jog|console)|jobs\/[0-9a-f]{16}\/dispatch)$/.test(consoleErrors[i].url)) consoleErrors.splice(i, 1);
+  }
+  noErrors('on the Machine panel');
+
   // ---- the same with the event stream broken: the page falls back on polling
   await page.route('**/api/jobs/*/events', (route) => route.abort());
   jobGets.length = 0;

@@ -20,6 +20,21 @@ constexpr double kLongestDeceleration_s = 2;
 constexpr double kLongestWait_s = 3600;
 // A client that reads nothing stalls the controller here, as a full TX buffer stalls GRBL.
 constexpr size_t kOutputLimitBytes = 64 * 1024;
+// GRBL's REPORT_WCO_REFRESH_IDLE_COUNT and _BUSY_COUNT: WCO comes every 10 or 30 reports.
+constexpr int kWcoRefreshIdle = 10, kWcoRefreshBusy = 30;
+constexpr int kAlarmHardLimit = 1, kAlarmSoftLimit = 2;
+
+Joints plus(const Joints& a, const Joints& b) {
+  Joints sum{};
+  for (int axis = 0; axis < kAxes; ++axis) sum[axis] = a[axis] + b[axis];
+  return sum;
+}
+
+Joints minus(const Joints& a, const Joints& b) {
+  Joints difference{};
+  for (int axis = 0; axis < kAxes; ++axis) difference[axis] = a[axis] - b[axis];
+  return difference;
+}
 
 // GRBL's LINE_BUFFER_SIZE (80) and grblHAL's (257), less the terminator.
 size_t maxLineChars(Flavor flavor) { return flavor == Flavor::kGrbl ? 79 : 256; }
@@ -39,11 +54,14 @@ bool isRealtime(unsigned char byte) {
 }  // namespace
 
 Controller::Controller(ControllerConfig config, MoveListener on_move)
-    : config_(config),
-      on_move_(std::move(on_move)),
-      last_advance_(Clock::now()),
-      block_start_deg_(config.start_deg),
-      parser_position_deg_(config.start_deg) {}
+    : config_(config), on_move_(std::move(on_move)), last_advance_(Clock::now()) {
+  // A real controller counts from 0 at power-up; the arm is wherever it was left (its home).
+  const Joints machine_start = config_.power_on_homed ? config_.start_deg : Joints{};
+  block_start_deg_ = parser_position_deg_ = machine_start;
+  origin_deg_ = minus(config_.start_deg, machine_start);
+  alarm_ = config_.homing_switches;  // GRBL with $22=1 powers up locked until $H or $X
+  status_mask_ = config_.flavor == Flavor::kGrblHal ? 511 : 3;
+}
 
 // ---- the serial side -------------------------------------------------------------------------
 
@@ -169,6 +187,11 @@ void Controller::handleLine(const std::string& line, bool overflow) {
     const int code = injected->second;
     injected_errors_.erase(injected);
     reply(code);
+  } else if (const auto text = injected_texts_.find(line); text != injected_texts_.end()) {
+    const int code = text->second;
+    injected_texts_.erase(text);
+    injected_at_ = number;
+    reply(code);
   } else if (overflow) {
     reply(status::kOverflow);
   } else if (needs_reset_) {
@@ -177,6 +200,8 @@ void Controller::handleLine(const std::string& line, bool overflow) {
     reply(status::kOk);  // empty and comment lines: ok, for syncing, as GRBL does
   } else if (line.rfind("$J=", 0) == 0) {
     startJog(number, line.substr(3));
+  } else if (line == "$H" && config_.homing_switches) {
+    startHoming(number);
   } else if (line[0] == '$') {
     reply(systemCommand(line));
   } else if (alarm_ || jogging()) {
@@ -187,17 +212,27 @@ void Controller::handleLine(const std::string& line, bool overflow) {
 }
 
 void Controller::handleGcode(long number, const std::string& line) {
-  const ParseOutcome outcome = parseGcode(line, config_.flavor, modal_, parser_position_deg_);
+  const ParseOutcome outcome = parseGcode(line, config_.flavor, modal_, parserPosition());
   if (outcome.error) {
     reply(outcome.error);
     return;
   }
   // GRBL checks soft limits when the line is parsed (mc_line), before it waits for room in
-  // the planner; the alarm aborts the line, which gets no ok.
-  if (outcome.line.target_deg && !withinLimits(*outcome.line.target_deg)) {
-    raiseSoftLimitAlarm();
-    return;
+  // the planner; the alarm aborts the line, which gets no ok. Without soft limits the end
+  // stops (hard limits) catch a move beyond the arm's travel; here when it is planned.
+  if (const auto& target = outcome.line.target_deg) {
+    if (!withinLimits(*target)) {
+      raiseLimitAlarm(kAlarmSoftLimit);
+      return;
+    }
+    if (!withinTravel(*target)) {
+      raiseLimitAlarm(kAlarmHardLimit);
+      return;
+    }
   }
+  if (outcome.line.set_g54_deg) g54_deg_ = *outcome.line.set_g54_deg;
+  if (outcome.line.set_g92_deg) g92_deg_ = *outcome.line.set_g92_deg;
+  if (outcome.line.set_g54_deg || outcome.line.set_g92_deg) wco_countdown_ = 0;
   modal_ = outcome.line.modal;
   PendingLine pending;
   pending.number = number;
@@ -213,9 +248,13 @@ void Controller::startJog(long number, const std::string& words) {
     reply(status::kIdleError);
     return;
   }
-  const JogOutcome jog = parseJog(words, config_.flavor, modal_, parser_position_deg_);
+  const JogOutcome jog = parseJog(words, config_.flavor, modal_, parserPosition());
   if (jog.error || !withinLimits(jog.target_deg)) {
     reply(jog.error ? jog.error : status::kTravelExceeded);
+    return;
+  }
+  if (!withinTravel(jog.target_deg)) {  // no soft limits: the jog runs into an end stop
+    raiseLimitAlarm(kAlarmHardLimit);
     return;
   }
   PendingLine pending;
@@ -232,6 +271,13 @@ void Controller::startJog(long number, const std::string& words) {
 bool Controller::advancePending() {
   using Stage = PendingLine::Stage;
   PendingLine& pending = *pending_;
+  if (pending.stage == Stage::kHoming) {
+    if (!planner_.empty()) return false;
+    finishHoming();
+    pending_.reset();
+    reply(status::kOk);
+    return true;
+  }
   if (pending.stage == Stage::kSync) {
     if (!planner_.empty()) return false;
     pending.stage = Stage::kDwell;
@@ -303,10 +349,68 @@ int Controller::systemCommand(const std::string& line) {
     alarm_ = false;
   } else if (command == "H") {
     return status::kSettingDisabled;  // no homing switches: $22=0
+  } else if (command.find('=') != std::string::npos) {
+    return writeSetting(command);
   } else {
-    return status::kInvalidStatement;  // settings are read-only: they come from the arm file
+    return status::kInvalidStatement;
   }
   return status::kOk;
+}
+
+/// `$N=V` for the settings that shape motion and reports: $10 (report mask), $110-$113 (max
+/// rate, degrees per minute), $120-$123 (acceleration, degrees/s^2). Kept until the process
+/// ends, over resets, as GRBL keeps them in EEPROM. The others are fixed here: error:3.
+int Controller::writeSetting(const std::string& command) {
+  const size_t equals = command.find('=');
+  const std::string key = command.substr(0, equals), text = command.substr(equals + 1);
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(value)) return status::kBadNumberFormat;
+  if (value < 0) return status::kNegativeValue;
+  if (key == "10") {
+    status_mask_ = static_cast<int>(value);
+    return status::kOk;
+  }
+  const bool per_axis = key.size() == 3 && key[0] == '1' && (key[1] == '1' || key[1] == '2') &&
+                        key[2] >= '0' && key[2] < '0' + axes();
+  if (!per_axis) return status::kInvalidStatement;
+  if (value <= 0) return status::kNegativeValue;
+  const int axis = key[2] - '0';
+  if (key[1] == '1')
+    config_.max_rate_deg_s[axis] = value / 60;
+  else
+    config_.max_accel_deg_s2[axis] = value;
+  return status::kOk;
+}
+
+/// $H: the homing cycle runs to the switches (the arm file's home) and sets the machine
+/// position there; its ok comes when it is done, as GRBL's does.
+void Controller::startHoming(long number) {
+  if (!planner_.empty() || hold_ != Hold::kNone) {
+    reply(status::kIdleError);
+    return;
+  }
+  needs_reset_ = alarm_ = false;
+  const Joints target = minus(config_.start_deg, origin_deg_);
+  double duration_s = 0;
+  for (int axis = 0; axis < kAxes; ++axis)
+    duration_s = std::max(duration_s, std::abs(target[axis] - parser_position_deg_[axis]) /
+                                          (config_.homing_rate_deg_min / 60));
+  PendingLine pending;
+  pending.number = number;
+  pending.stage = PendingLine::Stage::kHoming;
+  pending_ = pending;
+  if (duration_s > 0) {
+    parser_position_deg_ = target;
+    planner_.push_back({target, duration_s, number, false, true});
+  }
+}
+
+void Controller::finishHoming() {
+  block_start_deg_ = parser_position_deg_ = config_.start_deg;
+  origin_deg_ = Joints{};
+  config_.power_on_homed = true;  // from now on the machine position is calibrated
+  wco_countdown_ = 0;
 }
 
 void Controller::reportBuildInfo() {
@@ -324,14 +428,16 @@ void Controller::reportBuildInfo() {
 }
 
 void Controller::reportSettings() {
-  const bool hal = config_.flavor == Flavor::kGrblHal;
-  for (const char* fixed_setting :
-       {"$0=10",       "$1=25",     "$2=0",      "$3=0",
-        "$4=0",        "$5=0",      "$6=0",      hal ? "$10=511" : "$10=3",
-        "$11=0.010",   "$12=0.002", "$13=0",     "$20=1",
-        "$21=0",       "$22=0",     "$23=0",     "$24=25.000",
-        "$25=500.000", "$26=250",   "$27=1.000", "$30=1000",
-        "$31=0",       "$32=0"})
+  for (const char* fixed_setting : {"$0=10", "$1=25", "$2=0", "$3=0", "$4=0", "$5=0", "$6=0"})
+    emit(fixed_setting);
+  emit("$10=" + std::to_string(status_mask_));
+  for (const char* fixed_setting : {"$11=0.010", "$12=0.002", "$13=0"}) emit(fixed_setting);
+  emit(std::string("$20=") + (softLimits() ? "1" : "0"));
+  emit("$21=0");
+  emit(std::string("$22=") + (config_.homing_switches ? "1" : "0"));
+  for (const char* fixed_setting : {"$23=0", "$24=25.000"}) emit(fixed_setting);
+  emit("$25=" + fixed(config_.homing_rate_deg_min, 3));
+  for (const char* fixed_setting : {"$26=250", "$27=1.000", "$30=1000", "$31=0", "$32=0"})
     emit(fixed_setting);
   auto per_axis = [&](int first, auto value_of) {
     for (int axis = 0; axis < axes(); ++axis)
@@ -355,8 +461,10 @@ void Controller::reportModes() {
 
 void Controller::reportParameters() {
   const std::string zeros = formatJoints(Joints{});
-  for (const char* name : {"G54", "G55", "G56", "G57", "G58", "G59", "G28", "G30", "G92"})
+  emit("[G54:" + formatJoints(g54_deg_) + "]");
+  for (const char* name : {"G55", "G56", "G57", "G58", "G59", "G28", "G30"})
     emit(std::string("[") + name + ":" + zeros + "]");
+  emit("[G92:" + formatJoints(g92_deg_) + "]");
   emit("[TLO:0.000]");
   emit("[PRB:" + zeros + ":0]");
 }
@@ -364,13 +472,24 @@ void Controller::reportParameters() {
 void Controller::reportStatus() {
   const int free_blocks = config_.planner_blocks - static_cast<int>(planner_.size());
   const int free_rx = rxCapacity() - static_cast<int>(rx_.size());
-  emit("<" + stateName() + "|MPos:" + formatJoints(position_deg()) +
-       "|Bf:" + std::to_string(free_blocks) + "," + std::to_string(free_rx) +
-       "|FS:" + fixed(speedNow_deg_min(), 0) + ",0>");
+  const bool machine = status_mask_ & 1;
+  std::string report =
+      "<" + stateName() + (machine ? "|MPos:" : "|WPos:") +
+      formatJoints(machine ? position_deg() : minus(position_deg(), workOffset())) +
+      "|Bf:" + std::to_string(free_blocks) + "," + std::to_string(free_rx) +
+      "|FS:" + fixed(speedNow_deg_min(), 0) + ",0";
+  if (wco_countdown_ > 0) {
+    --wco_countdown_;
+  } else {
+    report += "|WCO:" + formatJoints(workOffset());
+    wco_countdown_ = (planner_.empty() ? kWcoRefreshIdle : kWcoRefreshBusy) - 1;
+  }
+  emit(report + ">");
 }
 
 std::string Controller::stateName() const {
   if (alarm_) return "Alarm";
+  if (homing()) return "Home";
   if (hold_ == Hold::kDecelerating) return "Hold:1";
   if (hold_ == Hold::kHeld) return "Hold:0";
   if (jogging()) return "Jog";
@@ -440,7 +559,7 @@ void Controller::completeFrontBlock() {
   planner_.pop_front();
   block_start_deg_ = block.target_deg;
   block_elapsed_s_ = 0;
-  if (on_move_) on_move_(block.line, block.target_deg, block.duration_s);
+  if (on_move_) on_move_(block.line, plus(block.target_deg, origin_deg_), block.duration_s);
 }
 
 void Controller::plan(const Joints& target_deg, double duration_s, long line, bool jog) {
@@ -468,6 +587,11 @@ double Controller::blockDuration(const Joints& from_deg, const Joints& to_deg, b
 }
 
 bool Controller::withinLimits(const Joints& target_deg) const {
+  return !softLimits() || withinTravel(target_deg);
+}
+
+bool Controller::withinTravel(const Joints& machine_target_deg) const {
+  const Joints target_deg = plus(machine_target_deg, origin_deg_);
   for (int axis = 0; axis < axes(); ++axis) {
     if (target_deg[axis] < config_.min_deg[axis] - kLimitTolerance_deg ||
         target_deg[axis] > config_.max_deg[axis] + kLimitTolerance_deg)
@@ -475,6 +599,8 @@ bool Controller::withinLimits(const Joints& target_deg) const {
   }
   return true;
 }
+
+Joints Controller::true_position_deg() const { return plus(position_deg(), origin_deg_); }
 
 Joints Controller::position_deg() const {
   if (planner_.empty()) return block_start_deg_;
@@ -566,7 +692,7 @@ void Controller::jogCancel() {
 }
 
 void Controller::softReset() {
-  const bool was_moving = moving();
+  const bool was_moving = moving() || homing();
   stopMotionNow();
   if (was_moving) {
     emit("ALARM:3");  // reset while in motion: position kept, but GRBL insists on $X
@@ -584,11 +710,11 @@ void Controller::softReset() {
   if (alarm_) emit("[MSG:'$H'|'$X' to unlock]");
 }
 
-void Controller::raiseSoftLimitAlarm() {
+void Controller::raiseLimitAlarm(int code) {
   stopMotionNow();
   pending_.reset();
   alarm_ = needs_reset_ = true;
-  emit("ALARM:2");
+  emit("ALARM:" + std::to_string(code));
   emit("[MSG:Reset to continue]");
 }
 

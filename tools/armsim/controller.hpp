@@ -26,7 +26,14 @@ struct ControllerConfig {
   Joints min_deg{}, max_deg{};
   Joints max_rate_deg_s{};    // <= 0: unlimited
   Joints max_accel_deg_s2{};  // for the feed hold's deceleration; <= 0: stops at once
-  Joints start_deg{};         // where the arm is at power-on (the arm file's home)
+  Joints start_deg{};         // where the arm physically is at power-on (the arm file's home)
+  // true: the machine position starts at start_deg, soft limits on (an arm already homed);
+  // false: it starts at 0 on every axis, as a real controller's does, soft limits off.
+  bool power_on_homed = true;
+  // Homing switches ($22=1): starts in Alarm until $H (or $X); $H moves to start_deg and sets
+  // the machine position there, soft limits on.
+  bool homing_switches = false;
+  double homing_rate_deg_min = 500;  // $25
 };
 
 /// One executed motion block, reported when it completes.
@@ -54,8 +61,15 @@ class Controller {
   std::optional<Clock::duration> untilNextEvent() const;
 
   std::string& output() { return output_; }
+  /// The machine position (MPos) now.
   Joints position_deg() const;
+  /// Where the joints physically are now: MPos plus the power-on origin (the same once homed).
+  Joints true_position_deg() const;
   void injectError(long line, int code) { injected_errors_[line] = code; }
+  /// Tests: answer error:code to the first line that reads `cleaned` (as the line assembler
+  /// leaves it: upper case, no spaces); injectedAt() is then its number, else -1.
+  void injectErrorOn(const std::string& cleaned, int code) { injected_texts_[cleaned] = code; }
+  long injectedAt() const { return injected_at_; }
 
  private:
   enum class Hold { kNone, kDecelerating, kHeld };
@@ -64,9 +78,10 @@ class Controller {
     double duration_s;
     long line;
     bool jog;
+    bool homing = false;
   };
   struct PendingLine {
-    enum class Stage { kSync, kDwell, kPlan, kFlow };
+    enum class Stage { kSync, kDwell, kPlan, kFlow, kHoming };
     long number = 0;
     ParsedLine parsed;
     Stage stage = Stage::kPlan;
@@ -87,6 +102,9 @@ class Controller {
 
   // $ commands.
   int systemCommand(const std::string& line);
+  int writeSetting(const std::string& command);
+  void startHoming(long number);
+  void finishHoming();
   void startJog(long number, const std::string& words);
   void reportBuildInfo();
   void reportSettings();
@@ -103,12 +121,16 @@ class Controller {
   double blockDuration(const Joints& from_deg, const Joints& to_deg, bool rapid, bool inverse_time,
                        double feed) const;
   bool withinLimits(const Joints& target_deg) const;
+  bool withinTravel(const Joints& machine_target_deg) const;  // the physical end stops
+  bool softLimits() const { return config_.power_on_homed || config_.homing_switches; }
+  ParserPosition parserPosition() const { return {parser_position_deg_, g54_deg_, g92_deg_}; }
+  Joints workOffset() const { return parserPosition().workOffset(); }
   void stopMotionNow();
   void feedHold();
   void cycleStart();
   void jogCancel();
   void softReset();
-  void raiseSoftLimitAlarm();
+  void raiseLimitAlarm(int code);
   void endProgram();
   double speedNow_deg_min() const;
   double decelerationTime_s() const;
@@ -116,6 +138,7 @@ class Controller {
   bool moving() const { return !planner_.empty() && hold_ != Hold::kHeld; }
   bool jogging() const { return !planner_.empty() && planner_.front().jog; }
   bool idle() const { return !alarm_ && planner_.empty() && hold_ == Hold::kNone; }
+  bool homing() const { return pending_ && pending_->stage == PendingLine::Stage::kHoming; }
   bool outputFull() const;
   int rxCapacity() const { return config_.rx_buffer_bytes - 1; }
   int axes() const { return axisCount(config_.flavor); }
@@ -135,6 +158,8 @@ class Controller {
   bool discard_output_ = true;  // no client: responses go nowhere
   long lines_taken_ = 0;        // since start or soft reset
   std::map<long, int> injected_errors_;
+  std::map<std::string, int> injected_texts_;
+  long injected_at_ = -1;
   std::optional<PendingLine> pending_;
 
   // Machine.
@@ -146,7 +171,11 @@ class Controller {
   double block_elapsed_s_ = 0;
   Joints block_start_deg_{};  // where the front block began; the position when idle
   ModalState modal_;
-  Joints parser_position_deg_{};
+  Joints parser_position_deg_{};  // machine coordinates
+  Joints origin_deg_{};           // true position = machine position + origin
+  Joints g54_deg_{}, g92_deg_{};  // work offsets: kept over soft resets
+  int status_mask_ = 0;           // $10: bit 0 MPos (else WPos)
+  int wco_countdown_ = 0;         // status reports until WCO is reported again
 
   std::string output_;
 };

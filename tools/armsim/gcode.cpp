@@ -38,9 +38,12 @@ struct BlockWords {
   unsigned letters_seen = 0;  // value words, one bit per letter (error 25 on a repeat)
   std::optional<MotionMode> motion;
   bool dwell = false;
+  bool machine_coords = false;              // G53
+  bool set_coordinates = false;             // G10
+  bool set_g92 = false, reset_g92 = false;  // G92, G92.1
   std::optional<bool> relative, inverse_time;
   ProgramFlow flow = ProgramFlow::kNone;
-  std::optional<double> f, n, p;
+  std::optional<double> f, n, p, l;
   std::array<std::optional<double>, kAxes> axes;
   bool unused_words = false;   // words GRBL knows but no command here uses (error 36)
   bool jog_forbidden = false;  // anything a $J= line may not hold
@@ -104,6 +107,11 @@ int applyGCommand(double value, BlockWords& block) {
     if (!isInteger(value)) return status::kCommandValueNotInteger;
     return claimGroup(block, group);
   };
+  if (std::abs(value - 92.1) < 1e-6) {
+    block.reset_g92 = true;
+    block.jog_forbidden = true;
+    return claimGroup(block, kGroupNonModal);
+  }
   int error = status::kOk;
   switch (code) {
     case 0:
@@ -119,8 +127,19 @@ int applyGCommand(double value, BlockWords& block) {
       block.dwell = true;
       block.jog_forbidden = true;
       break;
-    case 53:  // machine coordinates: without work offsets every coordinate already is one
+    case 53:
       error = claim(kGroupNonModal);
+      block.machine_coords = true;
+      break;
+    case 10:
+      error = claim(kGroupNonModal);
+      block.set_coordinates = true;
+      block.jog_forbidden = true;
+      break;
+    case 92:
+      error = claim(kGroupNonModal);
+      block.set_g92 = true;
+      block.jog_forbidden = true;
       break;
     case 17:  // planes only matter for arcs, which are not modelled
     case 18:
@@ -215,7 +234,7 @@ int axisIndex(char letter, Flavor flavor) {
 }
 
 bool isArcOrCycleWord(char letter) {
-  return letter == 'I' || letter == 'J' || letter == 'K' || letter == 'L' || letter == 'R';
+  return letter == 'I' || letter == 'J' || letter == 'K' || letter == 'R';
 }
 
 int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
@@ -234,6 +253,9 @@ int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
     block.n = word.value;
   } else if (letter == 'P') {
     block.p = word.value;
+    block.jog_forbidden = true;
+  } else if (letter == 'L') {
+    block.l = word.value;
     block.jog_forbidden = true;
   } else if (letter == 'S' || letter == 'T') {  // spindle speed, tool: accepted, no effect
     block.jog_forbidden = true;
@@ -267,13 +289,47 @@ int readBlock(std::string_view line, Flavor flavor, BlockWords& block) {
   return status::kOk;
 }
 
-Joints targetOf(const BlockWords& block, bool relative, const Joints& position_deg) {
-  Joints target = position_deg;
+/// The machine target of the block's axis words: work coordinates shifted by the work
+/// offset, or machine coordinates under G53 (absolute, as GRBL has it).
+Joints targetOf(const BlockWords& block, bool relative, const ParserPosition& position) {
+  Joints target = position.machine_deg;
+  const Joints offset = block.machine_coords ? Joints{} : position.workOffset();
   for (int axis = 0; axis < kAxes; ++axis) {
     if (!block.axes[axis]) continue;
-    target[axis] = relative ? position_deg[axis] + *block.axes[axis] : *block.axes[axis];
+    target[axis] = relative && !block.machine_coords
+                       ? position.machine_deg[axis] + *block.axes[axis]
+                       : *block.axes[axis] + offset[axis];
   }
   return target;
+}
+
+/// G10 L2/L20 P0/P1 (G54, the one coordinate system modelled) and G92: the new offsets.
+int coordinateChange(const BlockWords& block, const ParserPosition& position, ParsedLine& parsed) {
+  if (block.set_coordinates) {
+    if (!block.l || !block.p) return status::kValueWordMissing;
+    if (*block.l != 2 && *block.l != 20) return status::kUnsupportedCommand;
+    if (*block.p != 0 && *block.p != 1) return status::kUnsupportedCommand;
+    if (!block.has_axes()) return status::kNoAxisWords;
+    Joints g54 = position.g54_deg;
+    for (int axis = 0; axis < kAxes; ++axis) {
+      if (!block.axes[axis]) continue;
+      g54[axis] = *block.l == 2
+                      ? *block.axes[axis]
+                      : position.machine_deg[axis] - position.g92_deg[axis] - *block.axes[axis];
+    }
+    parsed.set_g54_deg = g54;
+  } else if (block.set_g92) {
+    if (!block.has_axes()) return status::kNoAxisWords;
+    Joints g92 = position.g92_deg;
+    for (int axis = 0; axis < kAxes; ++axis)
+      if (block.axes[axis])
+        g92[axis] = position.machine_deg[axis] - position.g54_deg[axis] - *block.axes[axis];
+    parsed.set_g92_deg = g92;
+  } else if (block.reset_g92) {
+    if (block.has_axes()) return status::kAxisWordsExist;
+    parsed.set_g92_deg = Joints{};
+  }
+  return status::kOk;
 }
 
 ModalState nextModalState(const BlockWords& block, const ModalState& modal) {
@@ -290,12 +346,24 @@ ModalState nextModalState(const BlockWords& block, const ModalState& modal) {
 }  // namespace
 
 ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& modal,
-                        const Joints& position_deg) {
+                        const ParserPosition& position) {
   ParseOutcome outcome;
   BlockWords block;
   if ((outcome.error = readBlock(line, flavor, block))) return outcome;
   ParsedLine& parsed = outcome.line;
   parsed.modal = nextModalState(block, modal);
+  if (block.set_coordinates || block.set_g92 || block.reset_g92) {
+    // Their axis words are offsets, not a motion (GRBL's axis-command group).
+    if (block.unused_words || block.p.has_value() != block.set_coordinates)
+      outcome.error = status::kUnusedWords;
+    if (!outcome.error) outcome.error = coordinateChange(block, position, parsed);
+    if (!outcome.error) parsed.flow = block.flow;
+    return outcome;
+  }
+  if (block.l) {
+    outcome.error = status::kUnusedWords;
+    return outcome;
+  }
   const bool moves = block.has_axes() && parsed.modal.motion != MotionMode::kNone;
   parsed.inverse_time = parsed.modal.inverse_time;
   // In G93 every feed move needs its own F; in G94 the modal F must be defined.
@@ -311,7 +379,7 @@ ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& 
   if (outcome.error) return outcome;
   if (block.dwell) parsed.dwell_s = *block.p;
   if (moves) {
-    parsed.target_deg = targetOf(block, parsed.modal.relative, position_deg);
+    parsed.target_deg = targetOf(block, parsed.modal.relative, position);
     parsed.rapid = parsed.modal.motion == MotionMode::kRapid;
   }
   parsed.flow = block.flow;
@@ -319,7 +387,7 @@ ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& 
 }
 
 JogOutcome parseJog(std::string_view words, Flavor flavor, const ModalState& modal,
-                    const Joints& position_deg) {
+                    const ParserPosition& position) {
   JogOutcome outcome;
   BlockWords block;
   if ((outcome.error = readBlock(words, flavor, block))) return outcome;
@@ -330,7 +398,7 @@ JogOutcome parseJog(std::string_view words, Flavor flavor, const ModalState& mod
   else if (!block.has_axes())
     outcome.error = status::kNoAxisWords;
   if (outcome.error) return outcome;
-  outcome.target_deg = targetOf(block, block.relative.value_or(modal.relative), position_deg);
+  outcome.target_deg = targetOf(block, block.relative.value_or(modal.relative), position);
   outcome.feed_deg_min = *block.f;
   return outcome;
 }

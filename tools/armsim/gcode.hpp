@@ -29,6 +29,7 @@ constexpr int kSettingDisabled = 5;  // $H: homing is not enabled
 constexpr int kIdleError = 8;
 constexpr int kSystemGcLock = 9;
 constexpr int kOverflow = 11;
+constexpr int kSoftLimitsNeedHoming = 10;
 constexpr int kTravelExceeded = 15;
 constexpr int kInvalidJogCommand = 16;
 constexpr int kUnsupportedCommand = 20;
@@ -63,6 +64,20 @@ struct ParsedLine {
   double feed = 0;  // the block's F: degrees per minute (G94) or 1/minutes (G93)
   bool inverse_time = false;
   ProgramFlow flow = ProgramFlow::kNone;
+  // Work offsets the line sets (G10 L2/L20 P0/P1 for G54, G92, G92.1), in degrees.
+  std::optional<Joints> set_g54_deg, set_g92_deg;
+};
+
+/// Where the parser stands: its machine position (the end of the last planned motion) and
+/// the work offsets, so that work coordinates = machine - g54 - g92.
+struct ParserPosition {
+  Joints machine_deg{};
+  Joints g54_deg{}, g92_deg{};
+  Joints workOffset() const {
+    Joints offset{};
+    for (int axis = 0; axis < kAxes; ++axis) offset[axis] = g54_deg[axis] + g92_deg[axis];
+    return offset;
+  }
 };
 
 struct ParseOutcome {
@@ -70,19 +85,20 @@ struct ParseOutcome {
   ParsedLine line;
 };
 
-/// A G-code block against the modal state and the parser position.
+/// A G-code block against the modal state and the parser position. Axis words are work
+/// coordinates (G53: machine coordinates); the target comes out in machine coordinates.
 ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& modal,
-                        const Joints& position_deg);
+                        const ParserPosition& position);
 
 /// A jog: the words after `$J=` (G21 G90/G91 G53, axis words, F in degrees per minute
 /// required; nothing else). Without G90/G91 the parser's distance mode applies; the jog
-/// changes no modal state.
+/// changes no modal state. The target comes out in machine coordinates.
 struct JogOutcome {
   int error = status::kOk;
   Joints target_deg{};
   double feed_deg_min = 0;
 };
 JogOutcome parseJog(std::string_view words, Flavor flavor, const ModalState& modal,
-                    const Joints& position_deg);
+                    const ParserPosition& position);
 
 }  // namespace shufa::armsim

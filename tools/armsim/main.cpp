@@ -1,5 +1,6 @@
 // shufa-armsim --listen HOST:PORT [--arm FILE] [--time-scale X] [--rx-buffer BYTES]
 //              [--planner-blocks N] [--log FILE] [--flavor grbl|grblhal]
+//              [--power-on zero|home] [--homing] [--settings defaults|arm]
 // Serves the simulated controller until SIGTERM or SIGINT. Bad flags: exit 2, one line on
 // stderr; a port it cannot bind: exit 1.
 #include <signal.h>
@@ -20,6 +21,7 @@ namespace {
 constexpr char kUsage[] =
     "usage: shufa-armsim [--listen HOST:PORT] [--arm FILE] [--time-scale X] [--rx-buffer BYTES]\n"
     "                    [--planner-blocks N] [--log FILE] [--flavor grbl|grblhal]\n"
+    "                    [--power-on zero|home] [--homing] [--settings defaults|arm]\n"
     "A GRBL 1.1 controller simulator for a 4-axis arm over TCP (docs/armsim.md).\n"
     "  --listen HOST:PORT    address to serve (default 127.0.0.1:2323; port 0: any free port)\n"
     "  --arm FILE            arm file: soft limits and max rates (default: the shipped arm)\n"
@@ -27,7 +29,12 @@ constexpr char kUsage[] =
     "  --rx-buffer BYTES     receive buffer (default 1024, grbl flavor 128)\n"
     "  --planner-blocks N    planner queue (default 100, grbl flavor 15)\n"
     "  --log FILE            joint log: CSV line,x_deg,y_deg,z_deg,a_deg,duration_s\n"
-    "  --flavor grbl|grblhal banner, $I and axes of grbl 1.1h (3 axes) or grblHAL (4; default)\n";
+    "  --flavor grbl|grblhal banner, $I and axes of grbl 1.1h (3 axes) or grblHAL (4; default)\n"
+    "  --power-on zero|home  zero (default): position 0 at power-up, as a real controller, the\n"
+    "                        arm resting at its home pose; home: starts at the home pose\n"
+    "  --homing              homing switches: powers up in Alarm until $H (or $X)\n"
+    "  --settings defaults|arm  max rates and accelerations: the firmware's defaults (500\n"
+    "                        deg/min, 10 deg/s^2; the default) or the arm file's\n";
 
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -87,6 +94,14 @@ void applyFlag(const std::string& flag, const std::string& value, CommandLine& l
     if (value != "grbl" && value != "grblhal")
       throw UsageError("--flavor wants grbl or grblhal, not '" + value + "'");
     options.flavor = value;
+  } else if (flag == "--power-on") {
+    if (value != "zero" && value != "home")
+      throw UsageError("--power-on wants zero or home, not '" + value + "'");
+    options.power_on = value;
+  } else if (flag == "--settings") {
+    if (value != "defaults" && value != "arm")
+      throw UsageError("--settings wants defaults or arm, not '" + value + "'");
+    options.settings = value;
   } else {
     throw UsageError("unknown flag " + flag);
   }
@@ -99,6 +114,10 @@ CommandLine parseCommandLine(const std::vector<std::string>& args) {
     std::string flag = args[i], value;
     if (flag == "--help" || flag == "-h") {
       line.help = true;
+      continue;
+    }
+    if (flag == "--homing") {
+      line.options.homing = true;
       continue;
     }
     if (flag.rfind("--", 0) != 0) throw UsageError("unexpected argument '" + flag + "'");

@@ -29,6 +29,8 @@ constexpr size_t kMaxLoggedMoves = 1'000'000;  // the oldest go first: memory st
 constexpr size_t kMaxReceivedBytes = 4 << 20;  // tests read what was sent; bounded all the same
 constexpr int kLongestPoll_ms = 1000;
 constexpr auto kDropWait = std::chrono::seconds(5);
+// grbl's and grblHAL's DEFAULT_X_MAX_RATE and DEFAULT_X_ACCELERATION (mm there, degrees here).
+constexpr double kDefaultMaxRate_deg_min = 500, kDefaultAcceleration_deg_s2 = 10;
 constexpr char kBusyMessage[] = "[MSG:shufa-armsim is busy: one client at a time]\r\n";
 
 double degrees(double radians) { return radians * 180 / std::numbers::pi; }
@@ -48,6 +50,10 @@ void checkOptions(const SimulatorOptions& options) {
     throw std::invalid_argument("rx buffer must be 2-1048576 bytes");
   if (options.planner_blocks < 1 || options.planner_blocks > 100000)
     throw std::invalid_argument("planner blocks must be 1-100000");
+  if (options.power_on != "zero" && options.power_on != "home")
+    throw std::invalid_argument("power-on must be zero or home, not '" + options.power_on + "'");
+  if (options.settings != "defaults" && options.settings != "arm")
+    throw std::invalid_argument("settings must be defaults or arm, not '" + options.settings + "'");
 }
 
 ControllerConfig configFor(const SimulatorOptions& options) {
@@ -61,12 +67,17 @@ ControllerConfig configFor(const SimulatorOptions& options) {
   config.rx_buffer_bytes = options.rx_buffer_bytes;
   config.planner_blocks = options.planner_blocks;
   config.time_scale = options.time_scale;
+  config.power_on_homed = options.power_on == "home";
+  config.homing_switches = options.homing;
+  const bool firmware_defaults = options.settings == "defaults";
   for (int axis = 0; axis < kAxes; ++axis) {
     const control::Joint& joint = arm.joints[axis];
     config.min_deg[axis] = degrees(joint.min_rad);
     config.max_deg[axis] = degrees(joint.max_rad);
-    config.max_rate_deg_s[axis] = degrees(joint.max_velocity_rad_s);
-    config.max_accel_deg_s2[axis] = degrees(joint.max_acceleration_rad_s2);
+    config.max_rate_deg_s[axis] =
+        firmware_defaults ? kDefaultMaxRate_deg_min / 60 : degrees(joint.max_velocity_rad_s);
+    config.max_accel_deg_s2[axis] =
+        firmware_defaults ? kDefaultAcceleration_deg_s2 : degrees(joint.max_acceleration_rad_s2);
     if (axis < static_cast<int>(arm.home_rad.size()))
       config.start_deg[axis] = degrees(arm.home_rad[axis]);
   }
@@ -361,7 +372,7 @@ std::vector<LoggedMove> Simulator::log() const {
 std::array<double, 4> Simulator::position_deg() const {
   std::lock_guard lock(impl_->mutex);
   impl_->controller.advanceToNow();
-  return impl_->controller.position_deg();
+  return impl_->controller.true_position_deg();
 }
 
 void Simulator::dropClient() {
@@ -383,6 +394,19 @@ void Simulator::setStalled(bool stalled) {
   std::lock_guard lock(impl_->mutex);
   impl_->stalled = stalled;
   if (impl_->thread.joinable()) impl_->wake();
+}
+
+void Simulator::injectErrorOn(const std::string& line, int code) {
+  std::string cleaned;
+  for (const char c : line)
+    if (c != ' ') cleaned.push_back(c >= 'a' && c <= 'z' ? static_cast<char>(c - 'a' + 'A') : c);
+  std::lock_guard lock(impl_->mutex);
+  impl_->controller.injectErrorOn(cleaned, code);
+}
+
+long Simulator::injectedLine() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->controller.injectedAt();
 }
 
 void Simulator::injectError(long line, int code) {

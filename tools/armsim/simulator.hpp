@@ -23,12 +23,20 @@ struct SimulatorOptions {
   int planner_blocks = 100;
   std::string flavor = "grblhal";  // or "grbl"
   std::string log_path;            // optional: joint log file (CSV)
+  // "zero": the machine position is 0 on every axis at power-up, as a real controller's is,
+  // though the arm rests at its home pose; no soft limits until homed. "home": it starts at
+  // the home pose, soft limits on (an arm that needs no set-up).
+  std::string power_on = "zero";
+  bool homing = false;  // homing switches ($22=1): power up in Alarm until $H or $X
+  // "defaults": the firmware's own max rates and accelerations ($110-$113 = 500 deg/min,
+  // $120-$123 = 10 deg/s^2, grbl's and grblHAL's defaults); "arm": the arm file's.
+  std::string settings = "defaults";
 };
 
-/// One executed motion block: the number of its line (1-based count of the lines the
-/// controller took from its receive buffer since start or soft reset: every line, whatever its
-/// answer, so line N is the one the N-th ok/error answered) and its end position and
-/// simulated duration (time in motion, feed holds not counted).
+/// One executed motion block (the joints' physical end position): the number of its line (1-based
+/// count of the lines the controller took from its receive buffer since start or soft reset: every
+/// line, whatever its answer, so line N is the one the N-th ok/error answered) and its end position
+/// and simulated duration (time in motion, feed holds not counted).
 struct LoggedMove {
   long line = 0;
   std::array<double, 4> joints_deg{};
@@ -50,13 +58,17 @@ class Simulator {
   void stop();
 
   std::vector<LoggedMove> log() const;         // thread-safe copy of the moves executed so far
-  std::array<double, 4> position_deg() const;  // machine position now
+  std::array<double, 4> position_deg() const;  // where the joints physically are now
 
   std::string received() const;           // tests: every byte clients sent (the last 4 MiB)
   void dropClient();                      // tests: close the current connection abruptly
   void setStalled(bool stalled);          // tests: stop reading and answering, socket kept open
   void injectError(long line, int code);  // tests: answer error:code instead of executing
                                           // the line with that number
+  // Tests: answer error:code to the first line with this text (spaces and case ignored);
+  // injectedLine() is then the number it had, else -1.
+  void injectErrorOn(const std::string& line, int code);
+  long injectedLine() const;
 
  private:
   struct Impl;

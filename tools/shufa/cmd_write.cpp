@@ -2,7 +2,8 @@
 // write a G-code file.
 #include <pthread.h>
 #include <unistd.h>
-#include <csignal>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -16,11 +17,14 @@
 #include "commands.hpp"
 #include "control/input.hpp"
 #include "control/plan.hpp"
+#include "control/recovery.hpp"
 #include "decompose/decompose.hpp"
 #include "dispatch/dispatch.hpp"
 #include "learn/classify.hpp"
+#include "machine/machine.hpp"
 #include "order/order.hpp"
 #include "pipeline.hpp"
+#include "stop_signals.hpp"
 #include "style/style.hpp"
 
 namespace shufa::cli {
@@ -33,7 +37,7 @@ constexpr const char* kUsage =
     "                         [--dispatch URL | --gcode FILE] [--classifier FILE]\n"
     "                         [--cell-mm MM] [--at U,V] [--column] [--gamma G] [--phi P]\n"
     "                         [--width input|style] [--anchors K] [--rx-buffer BYTES]\n"
-    "                         [--timeout S]\n"
+    "                         [--timeout S] [--from-stroke K]\n"
     "  Decomposes every character of IMAGE, names its strokes, maps them onto the style's\n"
     "  strokes (default kai-mean), lays them out on the board (cells of --cell-mm, default\n"
     "  80, from board point --at U,V mm, default 0,0; a row, or a --column), solves the\n"
@@ -41,7 +45,9 @@ constexpr const char* kUsage =
     "  stroke is pinned to the detected skeleton at --anchors K points (default 4; 1: the\n"
     "  paper's Eq. 6-7, start and end only). Then:\n"
     "    --dispatch URL  streams it (tcp://HOST:PORT or serial:///dev/ttyUSB0?baud=115200)\n"
-    "                    with GRBL character counting; Ctrl-C stops the arm (soft reset)\n"
+    "                    with GRBL character counting; Ctrl-C stops the arm (soft reset);\n"
+    "                    --from-stroke K resumes at stroke K (1-based): lift, travel above\n"
+    "                    its start, descend, then the job from there\n"
     "    --gcode FILE    writes it as G-code for another sender\n"
     "  and without either prints the plan. Exit 0 only when every line was acknowledged,\n"
     "  or the file written; 1 when the job fails preflight or streaming; 2 for bad usage.\n";
@@ -52,6 +58,7 @@ struct WriteOptions {
   control::PlanParams plan;
   int rx_buffer_bytes = 0;
   double timeout_s = 5;
+  int from_stroke = 0;  // 1-based; 0: the whole job
 };
 
 cv::Point2d parsePoint(const std::string& option, const std::string& text) {
@@ -120,6 +127,8 @@ WriteOptions parseOptions(int argc, char** argv) {
       options.rx_buffer_bytes = requirePositiveInt(arg, value());
     } else if (arg == "--timeout") {
       options.timeout_s = requirePositiveNumber(arg, value());
+    } else if (arg == "--from-stroke") {
+      options.from_stroke = requirePositiveInt(arg, value());
     } else if (!arg.empty() && arg[0] == '-') {
       throw std::invalid_argument("unknown option '" + arg + "'");
     } else if (options.image.empty()) {
@@ -133,6 +142,8 @@ WriteOptions parseOptions(int argc, char** argv) {
     throw std::invalid_argument("--dispatch and --gcode exclude each other");
   }
   if (options.rx_buffer_bytes == 1) throw std::invalid_argument("--rx-buffer must be >= 2");
+  if (options.from_stroke > 0 && options.dispatch_url.empty())
+    throw std::invalid_argument("--from-stroke needs --dispatch URL");
   return options;
 }
 
@@ -144,86 +155,96 @@ void printPlan(const control::JobPlan& plan, size_t characters, size_t lines) {
       plan.program.duration_s);
 }
 
-/// A progress bar on stderr when it is a terminal.
-dispatch::ProgressCallback progressBar() {
-  if (!isatty(STDERR_FILENO)) return {};
-  return [](const dispatch::Progress& progress) {
+/// "1:05": seconds as minutes and seconds.
+std::string clock(double seconds) {
+  const long whole = std::lround(std::max(0.0, seconds));
+  char text[32];
+  std::snprintf(text, sizeof text, "%ld:%02ld", whole / 60, whole % 60);
+  return text;
+}
+
+/// A progress bar on stderr when it is a terminal: lines acknowledged, elapsed and remaining
+/// time (the plan's, from the last acknowledged line).
+dispatch::ProgressCallback progressBar(const std::vector<double>& line_times) {
+  if (!isatty(STDERR_FILENO) || line_times.empty()) return {};
+  const auto start = std::chrono::steady_clock::now();
+  return [line_times, start](const dispatch::Progress& progress) {
     const double share =
         progress.lines_total > 0 ? double(progress.lines_acked) / progress.lines_total : 0;
     const int filled = static_cast<int>(share * 30);
-    std::fprintf(stderr, "\r[%-30s] %3.0f%% %ld/%ld lines %s", std::string(filled, '#').c_str(),
-                 share * 100, progress.lines_acked, progress.lines_total,
+    const size_t acked = std::min<size_t>(progress.lines_acked, line_times.size());
+    const double done_s = acked > 0 ? line_times[acked - 1] : 0;
+    const double elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::fprintf(stderr, "\r[%-30s] %3.0f%% %ld/%ld lines, %s elapsed, %s left %s   ",
+                 std::string(filled, '#').c_str(), share * 100, progress.lines_acked,
+                 progress.lines_total, clock(elapsed_s).c_str(),
+                 clock(line_times.back() - done_s).c_str(),
                  std::string(dispatch::toString(progress.state)).c_str());
     std::fflush(stderr);
   };
 }
 
-/// Ctrl-C and SIGTERM: blocked in every thread (OpenCV starts its own) and taken by one
-/// watcher, since a signal handler may not call into the streamer. Before streaming starts a
-/// signal ends the process (nothing was sent); while streaming it stops the arm.
-class StopSignals {
- public:
-  StopSignals() {
-    sigemptyset(&signals_);
-    for (int signal : {SIGINT, SIGTERM, SIGUSR1}) sigaddset(&signals_, signal);
-    pthread_sigmask(SIG_BLOCK, &signals_, nullptr);
-    watcher_ = std::thread([this] { watch(); });
+/// What to run before the job, for the one line that says why nothing was sent.
+std::string remedyHint(machine::Remedy remedy, const control::Arm& arm, const std::string& url) {
+  switch (remedy) {
+    case machine::Remedy::Park:
+      return "; to lift the pen and park: shufa arm park " + url +
+             " (or resume with --from-stroke K)";
+    case machine::Remedy::SetPose:
+      return "; if the arm is not there, declare where it is: shufa arm set-pose " + url +
+             " --home (or --joints J1,J2,...)" +
+             (arm.homing_switches ? ", or home it: shufa arm home " + url : std::string());
+    case machine::Remedy::Unlock:
+      return "; home it (shufa arm home " + url + ") or unlock it (shufa arm unlock " + url + ")";
+    case machine::Remedy::Wait:
+      return "; wait until it is Idle (shufa arm status " + url + ")";
+    case machine::Remedy::None:
+      break;
   }
-  ~StopSignals() {
-    pthread_kill(watcher_.native_handle(), SIGUSR1);
-    watcher_.join();
-    pthread_sigmask(SIG_UNBLOCK, &signals_, nullptr);
-  }
-  void attach(dispatch::Streamer* streamer) {
-    std::lock_guard lock(mutex_);
-    streamer_ = streamer;
-  }
+  return {};
+}
 
- private:
-  void watch() {
-    for (;;) {
-      int signal = 0;
-      sigwait(&signals_, &signal);
-      if (signal == SIGUSR1) return;
-      std::lock_guard lock(mutex_);
-      if (!streamer_) std::_Exit(130);
-      // Every signal stops again: exiting instead would close the connection and leave the
-      // controller running what it holds.
-      streamer_->stop();
-    }
-  }
-  sigset_t signals_;
-  std::mutex mutex_;
-  dispatch::Streamer* streamer_ = nullptr;
-  std::thread watcher_;
-};
+void warnAboutLimits(const machine::JobStart& start, const std::string& url) {
+  if (!start.limits_problem.empty())
+    std::fprintf(stderr, "shufa write: warning: cannot read the controller's limits: %s\n",
+                 start.limits_problem.c_str());
+  if (start.slowed())
+    std::fprintf(stderr,
+                 "shufa write: warning: the controller's own rates and accelerations ($110-$113, "
+                 "$120-$123) will slow this job from %.1f s to about %.1f s: run shufa arm "
+                 "configure %s to set them from the arm file\n",
+                 start.planned_s, start.controller_s, url.c_str());
+}
 
-/// Streams the job; a stop signal stops the arm (soft reset).
+/// Streams the job from where the arm is (its first move checked, or its re-entry at
+/// --from-stroke); a stop signal stops the arm (soft reset).
 int streamJob(const WriteOptions& options, const control::Arm& arm,
-              const control::JointProgram& program, const std::vector<std::string>& lines,
-              StopSignals& stop_signals) {
+              const control::JointProgram& job, StopSignals& stop_signals) {
   dispatch::StreamerParams params;
   params.rx_buffer_bytes = options.rx_buffer_bytes;
   params.timeout_s = options.timeout_s;
-  dispatch::Streamer streamer(dispatch::openTransport(options.dispatch_url, options.timeout_s),
-                              params);
-  // From here a signal cancels the job (latched until streaming starts); detached before the
-  // streamer goes, however this function ends.
-  struct Attached {
-    StopSignals& signals;
-    ~Attached() { signals.attach(nullptr); }
-  } attached{stop_signals};
-  stop_signals.attach(&streamer);
-  const dispatch::ControllerInfo info = streamer.connect();
-  std::vector<double> position_rad;
-  for (double deg : info.status.machine_pos) position_rad.push_back(deg * std::numbers::pi / 180);
-  if (const auto first = control::checkFirstMove(arm, program, position_rad); !first.ok) {
-    std::fprintf(stderr, "shufa write: nothing sent: %s\n", first.message.c_str());
+  machine::Machine machine(dispatch::openTransport(options.dispatch_url, options.timeout_s), arm,
+                           options.plan, params);
+  // From here a signal cancels the job (latched until streaming starts).
+  AttachedStreamer attached(stop_signals, machine.streamer());
+  const dispatch::ControllerInfo info = machine.connect();
+  const machine::JobStart start = machine::prepareJob(machine, job, options.from_stroke - 1);
+  const std::string& url = options.dispatch_url;
+  if (!start.problem.empty()) {
+    std::fprintf(stderr, "shufa write: nothing sent: %s%s\n", start.problem.c_str(),
+                 remedyHint(start.remedy, arm, url).c_str());
     return 1;
   }
-  std::fprintf(stderr, "shufa write: streaming %zu lines to %s (receive buffer %d bytes)\n",
-               lines.size(), options.dispatch_url.c_str(), info.rx_buffer_bytes);
-  const dispatch::StreamResult result = streamer.stream(lines, progressBar());
+  if (options.from_stroke > 0)
+    std::fprintf(stderr, "shufa write: resuming at stroke %d of %d: lift, travel, descend\n",
+                 options.from_stroke, control::strokeCount(job));
+  warnAboutLimits(start, url);
+  std::fprintf(stderr,
+               "shufa write: streaming %zu lines to %s (receive buffer %d bytes), %.1f s planned\n",
+               start.lines.size(), url.c_str(), info.rx_buffer_bytes, start.planned_s);
+  const dispatch::StreamResult result =
+      machine.stream(start.lines, progressBar(dispatch::plannedLineTimes(start.lines)));
   if (isatty(STDERR_FILENO)) std::fputc('\n', stderr);
   if (result.outcome == dispatch::Outcome::Done) {
     std::printf("shufa write: done, %ld lines acknowledged in %.1f s\n", result.last_acked_line + 1,
@@ -233,9 +254,10 @@ int streamJob(const WriteOptions& options, const control::Arm& arm,
   std::string position;
   for (double value : result.position)
     position += (position.empty() ? "" : ", ") + std::to_string(value);
-  std::fprintf(stderr, "shufa write: %s: %s; last acknowledged line %ld of %zu, position [%s]\n",
+  std::fprintf(stderr, "shufa write: %s: %s; last acknowledged line %ld of %zu, position [%s]%s\n",
                std::string(dispatch::toString(result.outcome)).c_str(), result.error.c_str(),
-               result.last_acked_line + 1, lines.size(), position.c_str());
+               result.last_acked_line + 1, start.lines.size(), position.c_str(),
+               remedyHint(machine::Remedy::Park, arm, url).c_str());
   return 1;
 }
 
@@ -274,9 +296,7 @@ int runWrite(int argc, char** argv) {
       std::printf("shufa write: wrote %s\n", options.gcode_path.c_str());
       return 0;
     }
-    if (!options.dispatch_url.empty()) {
-      return streamJob(options, arm, plan.program, lines, stop_signals);
-    }
+    if (!options.dispatch_url.empty()) return streamJob(options, arm, plan.program, stop_signals);
     return 0;
   } catch (const std::exception& error) {
     std::cerr << "shufa write: " << error.what() << "\n";

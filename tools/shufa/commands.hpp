@@ -18,6 +18,8 @@ int runBenchClassify(int argc, char** argv);  ///< argv[0] == "classify"
 int runStyle(int argc, char** argv);          ///< shufa style build|show
 int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE
 int runWrite(int argc, char** argv);    ///< shufa write IMAGE [--dispatch URL | --gcode FILE]
-int runRender(int argc, char** argv);   ///< shufa render (IMAGE | JOB.gcode) --out DIR
+int runRender(int argc, char** argv);
+int runArm(int argc, char** argv);  ///< shufa arm status|set-pose|home|unlock|jog|configure|park
+                                    ///< URL   ///< shufa render (IMAGE | JOB.gcode) --out DIR
 
 }  // namespace shufa::cli

@@ -23,6 +23,9 @@ void printUsage(std::ostream& out) {
          "  gesture import FILE         store a recorded gesture as a stroke of a style\n"
          "  write IMAGE                 plan the robot's writing; stream it or write G-code\n"
          "  render IMAGE|JOB --out DIR  preview the writing: frames of the arm and the ink\n"
+         "  arm COMMAND URL             the arm's controller: status, set-pose, home, unlock, "
+         "jog,\n"
+         "                              configure, park\n"
          "run 'shufa <command> --help' for a command's options\n";
 }
 
@@ -43,6 +46,7 @@ int main(int argc, char** argv) {
     if (command == "style") return shufa::cli::runStyle(argc - 1, argv + 1);
     if (command == "gesture") return shufa::cli::runGesture(argc - 1, argv + 1);
     if (command == "write") return shufa::cli::runWrite(argc - 1, argv + 1);
+    if (command == "arm") return shufa::cli::runArm(argc - 1, argv + 1);
     if (command == "render") return shufa::cli::runRender(argc - 1, argv + 1);
   } catch (const std::exception& error) {
     std::cerr << "shufa " << command << ": " << error.what() << "\n";

@@ -3,12 +3,13 @@
 import { settings } from './settings.js';
 
 export class ApiError extends Error {
-  constructor(status, message, method, path) {
+  constructor(status, message, method, path, data = null) {
     super(message);
     this.name = 'ApiError';
     this.status = status;
     this.method = method;
     this.path = path;
+    this.data = data; // the error's JSON body: {"error": ..., "remedy": ...}
   }
 }
 
@@ -40,7 +41,7 @@ export async function api(method, path, { json, body, signal } = {}) {
     if (res.status === 401) {
       msg += settings.token ? ' (the token in the top bar was refused)' : ' (enter the server token in the top bar)';
     }
-    throw new ApiError(res.status, msg, method, path);
+    throw new ApiError(res.status, msg, method, path, data || null);
   }
   if (data === undefined) throw new ApiError(res.status, 'The server answered with something that is not JSON.', method, path);
   return data;

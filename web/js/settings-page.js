@@ -1,7 +1,8 @@
 // The Settings page: the controller the server drives (GET/PUT /api/controller; "builtin" is
 // the built-in simulator), a connection test (POST /api/controller/test), and arm files
-// (GET/POST/DELETE /api/arms).
+// (GET/POST/DELETE /api/arms), and the Machine panel (machine.js).
 import { h, clear, byTestId } from './dom.js';
+import { machinePanel } from './machine.js';
 import { get, put, post, del } from './api.js';
 import { showError, clearError, say } from './notify.js';
 
@@ -101,8 +102,9 @@ export function initSettings() {
   });
 
   const arms = initArms(el);
-  function enter() { load(); arms.load(); }
-  function leave() {}
+  const machine = machinePanel(el('machine-settings'), 'machine-settings');
+  function enter() { load(); arms.load(); machine.start(); }
+  function leave() { machine.stop(); }
 
   render();
   return { enter, leave };

@@ -1,7 +1,9 @@
 // The Write page: plan a job for the current character (style, arm, cell), show its preflight,
 // duration, lines and the board, dispatch it, follow it (its Server-Sent Events, else polling
 // every 300 ms), pause/resume/cancel; the Preview panel (preview.js) shows the planned job in 3D
-// and on paper, and the arm live while it writes.
+// and on paper, and the arm live while it writes. A refused dispatch offers what fixes it
+// (lift and park, declare the pose, set the controller's rates, unlock); a stopped job resumes
+// from a stroke; the Machine panel (machine.js) and the earlier jobs sit beside it.
 import { h, clear, byTestId } from './dom.js';
 import { get, post, isId } from './api.js';
 import { settings } from './settings.js';
@@ -10,9 +12,11 @@ import { current, loadCharacter, onCharacter, strokesOf } from './state.js';
 import { Board } from './board.js';
 import { follow } from './follow.js';
 import { initPreview } from './preview.js';
+import { machinePanel } from './machine.js';
 
 const POLL_MS = 300;
 const LIVE = ['running', 'paused'];
+const DISPATCHABLE = ['planned', 'cancelled', 'failed'];
 const STATE_TEXT = {
   planned: 'Planned', running: 'Writing', paused: 'Paused', done: 'Done', failed: 'Failed', cancelled: 'Cancelled',
 };
@@ -43,6 +47,12 @@ export function initWrite() {
   const position = el('job-position');
   const jobError = el('job-error');
   const jobId = el('job-id');
+  const refusal = el('dispatch-refusal');
+  const resumeStroke = el('resume-stroke');
+  const resumeStrokeButton = el('resume-stroke-button');
+  const jobTime = el('job-time');
+  const jobList = el('job-list');
+  const machine = machinePanel(el('machine-write'), 'machine-write', { armName: () => (job && job.arm) || armSelect.value });
 
   const board = new Board(boardHost);
   const preview = initPreview();
@@ -161,7 +171,53 @@ export function initWrite() {
   }
 
   // ---- the robot
-  dispatchButton.addEventListener('click', () => act('dispatch', 'Write'));
+  dispatchButton.addEventListener('click', () => dispatch({}));
+  resumeStrokeButton.addEventListener('click', () => {
+    const k = Math.round(+resumeStroke.value);
+    if (!Number.isFinite(k) || k < 1 || (job && job.strokes && k > job.strokes)) { showError(`The stroke to resume from is 1 to ${job && job.strokes ? job.strokes : '?'}.`, 'Resume'); return; }
+    dispatch({ from_stroke: k });
+  });
+
+  /** Dispatch, or show why not with the action that fixes it. */
+  async function dispatch(body) {
+    if (!job) return;
+    const id = job.id;
+    hideRefusal();
+    busy = true; renderButtons();
+    try {
+      const r = await post(`/api/jobs/${id}/dispatch`, { json: body });
+      clearError();
+      if (job && job.id === id) { merge(r); renderJob(); }
+      say(body.from_stroke ? `Writing from stroke ${body.from_stroke}.` : 'Writing started.');
+    } catch (e) {
+      if (e.status === 409 && e.data && e.data.remedy) showRefusal(e, body);
+      else showError(e, 'Write');
+      refresh();
+    } finally {
+      busy = false; renderButtons();
+      if (job && job.id === id && LIVE.includes(job.state)) startPoll();
+      loadJobs();
+    }
+  }
+  function hideRefusal() { clear(refusal); refusal.hidden = true; delete refusal.dataset.remedy; }
+  function showRefusal(e, body) {
+    clear(refusal);
+    refusal.hidden = false;
+    refusal.dataset.remedy = e.data.remedy;
+    const fix = (label, testid, fn) => h('button', { type: 'button', class: 'small primary', 'data-testid': testid, onclick: fn }, label);
+    const then = (fn, again) => async () => { if (await fn()) { hideRefusal(); if (again) dispatch(body); } };
+    const actions = {
+      park: [fix('Lift pen and park', 'refusal-park', then(() => machine.park(), false))],
+      'set-pose': [fix('The arm is at home: declare it', 'refusal-set-home', then(() => machine.run('set-pose', { home: true }, 'Declared at the home pose.'), true))],
+      configure: [fix('Set the controller from the arm file', 'refusal-configure', then(() => machine.configure(), true)),
+        h('button', { type: 'button', class: 'small', 'data-testid': 'refusal-allow-slow', onclick: () => { hideRefusal(); dispatch({ ...body, allow_slow: true }); } }, 'Write anyway, slower')],
+      unlock: [fix('Unlock', 'refusal-unlock', then(() => machine.run('unlock', {}, null), true))],
+    }[e.data.remedy] || [];
+    refusal.append(h('p', { 'data-testid': 'refusal-message' }, e.message), h('div', { class: 'row tight' }, actions));
+    if (e.data.remedy === 'park' && job && job.last_acked_stroke > 0) {
+      refusal.append(h('p', { class: 'muted small-text' }, `Or resume from stroke ${job.last_acked_stroke} (set above).`));
+    }
+  }
   pauseButton.addEventListener('click', () => act('pause', 'Pause'));
   resumeButton.addEventListener('click', () => act('resume', 'Resume'));
   cancelButton.addEventListener('click', () => act('cancel', 'Cancel'));
@@ -192,7 +248,7 @@ export function initWrite() {
     follower = follow({
       events: `/api/jobs/${id}/events`, eventName: 'job', poll: `/api/jobs/${id}`, pollMs: POLL_MS,
       onData: (j) => { if (gen === pollGen && job && job.id === id) { merge(j); renderJob(); } },
-      isFinal: (j) => !!j.state && !LIVE.includes(j.state),
+      isFinal: (j) => { const end = !!j.state && !LIVE.includes(j.state); if (end) { loadJobs(); machine.refresh(); } return end; },
       onError: (e) => { if (gen === pollGen) showError(e, 'Job status'); },
       onMode: (m) => { if (gen === pollGen) progress.dataset.follow = m; },
     });
@@ -217,7 +273,8 @@ export function initWrite() {
   function renderButtons() {
     const st = job ? job.state : null;
     planButton.disabled = busy || !current.character;
-    dispatchButton.disabled = busy || !job || st !== 'planned' || !(job.preflight && job.preflight.ok);
+    dispatchButton.disabled = busy || !job || !DISPATCHABLE.includes(st) || !(job.preflight && job.preflight.ok);
+    resumeStrokeButton.disabled = busy || !job || (st !== 'cancelled' && st !== 'failed') || !(job.preflight && job.preflight.ok);
     pauseButton.disabled = busy || st !== 'running';
     resumeButton.disabled = busy || st !== 'paused';
     cancelButton.disabled = busy || !LIVE.includes(st);
@@ -260,8 +317,12 @@ export function initWrite() {
     const p = job && Number.isFinite(+job.progress) ? Math.max(0, Math.min(1, +job.progress)) : 0;
     progress.value = p;
     progress.setAttribute('aria-valuetext', `${Math.round(p * 100)}%`);
-    const acked = job && Number.isFinite(+job.last_acked_line) ? +job.last_acked_line : null;
-    progressText.textContent = job ? `${Math.round(p * 100)}%${acked !== null && job.lines ? ` · line ${acked} of ${job.lines}` : ''}` : '';
+    progressText.textContent = job ? progressLine(job, p) : '';
+    jobTime.textContent = job ? timeLine(job) : '';
+    if (job && (st === 'cancelled' || st === 'failed') && document.activeElement !== resumeStroke) {
+      resumeStroke.value = Math.max(1, +job.last_acked_stroke || 1);
+      if (job.strokes) resumeStroke.max = job.strokes;
+    }
     board.setProgress(p, !!st && st !== 'planned');
     clear(position);
     const pos = job && Array.isArray(job.position_deg) ? job.position_deg : [];
@@ -277,9 +338,28 @@ export function initWrite() {
     jobError.hidden = !err;
   }
 
+  async function loadJobs() {
+    try {
+      const r = await get('/api/jobs');
+      clear(jobList);
+      jobList.append(h('caption', { class: 'visually-hidden' }, 'Earlier jobs'),
+        h('tr', {}, ['Job', 'State', 'When', 'Reached', 'Time'].map((x) => h('th', { scope: 'col' }, x))));
+      for (const j of (r.jobs || []).slice(0, 10)) {
+        jobList.append(h('tr', { 'data-testid': `job-row-${j.id}`, 'data-state': j.state },
+          h('td', {}, h('a', { href: `#/write/${j.id}` }, h('code', {}, j.id.slice(0, 6)))),
+          h('td', {}, STATE_TEXT[j.state] || j.state),
+          h('td', {}, j.updated_at ? new Date(j.updated_at).toLocaleTimeString() : ''),
+          h('td', {}, reachedText(j)),
+          h('td', {}, j.elapsed_s ? fmtDuration(+j.elapsed_s) : '')));
+      }
+    } catch (e) { /* the list is a convenience: the job itself shows errors */ }
+  }
+
   async function enter(id) {
     active = true;
     preview.enter();
+    machine.start();
+    loadJobs();
     renderCharacter();
     renderJob();
     loadCatalogs().catch((e) => showError(e, 'Styles and arms'));
@@ -304,9 +384,34 @@ export function initWrite() {
     renderCharacter();
     renderJob();
   }
-  function leave() { active = false; stopPoll(); preview.leave(); }
+  function leave() { active = false; stopPoll(); preview.leave(); machine.stop(); }
 
   return { enter, leave, refresh, get job() { return job; } };
+}
+
+/** "40% · stroke 2 of 5 · line 120 of 424": nothing about lines before the first is sent. */
+function progressLine(job, p) {
+  const parts = [`${Math.round(p * 100)}%`];
+  if (job.state !== 'planned') {
+    const reached = reachedText(job);
+    if (reached) parts.push(reached);
+  }
+  return parts.join(' · ');
+}
+function reachedText(job) {
+  const total = +job.lines_total || +job.lines || 0;
+  const acked = Number.isFinite(+job.last_acked_line) ? +job.last_acked_line + 1 : 0;
+  const parts = [];
+  if (+job.last_acked_stroke > 0 && job.strokes) parts.push(`stroke ${job.last_acked_stroke} of ${job.strokes}`);
+  if (acked > 0 && total) parts.push(`line ${Math.min(acked, total)} of ${total}`);
+  return parts.join(' · ');
+}
+/** "0:05 elapsed · 0:03 left" while or after it runs. */
+function timeLine(job) {
+  if (job.state === 'planned' || !Number.isFinite(+job.elapsed_s)) return '';
+  const clock = (s) => { const t = Math.max(0, Math.round(+s)); return `${Math.floor(t / 60)}:${String(t % 60).padStart(2, '0')}`; };
+  const left = LIVE.includes(job.state) ? ` · ${clock(job.remaining_s)} left` : '';
+  return `${clock(job.elapsed_s)} elapsed${left}`;
 }
 
 function fmtDuration(s) {
