@@ -36,10 +36,12 @@ services:
     stop_grace_period: 20s
 
   # The GRBL controller simulator (docs/armsim.md), reachable only on this compose network:
-  # GRBL has no authentication, so its port is not published.
+  # GRBL has no authentication, so its port is not published. Powered up at the home pose
+  # with the arm file's rates, so that the first Write works; without these two flags it
+  # powers up as a real board does (docs/machine.md).
   armsim:
     <<: *image
-    command: ["shufa-armsim", "--listen", "0.0.0.0:2323"]
+    command: ["shufa-armsim", "--listen", "0.0.0.0:2323", "--power-on", "home", "--settings", "arm"]
     # Healthy while it listens on 2323 (0x0913): read from /proc, not by connecting, since
     # the simulator serves one client at a time and would turn the server away meanwhile.
     healthcheck:

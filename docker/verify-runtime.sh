@@ -134,7 +134,7 @@ touch "$logs/start"  # what the services write after this is listed at the end
 
 # --- armsim, reached by its compose service name ---------------------------------------------
 extra_env=()
-image_command shufa-armsim --listen 127.0.0.1:0 --time-scale 0
+image_command shufa-armsim --listen 127.0.0.1:0 --time-scale 0 --power-on home --settings arm
 "${cmd[@]}" >"$logs/armsim.out" 2>"$logs/armsim.err" &
 armsim_pid=$!
 pids+=("$armsim_pid")

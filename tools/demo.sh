@@ -20,6 +20,10 @@ armsim=$!
 trap 'kill "$armsim" 2>/dev/null || true' EXIT
 for _ in $(seq 50); do grep -q 'listening on' "$out/armsim.out" && break; sleep 0.1; done
 url=$(grep -o 'tcp://[0-9.]*:[0-9]*' "$out/armsim.out")
+# It powers up as a real controller: position 0, the firmware's slow rates (docs/machine.md).
+./build/tools/shufa arm status "$url"
+./build/tools/shufa arm set-pose "$url" --home
+./build/tools/shufa arm configure "$url"
 ./build/tools/shufa write "$image" --gcode "$out/writing.gcode"
 ./build/tools/shufa write "$image" --dispatch "$url"
 echo "joint log of the simulated arm: $(realpath "$out/armsim-joints.csv")"

@@ -381,8 +381,9 @@ async function main() {
   await tid('machine-write-jog-joint').selectOption('4');
   await tid('machine-write-jog-step-deg').selectOption('10');
   for (let i = 0; i < 8 && !/joint 4/.test(await text('machine-write-message')); i++) {
+    const answered = page.waitForResponse((r) => /\/api\/controller\/jog$/.test(r.url()));
     await tid('machine-write-jog-plus').click();
-    await page.waitForResponse((r) => /\/api\/controller\/jog$/.test(r.url()));
+    await answered;
   }
   check(/refusing the jog: .*joint 4.*45\.0/.test(await text('machine-write-message')), `a jog past J4's limit is refused, naming it ("${await text('machine-write-message')}")`);
   check(/J4 40\.000°/.test(await text('machine-write-joints')), `and the arm stayed at the last good step ("${await text('machine-write-joints')}")`);
@@ -750,6 +751,7 @@ async function main() {
   const mfinal = await waitFor(async () => { const st = await attr('train-state', 'data-state'); return ['done', 'failed', 'cancelled'].includes(st) && st; }, 'training to end', 60_000);
   check(mfinal === 'done', `training reached done (${mfinal}${mfinal !== 'done' ? `: ${await text('train-error')}` : ''})`);
   check(+(await tid('train-progress').evaluate((p) => p.value)) === 1 && /^100%/.test(await text('train-stage')), `progress 100% ("${await text('train-stage')}")`);
+  check(/^took \d+:\d\d$/.test(await text('train-time')), `the training time is shown ("${await text('train-time')}")`);
   check(modelGets.includes(`/api/models/${mid}/events`) && !modelGets.includes(`/api/models/${mid}`), `followed by its Server-Sent Events, not polling (${modelGets.join(', ')})`);
   page.off('request', onModelRequest);
   const trained = await getJson(`/api/models/${mid}`);

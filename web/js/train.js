@@ -26,6 +26,8 @@ export function initTrain() {
   const stateEl = el('train-state');
   const progress = el('train-progress');
   const stage = el('train-stage');
+  const trainTime = el('train-time');
+  setInterval(() => renderTime(), 1000); // the elapsed time runs on between updates
   const cancelButton = el('train-cancel');
   const activateButton = el('train-activate');
   const errorEl = el('train-error');
@@ -248,6 +250,24 @@ export function initTrain() {
     }
   }
 
+  /** "0:12 elapsed · about 0:30 left" from the model's start and progress; the total once done. */
+  function renderTime() {
+    const m = model;
+    const started = m && m.created_at ? Date.parse(m.created_at) : NaN;
+    if (!m || !Number.isFinite(started) || m.state === 'queued') { trainTime.textContent = ''; return; }
+    const fmt = (s) => { const t = Math.max(0, Math.round(s)); return `${Math.floor(t / 60)}:${String(t % 60).padStart(2, '0')}`; };
+    const finished = m.finished_at ? Date.parse(m.finished_at) : NaN;
+    if (!LIVE.includes(m.state)) {
+      trainTime.textContent = Number.isFinite(finished) ? `took ${fmt((finished - started) / 1000)}` : '';
+      return;
+    }
+    const elapsed = (Date.now() - started) / 1000;
+    const p = Number.isFinite(+m.progress) ? +m.progress : 0;
+    // The stages do not take equal time: the estimate is the elapsed time per share so far.
+    const left = p >= 0.05 ? ` · about ${fmt(elapsed * (1 - p) / p)} left` : '';
+    trainTime.textContent = `${fmt(elapsed)} elapsed${left}`;
+  }
+
   // ---- rendering the model shown
   function renderModel() {
     const m = model;
@@ -268,6 +288,7 @@ export function initTrain() {
     progress.setAttribute('aria-valuetext', `${Math.round(progress.value * 100)}%`);
     stage.textContent = !m ? 'Set the options and press Train.'
       : `${Math.round(progress.value * 100)}%${m.stage ? ` · ${m.stage}` : ''}`;
+    renderTime();
     errorEl.textContent = m && m.error ? m.error : '';
     errorEl.hidden = !(m && m.error);
     strokesEl.textContent = m && Number.isFinite(+m.strokes) && m.strokes !== null ? String(m.strokes) : '—';
