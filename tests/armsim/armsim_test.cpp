@@ -505,6 +505,145 @@ TEST(ArmsimRealtime, JogRunsAndJogCancelStopsIt) {
   EXPECT_TRUE(simulator->log().empty());
 }
 
+// ---- power-up, work coordinates, settings, homing (as a real controller) -----------------------
+
+/// The shipped arm as a real board powers it up: position 0, firmware rates, no soft limits.
+SimulatorOptions poweredUp(double time_scale) {
+  SimulatorOptions options;
+  options.time_scale = time_scale;
+  options.arm = control::readArm(control::defaultArmPath());
+  return options;
+}
+
+// The arm file's degrees pass through radians: equal to within rounding.
+void expectJoints(const std::array<double, 4>& actual, const std::array<double, 4>& expected) {
+  for (int j = 0; j < 4; ++j) EXPECT_NEAR(actual[j], expected[j], 1e-9) << "joint " << j + 1;
+}
+
+std::string field(const std::string& report, const std::string& name) {
+  const size_t at = report.find("|" + name + ":");
+  if (at == std::string::npos) return {};
+  const size_t start = at + name.size() + 2;
+  return report.substr(start, report.find_first_of("|>", start) - start);
+}
+
+TEST(ArmsimPowerUp, CountsFromZeroWithTheArmAtHomeAndTheFirmwaresRates) {
+  auto simulator = started(poweredUp(0));
+  auto client = connected(*simulator);
+  const std::string report = client->status();
+  EXPECT_EQ(field(report, "MPos"), "0.000,0.000,0.000,0.000") << report;
+  EXPECT_EQ(field(report, "WCO"), "0.000,0.000,0.000,0.000") << report;  // the first report
+  // The arm itself rests at its home pose (the arm file's home_deg).
+  expectJoints(simulator->position_deg(), {0, -60, 90, -30});
+  const auto settings = client->command("$$");
+  for (const char* expected : {"$20=0", "$22=0", "$110=500.000", "$113=500.000", "$120=10.000"})
+    EXPECT_NE(std::find(settings.begin(), settings.end(), expected), settings.end()) << expected;
+}
+
+TEST(ArmsimPowerUp, G10L20DeclaresThePoseAndJobsRunInWorkCoordinates) {
+  auto simulator = started(poweredUp(0));
+  auto client = connected(*simulator);
+  EXPECT_EQ(client->answer("G10 L20 P1 X0 Y-60 Z90 A-30"), "ok");
+  // WCO = MPos - WPos: 0 - (0, -60, 90, -30); reported at once after the change.
+  EXPECT_EQ(field(client->status(), "WCO"), "0.000,60.000,-90.000,30.000");
+  const auto parameters = client->command("$#");
+  EXPECT_EQ(parameters.front(), "[G54:0.000,60.000,-90.000,30.000]");
+  EXPECT_NE(std::find(parameters.begin(), parameters.end(), "[G92:0.000,0.000,0.000,0.000]"),
+            parameters.end());
+  EXPECT_TRUE(simulator->log().empty());  // declaring moves nothing
+  EXPECT_EQ(client->answer("G1 X5 Y-50 F6000"), "ok");
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  const auto moves = simulator->log();
+  ASSERT_EQ(moves.size(), 1u);
+  expectJoints(moves[0].joints_deg, {5, -50, 90, -30});  // the real joints
+  EXPECT_EQ(field(client->status(), "MPos"), "5.000,10.000,0.000,0.000");
+  // $10 bit 0 clear: the reports carry WPos instead.
+  EXPECT_EQ(client->answer("$10=2"), "ok");
+  EXPECT_EQ(field(client->status(), "WPos"), "5.000,-50.000,90.000,-30.000");
+  // G92 shifts it further; G92.1 takes that back.
+  EXPECT_EQ(client->answer("G92 X0"), "ok");
+  EXPECT_EQ(field(client->status(), "WPos"), "0.000,-50.000,90.000,-30.000");
+  EXPECT_EQ(client->answer("G92.1"), "ok");
+  EXPECT_EQ(field(client->status(), "WPos"), "5.000,-50.000,90.000,-30.000");
+  // G53 moves in machine coordinates.
+  EXPECT_EQ(client->answer("G53 G1 X0 F6000"), "ok");
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  EXPECT_EQ(field(client->status(), "WPos"), "0.000,-50.000,90.000,-30.000");
+}
+
+TEST(ArmsimPowerUp, CoordinateCommandsAreCheckedAsGrblChecksThem) {
+  auto simulator = started(poweredUp(0));
+  auto client = connected(*simulator);
+  EXPECT_EQ(client->answer("G10 L20 X1"), "error:28");     // no P
+  EXPECT_EQ(client->answer("G10 L3 P1 X1"), "error:20");   // L3 is not a G10 form
+  EXPECT_EQ(client->answer("G10 L20 P2 X1"), "error:20");  // only G54 is modelled
+  EXPECT_EQ(client->answer("G10 L20 P1"), "error:26");     // no axis words
+  EXPECT_EQ(client->answer("G92"), "error:26");
+  EXPECT_EQ(client->answer("G1 L2 X1 F60"), "error:36");     // L without G10
+  EXPECT_EQ(client->answer("G10 L2 P1 X1 Y2 Z3 A4"), "ok");  // L2: the offsets themselves
+  EXPECT_EQ(client->command("$#").front(), "[G54:1.000,2.000,3.000,4.000]");
+}
+
+TEST(ArmsimPowerUp, RateSettingsAreWrittenAndApplied) {
+  auto simulator = started(poweredUp(0));
+  auto client = connected(*simulator);
+  EXPECT_EQ(client->answer("$110=60"), "ok");  // 1 degree per second
+  EXPECT_EQ(client->answer("$120=240"), "ok");
+  EXPECT_EQ(client->answer("$110=-5"), "error:4");
+  EXPECT_EQ(client->answer("$110=x"), "error:2");
+  EXPECT_EQ(client->answer("$5=1"), "error:3");    // fixed here
+  EXPECT_EQ(client->answer("$114=1"), "error:3");  // no fifth axis
+  const auto settings = client->command("$$");
+  EXPECT_NE(std::find(settings.begin(), settings.end(), "$110=60.000"), settings.end());
+  EXPECT_NE(std::find(settings.begin(), settings.end(), "$120=240.000"), settings.end());
+  EXPECT_EQ(client->answer("G93 G1 X10 F600"), "ok");  // 0.1 s asked, 10 s allowed
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  const auto moves = simulator->log();
+  ASSERT_EQ(moves.size(), 1u);
+  EXPECT_NEAR(moves[0].duration_s, 10.0, 1e-9);
+  // Kept over a soft reset, as GRBL keeps its settings in EEPROM.
+  client->send("\x18");
+  ASSERT_EQ(client->readLine(), "");
+  ASSERT_TRUE(client->readLine());
+  const auto after = client->command("$$");
+  EXPECT_NE(std::find(after.begin(), after.end(), "$110=60.000"), after.end());
+}
+
+TEST(ArmsimPowerUp, WithoutSoftLimitsTheEndStopsRaiseAlarmOne) {
+  auto simulator = started(poweredUp(0));
+  auto client = connected(*simulator);
+  // The arm rests at A = -30; A +80 takes it to 50, past its 45 degree end stop.
+  EXPECT_EQ(client->answer("$J=G91 A80 F600"), "ALARM:1");
+  EXPECT_EQ(stateOf(client->status()), "Alarm");
+  client->send("\x18");
+  ASSERT_EQ(client->readLine(), "");
+  ASSERT_TRUE(client->readLine());
+  EXPECT_EQ(client->readLine(), "[MSG:'$H'|'$X' to unlock]");
+  EXPECT_EQ(client->command("$X"), (std::vector<std::string>{"[MSG:Caution: Unlocked]", "ok"}));
+  EXPECT_EQ(client->answer("G1 A80 F600"), "ALARM:1");
+  EXPECT_TRUE(simulator->log().empty());
+  EXPECT_NEAR(simulator->position_deg()[3], -30, 1e-9);
+}
+
+TEST(ArmsimPowerUp, HomingSwitchesLockItUntilHomed) {
+  SimulatorOptions options = poweredUp(0.01);
+  options.homing = true;
+  auto simulator = started(options);
+  auto client = connected(*simulator);
+  EXPECT_EQ(client->readLine(), "[MSG:'$H'|'$X' to unlock]");
+  EXPECT_EQ(stateOf(client->status()), "Alarm");
+  EXPECT_EQ(client->answer("G1 X1 F600"), "error:9");
+  const auto settings = client->command("$$");
+  EXPECT_NE(std::find(settings.begin(), settings.end(), "$22=1"), settings.end());
+  EXPECT_EQ(client->answer("$H", 30), "ok");
+  const std::string homed = client->status();
+  EXPECT_EQ(stateOf(homed), "Idle");
+  EXPECT_EQ(field(homed, "MPos"), "0.000,-60.000,90.000,-30.000");  // calibrated: the true pose
+  // Now soft limits hold: a jog past J4's 45 degrees is refused, not an alarm.
+  EXPECT_EQ(client->answer("$J=G91 A80 F600"), "error:15");
+  EXPECT_EQ(client->answer("G1 A80 F600"), "ALARM:2");
+}
+
 // ---- the binary ------------------------------------------------------------------------------
 
 TEST(ArmsimBinary, ListensOnAFreePortAndServes) {

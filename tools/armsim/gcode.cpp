@@ -354,7 +354,7 @@ ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& 
   parsed.modal = nextModalState(block, modal);
   if (block.set_coordinates || block.set_g92 || block.reset_g92) {
     // Their axis words are offsets, not a motion (GRBL's axis-command group).
-    if (block.unused_words || block.p.has_value() != block.set_coordinates)
+    if (block.unused_words || (block.p && !block.set_coordinates))
       outcome.error = status::kUnusedWords;
     if (!outcome.error) outcome.error = coordinateChange(block, position, parsed);
     if (!outcome.error) parsed.flow = block.flow;
