@@ -107,12 +107,22 @@ bool JobRunner::exclusive(const control::Arm& arm,
     stop_requested_ = false;
     url = controller_url_;
   }
-  // Declared before the release, so that the pointer others stop through is cleared first.
+  // The pointer others stop through is cleared, then the connection closed, then the
+  // controller released: the next command must not find this connection still open (a
+  // controller that serves one client at a time turns it away).
   std::unique_ptr<machine::Machine> machine;
   struct Release {
     JobRunner& runner;
-    ~Release() { runner.release(); }
-  } release{*this};
+    std::unique_ptr<machine::Machine>& machine;
+    ~Release() {
+      {
+        std::lock_guard lock(runner.mutex_);
+        runner.streamer_ = nullptr;
+      }
+      machine.reset();
+      runner.release();
+    }
+  } release{*this, machine};
   machine = std::make_unique<machine::Machine>(dispatch::openTransport(url, 3), arm);
   machine->connect();
   {

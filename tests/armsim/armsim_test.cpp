@@ -144,8 +144,12 @@ TEST(ArmsimGcode, InverseTimeBlocksLastSixtyOverF) {
   ASSERT_EQ(moves.size(), 2u);
   EXPECT_EQ(moves[0].line, 2);
   EXPECT_EQ(moves[1].line, 3);
-  EXPECT_NEAR(moves[0].duration_s, 1.0, 1e-9);
-  EXPECT_NEAR(moves[1].duration_s, 1.0, 1e-9);
+  // 60/F = 1 s at cruise, plus the ramps: from rest up to v = sqrt(5) deg/s, then on at full
+  // speed (the 37 degree turn allows more), then down to rest. Each ramp takes v/a and
+  // covers v^2/2a, so each block lasts 1 + v/(2a), a = min over axes of a_j / |u_j|.
+  const double v = std::sqrt(5.0), a = std::min(360 * v / 2, 240 * v / 1);
+  EXPECT_NEAR(moves[0].duration_s, 1 + v / (2 * a), 1e-9);
+  EXPECT_NEAR(moves[1].duration_s, 1 + v / (2 * a), 1e-9);
   EXPECT_EQ(moves[0].joints_deg, (std::array<double, 4>{2, 1, 0, 0}));
   EXPECT_EQ(moves[1].joints_deg, (std::array<double, 4>{4, 0, 0, 0}));
 }
@@ -168,17 +172,21 @@ TEST(ArmsimGcode, InverseTimeNeedsAFeedOnEveryMove) {
 TEST(ArmsimGcode, AxisMaxRatesClampFastBlocks) {
   auto simulator = started(optionsWith(0));
   auto client = connected(*simulator);
+  // Each block from rest to rest (G4 P0 waits): L/v at cruise plus v/a for the two ramps.
   EXPECT_EQ(client->answer("G1 X90 F100000"), "ok");   // joint 1: 90 deg/s at most
-  EXPECT_EQ(client->answer("G0 Y60"), "ok");           // joint 2: 60 deg/s
-  EXPECT_EQ(client->answer("G1 Z30 F600"), "ok");      // 10 deg/s asked: feed-limited
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  EXPECT_EQ(client->answer("G0 Y60"), "ok");  // joint 2: 60 deg/s
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  EXPECT_EQ(client->answer("G1 Z30 F600"), "ok");  // 10 deg/s asked: feed-limited
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
   EXPECT_EQ(client->answer("G93 G1 A40 F600"), "ok");  // 0.1 s asked, joint 4: 120 deg/s
   EXPECT_EQ(client->answer("G4 P0"), "ok");
   const auto moves = simulator->log();
   ASSERT_EQ(moves.size(), 4u);
-  EXPECT_NEAR(moves[0].duration_s, 1.0, 1e-9);
-  EXPECT_NEAR(moves[1].duration_s, 1.0, 1e-9);
-  EXPECT_NEAR(moves[2].duration_s, 3.0, 1e-9);
-  EXPECT_NEAR(moves[3].duration_s, 40.0 / 120, 1e-9);
+  EXPECT_NEAR(moves[0].duration_s, 90.0 / 90 + 90.0 / 360, 1e-9);
+  EXPECT_NEAR(moves[1].duration_s, 60.0 / 60 + 60.0 / 240, 1e-9);
+  EXPECT_NEAR(moves[2].duration_s, 30.0 / 10 + 10.0 / 240, 1e-9);
+  EXPECT_NEAR(moves[3].duration_s, 40.0 / 120 + 120.0 / 480, 1e-9);
   EXPECT_EQ(simulator->position_deg(), (std::array<double, 4>{90, 60, 30, 40}));
 }
 
@@ -448,7 +456,8 @@ TEST(ArmsimRealtime, FeedHoldFreezesAndResumeCompletes) {
   EXPECT_EQ(simulator->position_deg(), (std::array<double, 4>{20, 0, 0, 0}));
   const auto moves = simulator->log();
   ASSERT_EQ(moves.size(), 1u);
-  EXPECT_NEAR(moves[0].duration_s, 4.0, 1e-9);  // time in motion; the hold is not counted
+  // Time in motion, the hold not counted: 20 deg at 5 deg/s, plus 5/360 s for the ramps.
+  EXPECT_NEAR(moves[0].duration_s, 4.0 + 5.0 / 360, 1e-9);
 }
 
 TEST(ArmsimRealtime, ResumeDuringTheDecelerationIsIgnored) {
@@ -600,7 +609,7 @@ TEST(ArmsimPowerUp, RateSettingsAreWrittenAndApplied) {
   EXPECT_EQ(client->answer("G4 P0"), "ok");
   const auto moves = simulator->log();
   ASSERT_EQ(moves.size(), 1u);
-  EXPECT_NEAR(moves[0].duration_s, 10.0, 1e-9);
+  EXPECT_NEAR(moves[0].duration_s, 10.0 + 1.0 / 240, 1e-9);  // 1 deg/s, ramps at 240 deg/s^2
   // Kept over a soft reset, as GRBL keeps its settings in EEPROM.
   client->send("\x18");
   ASSERT_EQ(client->readLine(), "");
@@ -787,8 +796,10 @@ TEST(ArmsimLog, FileHasEveryExecutedMove) {
   std::getline(in, first);
   std::getline(in, second);
   EXPECT_EQ(header, "line,x_deg,y_deg,z_deg,a_deg,duration_s");
-  EXPECT_EQ(first, "1,10.000000,-5.000000,0.000000,0.000000,1.000000");
-  EXPECT_EQ(second, "2,10.000000,-5.000000,0.000000,30.000000,0.500000");
+  // Instantly (time scale 0) each block ends before the next arrives: rest to rest, 60/F
+  // plus v/a (v = 11.18 deg/s at a = 402.5 deg/s^2; 60 deg/s at 480).
+  EXPECT_EQ(first, "1,10.000000,-5.000000,0.000000,0.000000,1.027778");
+  EXPECT_EQ(second, "2,10.000000,-5.000000,0.000000,30.000000,0.625000");
   EXPECT_FALSE(std::getline(in, extra));
   simulator->stop();
   std::filesystem::remove(path);

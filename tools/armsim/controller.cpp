@@ -290,9 +290,9 @@ bool Controller::advancePending() {
   if (pending.stage == Stage::kPlan) {
     if (const auto& target = pending.parsed.target_deg) {
       if (static_cast<int>(planner_.size()) >= config_.planner_blocks) return false;
-      const double duration_s = blockDuration(parser_position_deg_, *target, pending.parsed.rapid,
-                                              pending.parsed.inverse_time, pending.parsed.feed);
-      plan(*target, duration_s, pending.number, pending.jog);
+      const double nominal_s = blockDuration(parser_position_deg_, *target, pending.parsed.rapid,
+                                             pending.parsed.inverse_time, pending.parsed.feed);
+      plan(*target, nominal_s, pending.number, pending.jog);
     }
     pending.stage = Stage::kFlow;
   }
@@ -400,10 +400,7 @@ void Controller::startHoming(long number) {
   pending.number = number;
   pending.stage = PendingLine::Stage::kHoming;
   pending_ = pending;
-  if (duration_s > 0) {
-    parser_position_deg_ = target;
-    planner_.push_back({target, duration_s, number, false, true});
-  }
+  if (duration_s > 0) plan(target, duration_s, number, false, true);
 }
 
 void Controller::finishHoming() {
@@ -562,16 +559,92 @@ void Controller::completeFrontBlock() {
   if (on_move_) on_move_(block.line, plus(block.target_deg, origin_deg_), block.duration_s);
 }
 
-void Controller::plan(const Joints& target_deg, double duration_s, long line, bool jog) {
-  const bool empty_move = target_deg == parser_position_deg_;
+void Controller::plan(const Joints& target_deg, double nominal_duration_s, long line, bool jog,
+                      bool homing) {
+  const Joints from_deg = parser_position_deg_;
   parser_position_deg_ = target_deg;
-  if (empty_move) return;  // GRBL's planner drops zero-length blocks
-  planner_.push_back({target_deg, duration_s, line, jog});
+  if (target_deg == from_deg) return;  // GRBL's planner drops zero-length blocks
+  Block block;
+  block.target_deg = target_deg;
+  block.line = line;
+  block.jog = jog;
+  block.homing = homing;
+  for (int axis = 0; axis < kAxes; ++axis) {
+    block.unit[axis] = target_deg[axis] - from_deg[axis];
+    block.length_deg += block.unit[axis] * block.unit[axis];
+  }
+  block.length_deg = std::sqrt(block.length_deg);
+  block.accel_deg_s2 = kForever;
+  for (int axis = 0; axis < kAxes; ++axis) {
+    block.unit[axis] /= block.length_deg;
+    // GRBL's limit_value_by_axis_maximum: no axis beyond its own acceleration.
+    if (block.unit[axis] != 0 && config_.max_accel_deg_s2[axis] > 0)
+      block.accel_deg_s2 = std::min(block.accel_deg_s2,
+                                    config_.max_accel_deg_s2[axis] / std::abs(block.unit[axis]));
+  }
+  block.nominal_deg_s = nominal_duration_s > 0 ? block.length_deg / nominal_duration_s : kForever;
+  block.max_entry_deg_s = planner_.empty() ? 0 : junctionSpeed(planner_.back(), block);
+  planner_.push_back(block);
+  replan();
 }
 
-/// Constant speed over the block: G0 as fast as the slowest axis allows; G1 at F along the
-/// X Y Z A vector (G94) or in 60/F seconds (G93), clamped by every axis's max rate as GRBL
-/// clamps the block's rate.
+/// GRBL's junction deviation: the fastest the path may turn from `before` to `after` with
+/// the tool within $11 of the corner, and no faster than either block's cruise.
+double Controller::junctionSpeed(const Block& before, const Block& after) const {
+  double cos_theta = 0;
+  for (int axis = 0; axis < kAxes; ++axis) cos_theta -= before.unit[axis] * after.unit[axis];
+  const double slower = std::min(before.nominal_deg_s, after.nominal_deg_s);
+  if (cos_theta > 0.999999) return 0;       // a reversal: stop
+  if (cos_theta < -0.999999) return slower;  // straight on
+  const double sin_half = std::sqrt(0.5 * (1 - cos_theta));
+  const double accel = std::min(before.accel_deg_s2, after.accel_deg_s2);
+  if (!std::isfinite(accel)) return slower;
+  return std::min(slower,
+                  std::sqrt(accel * config_.junction_deviation_deg * sin_half / (1 - sin_half)));
+}
+
+/// GRBL's planner_recalculate: backward from the last block (which ends at rest), each
+/// entry no faster than the block can brake from; forward from the executing block (whose
+/// entry is history), no faster than the one before can reach; then every duration.
+void Controller::replan() {
+  const size_t count = planner_.size();
+  double exit_deg_s = 0;
+  for (size_t i = count; i-- > 1;) {
+    Block& block = planner_[i];
+    block.entry_deg_s = std::min(block.max_entry_deg_s,
+                                 std::sqrt(exit_deg_s * exit_deg_s +
+                                           2 * block.accel_deg_s2 * block.length_deg));
+    exit_deg_s = block.entry_deg_s;
+  }
+  for (size_t i = 1; i < count; ++i) {
+    const Block& before = planner_[i - 1];
+    planner_[i].entry_deg_s =
+        std::min(planner_[i].entry_deg_s,
+                 std::sqrt(before.entry_deg_s * before.entry_deg_s +
+                           2 * before.accel_deg_s2 * before.length_deg));
+  }
+  for (size_t i = 0; i < count; ++i) {
+    Block& block = planner_[i];
+    const double entry = block.entry_deg_s, exit = i + 1 < count ? planner_[i + 1].entry_deg_s : 0;
+    const double top = block.nominal_deg_s, accel = block.accel_deg_s2, length = block.length_deg;
+    if (!std::isfinite(accel)) {
+      block.duration_s = std::isfinite(top) ? length / top : 0;
+      continue;
+    }
+    // A trapezoid, or a triangle when the block is too short to reach its cruise.
+    const double peak = std::sqrt((2 * accel * length + entry * entry + exit * exit) / 2);
+    if (peak <= top) {
+      block.duration_s = (2 * peak - entry - exit) / accel;
+    } else {
+      const double ramps = (2 * top * top - entry * entry - exit * exit) / (2 * accel);
+      block.duration_s = (2 * top - entry - exit) / accel + (length - ramps) / top;
+    }
+  }
+}
+
+/// The block's time at its nominal speed: G0 as fast as the slowest axis allows; G1 at F
+/// along the X Y Z A vector (G94) or in 60/F seconds (G93), clamped by every axis's max
+/// rate as GRBL clamps the block's rate. plan() adds the ramps.
 double Controller::blockDuration(const Joints& from_deg, const Joints& to_deg, bool rapid,
                                  bool inverse_time, double feed) const {
   double length_sq = 0, slowest_axis_s = 0;
@@ -602,11 +675,36 @@ bool Controller::withinTravel(const Joints& machine_target_deg) const {
 
 Joints Controller::true_position_deg() const { return plus(position_deg(), origin_deg_); }
 
+Controller::Motion Controller::frontMotionAt(double elapsed_s) const {
+  const Block& block = planner_.front();
+  const double entry = block.entry_deg_s;
+  const double exit = planner_.size() > 1 ? planner_[1].entry_deg_s : 0;
+  const double accel = block.accel_deg_s2, length = block.length_deg;
+  if (block.duration_s <= 0) return {length, 0};
+  if (!std::isfinite(accel)) return {length * std::min(1.0, elapsed_s / block.duration_s),
+                                      length / block.duration_s};
+  const double peak = std::min(block.nominal_deg_s,
+                               std::sqrt((2 * accel * length + entry * entry + exit * exit) / 2));
+  const double t1 = (peak - entry) / accel, t3 = (peak - exit) / accel;
+  const double t2 = std::max(0.0, block.duration_s - t1 - t3);
+  const double d1 = (entry + peak) / 2 * t1, d2 = peak * t2;
+  Motion motion;
+  if (elapsed_s < t1) {
+    motion = {entry * elapsed_s + accel * elapsed_s * elapsed_s / 2, entry + accel * elapsed_s};
+  } else if (elapsed_s < t1 + t2) {
+    motion = {d1 + peak * (elapsed_s - t1), peak};
+  } else {
+    const double braking = std::min(elapsed_s - t1 - t2, t3);
+    motion = {d1 + d2 + peak * braking - accel * braking * braking / 2, peak - accel * braking};
+  }
+  motion.distance_deg = std::clamp(motion.distance_deg, 0.0, length);
+  return motion;
+}
+
 Joints Controller::position_deg() const {
   if (planner_.empty()) return block_start_deg_;
   const Block& block = planner_.front();
-  const double fraction =
-      block.duration_s > 0 ? std::clamp(block_elapsed_s_ / block.duration_s, 0.0, 1.0) : 1.0;
+  const double fraction = frontMotionAt(block_elapsed_s_).distance_deg / block.length_deg;
   Joints position = block_start_deg_;
   for (int axis = 0; axis < kAxes; ++axis)
     position[axis] += (block.target_deg[axis] - block_start_deg_[axis]) * fraction;
@@ -615,13 +713,7 @@ Joints Controller::position_deg() const {
 
 double Controller::speedNow_deg_min() const {
   if (!moving() || planner_.front().duration_s <= 0) return 0;
-  const Block& block = planner_.front();
-  double length_sq = 0;
-  for (int axis = 0; axis < kAxes; ++axis) {
-    const double distance_deg = block.target_deg[axis] - block_start_deg_[axis];
-    length_sq += distance_deg * distance_deg;
-  }
-  double speed = std::sqrt(length_sq) / block.duration_s * 60;
+  double speed = frontMotionAt(block_elapsed_s_).speed_deg_s * 60;
   if (hold_ == Hold::kDecelerating) speed *= 1 - decel_elapsed_s_ / decel_total_s_;
   return speed;
 }
@@ -630,11 +722,11 @@ double Controller::decelerationTime_s() const {
   const Block& block = planner_.front();
   if (block.duration_s <= 0) return 0;
   double longest_s = 0;
+  const double speed_deg_s = frontMotionAt(block_elapsed_s_).speed_deg_s;
   for (int axis = 0; axis < kAxes; ++axis) {
     if (config_.max_accel_deg_s2[axis] <= 0) continue;
-    const double speed_deg_s =
-        std::abs(block.target_deg[axis] - block_start_deg_[axis]) / block.duration_s;
-    longest_s = std::max(longest_s, speed_deg_s / config_.max_accel_deg_s2[axis]);
+    longest_s = std::max(longest_s, std::abs(block.unit[axis]) * speed_deg_s /
+                                        config_.max_accel_deg_s2[axis]);
   }
   return std::min(longest_s, kLongestDeceleration_s);
 }

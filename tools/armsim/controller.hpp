@@ -34,6 +34,7 @@ struct ControllerConfig {
   // the machine position there, soft limits on.
   bool homing_switches = false;
   double homing_rate_deg_min = 500;  // $25
+  double junction_deviation_deg = 0.01;  // $11
 };
 
 /// One executed motion block, reported when it completes.
@@ -73,12 +74,21 @@ class Controller {
 
  private:
   enum class Hold { kNone, kDecelerating, kHeld };
+  /// A planner block. Its duration follows GRBL's velocity profile: entry and exit speeds
+  /// planned over the queue (replan), accelerating and decelerating at the block's
+  /// acceleration, cruising at its nominal speed.
   struct Block {
     Joints target_deg;
-    double duration_s;
-    long line;
-    bool jog;
+    double duration_s = 0;
+    long line = 0;
+    bool jog = false;
     bool homing = false;
+    double length_deg = 0;       // along the X Y Z A vector
+    Joints unit{};               // its direction
+    double nominal_deg_s = 0;    // cruise speed (F, or 60/F for G93, clamped by $11x)
+    double accel_deg_s2 = 0;     // the fastest every axis allows ($12x); infinite: none
+    double max_entry_deg_s = 0;  // at the junction with the block before
+    double entry_deg_s = 0;      // planned
   };
   struct PendingLine {
     enum class Stage { kSync, kDwell, kPlan, kFlow, kHoming };
@@ -117,7 +127,10 @@ class Controller {
   void advanceMotion(double dt_s);
   void advanceBlocks(double block_time_s);
   void completeFrontBlock();
-  void plan(const Joints& target_deg, double duration_s, long line, bool jog);
+  void plan(const Joints& target_deg, double nominal_duration_s, long line, bool jog,
+            bool homing = false);
+  void replan();
+  double junctionSpeed(const Block& before, const Block& after) const;
   double blockDuration(const Joints& from_deg, const Joints& to_deg, bool rapid, bool inverse_time,
                        double feed) const;
   bool withinLimits(const Joints& target_deg) const;
@@ -133,6 +146,11 @@ class Controller {
   void raiseLimitAlarm(int code);
   void endProgram();
   double speedNow_deg_min() const;
+  struct Motion {
+    double distance_deg = 0, speed_deg_s = 0;
+  };
+  /// Where the front block's profile is after `elapsed_s` of it: distance along it, speed.
+  Motion frontMotionAt(double elapsed_s) const;
   double decelerationTime_s() const;
 
   bool moving() const { return !planner_.empty() && hold_ != Hold::kHeld; }
