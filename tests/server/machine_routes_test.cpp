@@ -33,11 +33,15 @@ double heightOf(const std::array<double, 4>& joints_deg) {
 }
 
 struct PoweredOnController {
-  explicit PoweredOnController(double time_scale) {
+  explicit PoweredOnController(double time_scale) : PoweredOnController(optionsAt(time_scale)) {}
+  explicit PoweredOnController(const armsim::SimulatorOptions& options)
+      : simulator(std::make_unique<armsim::Simulator>(options)) {
+    simulator->start();
+  }
+  static armsim::SimulatorOptions optionsAt(double time_scale) {
     armsim::SimulatorOptions options;
     options.time_scale = time_scale;
-    simulator = std::make_unique<armsim::Simulator>(options);
-    simulator->start();
+    return options;
   }
   std::string url() const { return "tcp://127.0.0.1:" + std::to_string(simulator->port()); }
   bool waitForPenDown(size_t from_move) const {
@@ -198,6 +202,31 @@ TEST_F(MachineRoutesTest, RefusalsSendNothing) {
       server->post("/api/controller/jog", {{"joint", 1}, {"by_deg", 5}, {"wait", true}}, 200);
   EXPECT_NEAR(jogged["joints_deg"][0].get<double>(), 5, 1e-3);
   EXPECT_EQ(controller.simulator->log().size(), 1u);
+}
+
+TEST_F(MachineRoutesTest, HomingRequiredThenHomeThenWrite) {
+  armsim::SimulatorOptions options = PoweredOnController::optionsAt(0.05);
+  options.homing = true;
+  options.settings = "arm";
+  PoweredOnController controller(options);
+  auto server = serve(controller);
+  EXPECT_EQ(server->get("/api/controller/status")["state"], "Alarm");
+  // The shipped arm has no switches: refused, and says so.
+  const json refused = server->post("/api/controller/home", json::object(), 409);
+  EXPECT_NE(refused["error"].get<std::string>().find("homing switches"), std::string::npos);
+  json arm = json::parse(test_support::readFile(control::defaultArmPath()));
+  arm["name"] = "homing-arm";
+  arm["homing_switches"] = true;
+  server->post("/api/arms", arm, 201);
+  const json homed = server->post("/api/controller/home", {{"arm", "homing-arm"}}, 200);
+  EXPECT_EQ(homed["state"], "Idle");
+  EXPECT_NEAR(homed["joints_deg"][2].get<double>(), 90, 1e-3);
+  EXPECT_EQ(homed["declared"]["how"], "home");
+  const std::string character = server->upload(test_support::kYongPng)["id"];
+  const std::string job =
+      server->post("/api/jobs", {{"character", character}, {"arm", "homing-arm"}}, 201)["id"];
+  server->post("/api/jobs/" + job + "/dispatch", json::object(), 202);
+  EXPECT_EQ(server->waitForJob(job, "done")["state"], "done");
 }
 
 TEST_F(MachineRoutesTest, MachineCommandsWaitForARunningJobButStopDoesNot) {
