@@ -1,6 +1,7 @@
 // Controller output, as the streamer reads it: bytes split into lines, each classified,
-// status reports parsed into positions, the lines read as a `$I` answer. These are total
-// functions (dispatch.hpp): any input, never throw.
+// status reports parsed into machine and work positions, the lines read as a `$I`, `$#` and
+// `$$` answer, and as a job's lines timed. These are total functions (dispatch.hpp): any
+// input, never throw.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -28,9 +29,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)toString(report->state);
       if (!report->work_offset.empty()) offset = report->work_offset;
       (void)machinePosition(*report, offset);
+      (void)workPosition(*report, offset);
     }
   }
   (void)parseBuildInfo(lines);
+  (void)workOffsetOf(parseParameters(lines));
+  (void)parseSettings(lines);
+  (void)plannedLineTimes(lines);
   // Unsplit text too: the parsers promise any input, newlines included.
   (void)classifyResponse(bytes);
   (void)parseStatusReport(bytes);

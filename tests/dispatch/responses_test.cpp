@@ -207,5 +207,62 @@ TEST(DispatchResponses, GarbageNeverThrows) {
   }
 }
 
+// ---- work coordinates, $# and $$ ---------------------------------------------------------------
+
+TEST(DispatchWorkPosition, IsWPosElseMPosLessTheOffset) {
+  // A report after `G10 L20 P1 X0 Y-60 Z90 A-30` at MPos 0 (the power-up case).
+  const auto with_offset = parseStatusReport(
+      "<Idle|MPos:0.000,0.000,0.000,0.000|FS:0,0|WCO:0.000,60.000,-90.000,30.000>");
+  ASSERT_TRUE(with_offset);
+  EXPECT_EQ(workPosition(*with_offset), (std::vector<double>{0, -60, 90, -30}));
+  // WCO comes every 10-30 reports: without it the offset known from before applies.
+  const auto without = parseStatusReport("<Idle|MPos:5.000,0.000,0.000,0.000|FS:0,0>");
+  ASSERT_TRUE(without);
+  EXPECT_EQ(workPosition(*without, {0, 60, -90, 30}), (std::vector<double>{5, -60, 90, -30}));
+  EXPECT_TRUE(workPosition(*without).empty());  // never assumed zero
+  const auto wpos = parseStatusReport("<Idle|WPos:1.000,2.000,3.000,4.000|FS:0,0>");
+  ASSERT_TRUE(wpos);
+  EXPECT_EQ(workPosition(*wpos), (std::vector<double>{1, 2, 3, 4}));
+  EXPECT_TRUE(workPosition(*without, {1, 2}).empty());  // an offset of another axis count
+}
+
+TEST(DispatchParameters, ReadsGrblsHashAnswer) {
+  // grbl 1.1's `$#` answer, with a G54 and a G92 offset set.
+  const std::vector<std::string> lines = {"[G54:0.000,60.000,-90.000,30.000]",
+                                          "[G55:0.000,0.000,0.000,0.000]",
+                                          "[G28:0.000,0.000,0.000,0.000]",
+                                          "[G92:1.000,0.000,0.000,0.000]",
+                                          "[TLO:0.000]",
+                                          "[PRB:0.000,0.000,0.000,0.000:0]",
+                                          "ok"};
+  const auto parameters = parseParameters(lines);
+  EXPECT_EQ(parameters.at("G54"), (std::vector<double>{0, 60, -90, 30}));
+  EXPECT_EQ(parameters.at("TLO"), (std::vector<double>{0}));
+  EXPECT_EQ(parameters.count("PRB"), 0u);
+  EXPECT_EQ(workOffsetOf(parameters), (std::vector<double>{1, 60, -90, 30}));
+  EXPECT_TRUE(workOffsetOf(parseParameters({"[G54:0.000,60.000,-90.000,30.000]"})).empty());
+  EXPECT_TRUE(parseParameters({"[G54:1,x,3]", "G54:1,2,3", "[G54:]"}).empty());
+}
+
+TEST(DispatchSettings, ReadsTheTranscriptsDollarDollar) {
+  // Lines of the grblHAL `$$` answer in shared/reference/grbl/grblhal-session.txt, and
+  // grbl 0.9's form with a comment.
+  const auto settings =
+      parseSettings({"$10=511", "$110=500.000", "$123=10.000", "$130=200.000",
+                     "$111=3600.000 (y max rate, mm/min)", "$x=1", "$5=", "ok", "[MSG:...]", "$$"});
+  EXPECT_EQ(settings.at(10), 511);
+  EXPECT_EQ(settings.at(110), 500);
+  EXPECT_EQ(settings.at(111), 3600);
+  EXPECT_EQ(settings.at(123), 10);
+  EXPECT_EQ(settings.size(), 5u);
+}
+
+TEST(DispatchLineTimes, SumTheInverseTimeMoves) {
+  const auto times = plannedLineTimes({"G21 G90 G94", "G1 X1 Y2 Z3 A4 F900", "G93",
+                                       "; character 1 stroke 1, job stroke 1", "G1 X2 F60",
+                                       "G1 X3 F120 ; half a second", "G94", "M2"});
+  EXPECT_EQ(times, (std::vector<double>{0, 0, 0, 0, 1, 1.5, 1.5, 1.5}));
+}
+
 }  // namespace
 }  // namespace shufa::dispatch
