@@ -79,6 +79,7 @@ bool JobRunner::start(const std::string& job_id, control::Arm arm, Builder build
     holder_ = "job " + job_id;
     stop_requested_ = false;
     job_id_ = job_id;
+    asked_ = Asked::kNone;
     status_ = JobStatus{};
     status_.state = "running";
     running = status_;
@@ -201,8 +202,7 @@ dispatch::StreamResult JobRunner::streamJob(machine::Machine& machine, const Bui
           s.last_acked_stroke = acked > 0 ? strokes[acked - 1] : 0;
           s.elapsed_s = secondsSince(start);
           s.remaining_s = total_s - (acked > 0 ? line_times[acked - 1] : 0);
-          if (s.state == "running" || s.state == "paused")
-            s.state = progress.state == dispatch::MachineState::Hold ? "paused" : "running";
+          if (s.state == "running" || s.state == "paused") s.state = followHold(progress.state);
         },
         notify);
   };
@@ -275,10 +275,22 @@ std::optional<std::pair<std::string, JobStatus>> JobRunner::current() const {
   return std::pair{job_id_, status_};
 }
 
+std::string JobRunner::followHold(dispatch::MachineState reported) {
+  const bool held = reported == dispatch::MachineState::Hold;
+  if ((asked_ == Asked::kHold && held) || (asked_ == Asked::kResume && !held))
+    asked_ = Asked::kNone;
+  // GRBL ignores `~` until a hold has come to rest (Hold:1): asked again until it runs.
+  if (asked_ == Asked::kResume && streamer_) streamer_->resume();
+  const bool paused = asked_ == Asked::kHold || (asked_ == Asked::kNone && held);
+  return paused ? "paused" : "running";
+}
+
 bool JobRunner::pause(const std::string& job_id) {
   std::lock_guard lock(mutex_);
   if (job_id != job_id_ || !streamer_ || status_.state != "running") return false;
   if (!streamer_->hold()) return false;
+  // Paused from now on, though the next report may still say Run: resume must work at once.
+  asked_ = Asked::kHold;
   status_.state = "paused";
   return true;
 }
@@ -287,6 +299,7 @@ bool JobRunner::resume(const std::string& job_id) {
   std::lock_guard lock(mutex_);
   if (job_id != job_id_ || !streamer_ || status_.state != "paused") return false;
   if (!streamer_->resume()) return false;
+  asked_ = Asked::kResume;
   status_.state = "running";
   return true;
 }

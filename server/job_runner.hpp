@@ -80,6 +80,8 @@ class JobRunner {
   /// click on Write away. True when nothing holds it now.
   bool waitUntilFree(std::unique_lock<std::mutex>& lock);
   void release();
+  /// The job's state from a status report, a pause or resume not yet seen kept (mutex_ held).
+  std::string followHold(dispatch::MachineState reported);
   void update(const std::function<void(JobStatus&)>& change, bool notify);
   dispatch::StreamResult streamJob(machine::Machine& machine, const Builder& builder);
 
@@ -94,6 +96,8 @@ class JobRunner {
   std::string holder_;                      ///< What holds it, for messages.
   dispatch::Streamer* streamer_ = nullptr;  ///< The holder's connection, under mutex_.
   bool stop_requested_ = false;
+  /// A pause or resume asked for and not yet seen in a status report.
+  enum class Asked { kNone, kHold, kResume } asked_ = Asked::kNone;
   std::thread thread_;
 };
 

@@ -229,6 +229,30 @@ TEST_F(MachineRoutesTest, HomingRequiredThenHomeThenWrite) {
   EXPECT_EQ(server->waitForJob(job, "done")["state"], "done");
 }
 
+TEST_F(MachineRoutesTest, AResumeRightAfterAPauseIsAnswered) {
+  PoweredOnController controller(1);  // the job takes its real 7 s
+  auto server = serve(controller);
+  const std::string job = plannedJob(*server);
+  server->post("/api/controller/set-pose", {{"home", true}}, 200);
+  server->post("/api/controller/configure", json::object(), 200);
+  server->post("/api/jobs/" + job + "/dispatch", json::object(), 202);
+  for (int i = 0; i < 400 && server->get("/api/jobs/" + job).value("progress", 0.0) == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int round = 0; round < 4; ++round) {
+    EXPECT_EQ(server->post("/api/jobs/" + job + "/pause", json::object(), 200)["state"], "paused");
+    EXPECT_EQ(server->post("/api/jobs/" + job + "/resume", json::object(), 200)["state"],
+              "running");
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    EXPECT_EQ(server->get("/api/jobs/" + job)["state"], "running") << "round " << round;
+  }
+  // And the arm really runs again (GRBL ignores a resume until the hold has come to rest).
+  const auto before = controller.simulator->position_deg();
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_NE(controller.simulator->position_deg(), before);
+  server->post("/api/jobs/" + job + "/cancel", json::object(), 200);
+  EXPECT_EQ(server->waitForJob(job, "cancelled")["state"], "cancelled");
+}
+
 TEST_F(MachineRoutesTest, MachineCommandsWaitForARunningJobButStopDoesNot) {
   PoweredOnController controller(0.5);
   auto server = serve(controller);
