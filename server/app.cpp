@@ -282,9 +282,10 @@ void App::Impl::addSystemRoutes() {
     listen_fd = fd;
   });
   http.set_logger([](const httplib::Request& request, const httplib::Response& response) {
-    // One write per line: the worker threads' lines never interleave.
-    const std::string line =
-        request.method + " " + request.path + " " + std::to_string(response.status) + "\n";
+    // One write per line: the worker threads' lines never interleave. The client's words are
+    // escaped, so that none can end the line or forge another.
+    const std::string line = loggable(request.method) + " " + loggable(request.path) + " " +
+                             std::to_string(response.status) + "\n";
     std::fwrite(line.data(), 1, line.size(), stderr);
   });
   http.set_exception_handler(

@@ -58,5 +58,8 @@ bool isValidUtf8(const std::string& text);
 /// A file name a client sent, kept to printable ASCII (others become '_'), at most 100 bytes.
 std::string safeFileName(const std::string& name);
 bool constantTimeEqual(const std::string& a, const std::string& b);
+/// A client's word for one log line: control bytes, backslash and space as \xNN, the rest
+/// (UTF-8 included) as it came.
+std::string loggable(const std::string& text);
 
 }  // namespace shufa::server

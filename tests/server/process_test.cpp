@@ -363,5 +363,24 @@ TEST_F(ProcessTest, JobRunningAtTheKillIsFailedAfterRestart) {
   EXPECT_EQ(second.terminate(), 0);
 }
 
+// A path that decodes to a newline (and NUL, and spaces) cannot forge a log line.
+TEST_F(ProcessTest, TheLogCannotBeForgedThroughThePath) {
+  ServerProcess server(data(), log(1), 0);
+  auto client = server.client();
+  auto forged = client->Get("/api/x%0aPOST%20/api/stop%20200%00");
+  ASSERT_TRUE(forged);
+  EXPECT_EQ(forged->status, 404);
+  ASSERT_TRUE(client->Get("/api/health"));  // the line before it has been written by now
+  EXPECT_EQ(server.terminate(), 0);
+  std::istringstream lines(readFile(log(1)));
+  bool escaped = false;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_NE(line.rfind("POST /api/stop", 0), 0u) << "a forged line: " << line;  // none sent
+    EXPECT_EQ(line.find('\0'), std::string::npos) << "a NUL reached the log";
+    escaped |= line == "GET /api/x\\x0aPOST\\x20/api/stop\\x20200\\x00 404";
+  }
+  EXPECT_TRUE(escaped) << readFile(log(1));
+}
+
 }  // namespace
 }  // namespace shufa::server
