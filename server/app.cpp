@@ -266,6 +266,25 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
   }
 }
 
+namespace {
+
+/// httplib 0.11 reads a body that has neither Content-Length nor Transfer-Encoding until the
+/// connection closes (RFC 9112 section 6.3: such a body is empty), and caps form-encoded
+/// bodies at 8 KiB on every route (`curl --data-binary @photo.jpg` sends that type). Both are
+/// set right before the body is read: an empty body, and form encoding read as the raw bytes
+/// it is on every route here (none takes form fields; uploads are sniffed by their bytes).
+void normalizeBodyHeaders(httplib::Request& request) {
+  if (!request.has_header("Content-Length") && !request.has_header("Transfer-Encoding"))
+    request.headers.emplace("Content-Length", "0");
+  if (request.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) ==
+      0) {
+    request.headers.erase("Content-Type");
+    request.headers.emplace("Content-Type", "application/octet-stream");
+  }
+}
+
+}  // namespace
+
 void App::Impl::addSystemRoutes() {
   http.set_payload_max_length(options.max_upload_bytes);
   http.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
@@ -304,6 +323,8 @@ void App::Impl::addSystemRoutes() {
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
+    // Runs before httplib reads the body, on the request it goes on with.
+    normalizeBodyHeaders(const_cast<httplib::Request&>(request));
     if (options.no_auth) {
       // Without a token any page a browser shows could post here; browsers name the page's
       // origin on every POST, PUT and DELETE, so a foreign one is refused.

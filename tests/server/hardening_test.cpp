@@ -6,6 +6,9 @@
 
 #include <atomic>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "server/running_server.hpp"
 
 namespace shufa::server {
@@ -161,6 +164,81 @@ TEST_F(ServerTest, OpenStreamsAreBoundedAndStopStillAnswers) {
   EXPECT_LT(std::chrono::steady_clock::now() - before, std::chrono::seconds(5));
   hang_up = true;
   for (auto& client : clients) client.join();
+}
+
+/// One request written as given over a fresh TCP connection; the status line's code, and
+/// the body. Reads for up to 10 s: longer than the server's own read timeout (5 s).
+std::pair<int, std::string> rawExchange(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  timeval wait{10, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    ::close(fd);
+    return {-1, ""};
+  }
+  ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
+  std::string answer;
+  char buffer[4096];
+  for (;;) {
+    const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    if (n <= 0) break;
+    answer.append(buffer, static_cast<size_t>(n));
+    const size_t head_end = answer.find("\r\n\r\n");
+    const size_t length_at = answer.find("Content-Length: ");
+    if (head_end != std::string::npos && length_at != std::string::npos &&
+        answer.size() >= head_end + 4 + std::stoul(answer.substr(length_at + 16)))
+      break;
+  }
+  ::close(fd);
+  if (answer.rfind("HTTP/1.1 ", 0) != 0) return {-1, answer};
+  const size_t head_end = answer.find("\r\n\r\n");
+  return {std::stoi(answer.substr(9, 3)),
+          head_end == std::string::npos ? "" : answer.substr(head_end + 4)};
+}
+
+// curl -X POST sends neither Content-Length nor Transfer-Encoding: an empty body (RFC 9112
+// section 6.3), answered at once, not a 400 after the read timeout.
+TEST_F(ServerTest, APostWithoutContentLengthHasAnEmptyBody) {
+  RunningServer server(data_dir_);
+  const std::string auth = server.auth().begin()->second;
+  for (const std::string path : {"/api/stop", "/api/controller/test", "/api/controller/unlock"}) {
+    const auto [status, body] = rawExchange(
+        server.port(), "POST " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + auth +
+                           "\r\nConnection: close\r\n\r\n");
+    EXPECT_EQ(status, 200) << path << ": " << body;
+    EXPECT_FALSE(json::parse(body, nullptr, false).is_discarded()) << path << ": " << body;
+  }
+  // And a job's dispatch the same way.
+  const std::string character = server.upload(kYongPng)["id"];
+  const std::string job = server.post("/api/jobs", {{"character", character}}, 201)["id"];
+  const auto [status, body] = rawExchange(
+      server.port(), "POST /api/jobs/" + job + "/dispatch HTTP/1.1\r\nHost: 127.0.0.1\r\n" +
+                         "Authorization: " + auth + "\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(status, 202) << body;
+  EXPECT_EQ(server.waitForJob(job, "done")["state"], "done");
+}
+
+// `curl --data-binary @photo.png` labels the bytes form-encoded, which httplib caps at 8 KiB:
+// the upload is sniffed from its bytes whatever the label.
+TEST_F(ServerTest, ARawUploadOver8KiBIsStoredWhateverItsContentType) {
+  RunningServer server(data_dir_);
+  const cv::Mat small = cv::imdecode(std::vector<unsigned char>(kYongPng.begin(), kYongPng.end()),
+                                     cv::IMREAD_GRAYSCALE);
+  cv::Mat large;
+  cv::resize(small, large, {}, 4, 4, cv::INTER_CUBIC);
+  std::vector<unsigned char> png;
+  cv::imencode(".png", large, png);
+  ASSERT_GT(png.size(), 8192u);
+  auto result =
+      server.client().Post("/api/characters", server.auth(), std::string(png.begin(), png.end()),
+                           "application/x-www-form-urlencoded");
+  ASSERT_TRUE(result);
+  EXPECT_EQ(result->status, 201) << result->body;
+  EXPECT_EQ(json::parse(result->body)["strokes"].size(), 5u);
 }
 
 }  // namespace
