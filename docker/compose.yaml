@@ -10,6 +10,8 @@
 #   SHUFA_CONTROLLER  the arm controller (default tcp://armsim:2323, the simulator below; a real
 #                     one: tcp://HOST:PORT, or serial with compose.serial.yaml). Set it empty to
 #                     use the controller chosen on the Settings page (kept in the data volume).
+#   SHUFA_PUBLIC_HOSTS the names clients reach it by besides 127.0.0.1 and localhost (comma
+#                     separated, e.g. studio.example,192.168.1.5 with SHUFA_BIND widened)
 x-image: &image
   image: shufa:latest
   build:
@@ -22,6 +24,7 @@ services:
     environment:
       SHUFA_CONTROLLER: ${SHUFA_CONTROLLER-tcp://armsim:2323}
       SHUFA_TOKEN: ${SHUFA_TOKEN:-}
+      SHUFA_PUBLIC_HOSTS: ${SHUFA_PUBLIC_HOSTS:-}
     ports:
       - "${SHUFA_BIND:-127.0.0.1}:${SHUFA_PORT:-8080}:8080"
     volumes:

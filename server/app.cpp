@@ -1,5 +1,8 @@
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -26,21 +29,29 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 bool isLoopback(const std::string& host) {
-  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+  if (host == "localhost" || host == "::1") return true;
+  in_addr address{};
+  // inet_pton takes only the dotted quad: 127.studio.example is a name, not loopback.
+  return ::inet_pton(AF_INET, host.c_str(), &address) == 1 && (ntohl(address.s_addr) >> 24) == 127;
+}
+
+std::string hostName(const std::string& host_header) {
+  std::string name = host_header;
+  if (!name.empty() && name.front() == '[') {
+    const size_t close = name.find(']');
+    name = close == std::string::npos ? std::string() : name.substr(1, close - 1);
+  } else if (const size_t colon = name.rfind(':'); colon != std::string::npos) {
+    name = name.substr(0, colon);
+  }
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return name;
 }
 
 bool isOwnOrigin(const std::string& origin, const std::string& host_header) {
   if (host_header.empty() || origin != "http://" + host_header) return false;
-  // The name without the port: [::1]:8080, 127.0.0.1:8080, localhost.
-  std::string name = host_header;
-  if (name.front() == '[') {
-    name = name.substr(1, name.find(']') == std::string::npos ? 0 : name.find(']') - 1);
-  } else if (const size_t colon = name.rfind(':'); colon != std::string::npos) {
-    name = name.substr(0, colon);
-  }
   // A loopback name only: a rebinding DNS name (evil.example resolving to 127.0.0.1) sends
   // a Host that matches its Origin, but not a loopback one.
-  return isLoopback(name);
+  return isLoopback(hostName(host_header));
 }
 
 App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.data_dir) {
@@ -276,11 +287,38 @@ namespace {
 void normalizeBodyHeaders(httplib::Request& request) {
   if (!request.has_header("Content-Length") && !request.has_header("Transfer-Encoding"))
     request.headers.emplace("Content-Length", "0");
-  if (request.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) ==
-      0) {
+  if (request.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0) {
     request.headers.erase("Content-Type");
     request.headers.emplace("Content-Type", "application/octet-stream");
   }
+}
+
+bool boundToLoopback(int fd) {
+  sockaddr_storage bound{};
+  socklen_t length = sizeof bound;
+  if (fd < 0 || ::getsockname(fd, reinterpret_cast<sockaddr*>(&bound), &length) != 0) return false;
+  if (bound.ss_family == AF_INET)
+    return (ntohl(reinterpret_cast<sockaddr_in*>(&bound)->sin_addr.s_addr) >> 24) == 127;
+  if (bound.ss_family == AF_INET6) {
+    const in6_addr& address = reinterpret_cast<sockaddr_in6*>(&bound)->sin6_addr;
+    if (IN6_IS_ADDR_LOOPBACK(&address)) return true;
+    return IN6_IS_ADDR_V4MAPPED(&address) && address.s6_addr[12] == 127;
+  }
+  return false;
+}
+
+/// The Host names a request may carry: the loopback ones, the listen address when it names
+/// one interface, and --public-host's.
+bool isOwnHost(const ServerOptions& options, const std::string& host_header) {
+  const std::string name = hostName(host_header);
+  if (name.empty()) return false;
+  if (isLoopback(name)) return true;
+  const std::string listen = hostName(
+      options.host.find(':') != std::string::npos ? "[" + options.host + "]" : options.host);
+  if (name == listen && listen != "0.0.0.0" && listen != "::") return true;
+  for (const std::string& allowed : options.public_hosts)
+    if (name == hostName(allowed)) return true;
+  return false;
 }
 
 }  // namespace
@@ -320,6 +358,13 @@ void App::Impl::addSystemRoutes() {
   });
   http.set_pre_routing_handler([this](const httplib::Request& request,
                                       httplib::Response& response) {
+    // A page that rebinds its DNS name to this address still names itself in Host.
+    if (const std::string host = request.get_header_value("Host"); !isOwnHost(options, host)) {
+      sendError(response, 421,
+                "this server does not answer to Host " + loggable(host.substr(0, 100)) +
+                    ": use its address, or start it with --public-host NAME");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
@@ -376,6 +421,12 @@ int App::bind() {
       ::getsockopt(impl_->listen_fd, SOL_SOCKET, SO_ACCEPTCONN, &accepting, &length) == 0 &&
       accepting) {
     ::listen(impl_->listen_fd, kListenBacklog);
+  }
+  // --no-auth trusts loopback: the address really bound must be one, whatever the name.
+  if (o.no_auth && !boundToLoopback(impl_->listen_fd)) {
+    impl_->http.stop();
+    throw std::runtime_error("--no-auth is allowed only on loopback, and " + o.host +
+                             " bound a public address");
   }
   return port;
 }

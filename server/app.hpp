@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace shufa::server {
 
@@ -18,10 +19,17 @@ struct ServerOptions {
   double armsim_time_scale = 1;             ///< Built-in simulator: wall s per simulated s.
   std::filesystem::path web_dir;            ///< Static files; empty: the source tree's web/.
   std::size_t max_upload_bytes = 20 << 20;  ///< Larger bodies are refused (413).
+  /// Host names (or addresses) the server answers to besides the loopback ones and a listen
+  /// address that is not a wildcard (--public-host, repeatable): a request naming another
+  /// Host (a DNS-rebinding page's) is refused with 421.
+  std::vector<std::string> public_hosts;
 };
 
-/// Whether a host name or address is the loopback interface.
+/// Whether a host is the loopback interface: the name `localhost`, an IPv4 literal in
+/// 127.0.0.0/8 or `::1`; no other name, whatever it resolves to.
 bool isLoopback(const std::string& host);
+/// The host of a Host header, without the port and IPv6 brackets, lower case.
+std::string hostName(const std::string& host_header);
 /// Whether a request's Origin header is the server itself: "http://" + its Host header, the
 /// host a loopback name (a --no-auth server's own pages).
 bool isOwnOrigin(const std::string& origin, const std::string& host_header);

@@ -45,7 +45,7 @@ JobRunner::~JobRunner() {
   {
     std::lock_guard lock(mutex_);
     stop_requested_ = true;
-    if (streamer_) streamer_->halt();
+    if (streamer_) job_holds_ ? streamer_->stop() : static_cast<void>(streamer_->halt());
   }
   if (thread_.joinable()) thread_.join();
 }
@@ -319,7 +319,9 @@ int JobRunner::stopAll() {
     std::lock_guard lock(mutex_);
     if (running_) {
       stop_requested_ = true;
-      if (streamer_) streamer_->halt();
+      // A job's stop cancels it before its first line too (a reset then would read as the
+      // controller rebooting mid-job); a machine command's halts the arm at once (a jog).
+      if (streamer_) job_holds_ ? streamer_->stop() : static_cast<void>(streamer_->halt());
       return 1;
     }
   }

@@ -1,4 +1,5 @@
 // shufa-server: the studio's HTTP server (docs/api.md). Flags are fixed: other tools use them.
+#include <algorithm>
 #include <csignal>
 #include <cstdlib>
 #include <iostream>
@@ -10,7 +11,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: shufa-server [--listen HOST:PORT] [--data DIR] [--no-auth] [--controller URL]\n"
-    "                    [--armsim-time-scale X] [--web DIR]\n"
+    "                    [--armsim-time-scale X] [--web DIR] [--public-host NAME ...]\n"
     "  Serves the shufa API (docs/api.md) and the web UI.\n"
     "  --listen HOST:PORT       address (default 127.0.0.1:8080; $SHUFA_LISTEN)\n"
     "  --data DIR               data directory: SQLite database, images, token\n"
@@ -22,6 +23,9 @@ constexpr const char* kUsage =
     "  --armsim-time-scale X    built-in simulator speed (wall s per simulated s; default 1)\n"
     "  --web DIR                static files (default: the source tree's web/;\n"
     "                           $SHUFA_WEB_DIR)\n"
+    "  --public-host NAME       a Host name clients may use besides the loopback ones and\n"
+    "                           the listen address (repeatable; $SHUFA_PUBLIC_HOSTS, comma\n"
+    "                           separated); other Hosts get 421 (DNS rebinding)\n"
     "  $SHUFA_ARMS_BUILTIN      the built-in arms folder (default: the source tree's\n"
     "                           assets/arms/)\n";
 
@@ -56,6 +60,14 @@ int main(int argc, char** argv) {
   if (const char* v = std::getenv("SHUFA_DATA"); v && *v) options.data_dir = v;
   if (const char* v = std::getenv("SHUFA_CONTROLLER"); v && *v) options.controller_url = v;
   if (const char* v = std::getenv("SHUFA_WEB_DIR"); v && *v) options.web_dir = v;
+  if (const char* v = std::getenv("SHUFA_PUBLIC_HOSTS"); v && *v) {
+    std::string names = v;
+    for (size_t start = 0; start <= names.size();) {
+      const size_t comma = std::min(names.find(',', start), names.size());
+      if (comma > start) options.public_hosts.push_back(names.substr(start, comma - start));
+      start = comma + 1;
+    }
+  }
   if (const char* v = std::getenv("SHUFA_LISTEN"); v && *v && !parseListen(v, options)) {
     std::cerr << "shufa-server: $SHUFA_LISTEN must be HOST:PORT, got '" << v << "'\n";
     return 2;
@@ -79,6 +91,8 @@ int main(int argc, char** argv) {
       options.controller_url = argv[++i];
     } else if (arg == "--web" && has_value) {
       options.web_dir = argv[++i];
+    } else if (arg == "--public-host" && has_value) {
+      options.public_hosts.push_back(argv[++i]);
     } else if (arg == "--armsim-time-scale" && has_value) {
       char* end = nullptr;
       options.armsim_time_scale = std::strtod(argv[++i], &end);

@@ -9,6 +9,7 @@
 #include <deque>
 #include <mutex>
 #include <sstream>
+#include <utility>
 
 namespace shufa::dispatch {
 namespace {
@@ -645,18 +646,23 @@ StreamResult Streamer::stream(const std::vector<std::string>& lines,
   prepared.reserve(lines.size());
   for (const auto& line : lines) prepared.push_back(trimmed(line));
   checkLines(prepared, s.info, s.params.check_axes);
+  const auto cancelled = [] {
+    StreamResult result;
+    result.outcome = Outcome::Cancelled;
+    result.error = "stopped before the job started: nothing was sent";
+    return result;
+  };
+  {
+    // A stop while the job was made ready cancels it, whatever state the controller is in.
+    std::lock_guard lock(s.mutex);
+    if (std::exchange(s.stop_pending, false)) return cancelled();
+  }
   s.requireIdle();
 
   {
     // Under the mutex stop() takes: a stop that came before this point cancels the job.
     std::lock_guard lock(s.mutex);
-    if (s.stop_pending) {
-      s.stop_pending = false;
-      StreamResult result;
-      result.outcome = Outcome::Cancelled;
-      result.error = "stopped before the job started: nothing was sent";
-      return result;
-    }
+    if (std::exchange(s.stop_pending, false)) return cancelled();
     s.stop_requested = false;
     s.streaming = true;
   }

@@ -106,7 +106,7 @@ TEST(DatasetLibsvm, SparseLinesLeaveMissingFeaturesZero) {
 
 TEST(DatasetLibsvm, BadLinesAreRefusedWithTheirNumber) {
   const std::vector<std::string> classes = {"横", "竖"};
-  for (const std::string& bad : {"3 1:0", "0 1:0", "x 1:0", "1 2:0 1:0", "1 29:0", "1 1:nan",
+  for (const std::string bad : {"3 1:0", "0 1:0", "x 1:0", "1 2:0 1:0", "1 29:0", "1 1:nan",
                                  "1 1:inf", "1 1:", "1 a:1", "1 1"}) {
     try {
       fromLibsvmText("1 1:0\n" + bad + "\n", classes, "f.txt", "import");

@@ -2,9 +2,11 @@
 // server: crash it, wedge it, or get joint values past an arm's limits.
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -239,6 +241,59 @@ TEST_F(ServerTest, ARawUploadOver8KiBIsStoredWhateverItsContentType) {
   ASSERT_TRUE(result);
   EXPECT_EQ(result->status, 201) << result->body;
   EXPECT_EQ(json::parse(result->body)["strokes"].size(), 5u);
+}
+
+// Only literal loopback addresses and the name localhost count as loopback.
+TEST(ServerHosts, LoopbackIsALiteralAddressOrLocalhost) {
+  for (const char* yes : {"127.0.0.1", "127.1.2.3", "localhost", "::1"})
+    EXPECT_TRUE(isLoopback(yes)) << yes;
+  for (const char* no : {"127.evil.example", "127.studio.example", "127.0.0.1.nip.io", "0.0.0.0",
+                         "10.0.0.1", "evil.example", "", "128.0.0.1"})
+    EXPECT_FALSE(isLoopback(no)) << no;
+  EXPECT_EQ(hostName("[::1]:8080"), "::1");
+  EXPECT_EQ(hostName("LocalHost:8080"), "localhost");
+  EXPECT_EQ(hostName("studio.example"), "studio.example");
+}
+
+// A DNS-rebinding page reaches the server under its own name: every route refuses it, in
+// both modes, and --no-auth no longer takes 127.-prefixed names for loopback.
+TEST_F(ServerTest, RequestsNamingAnotherHostAreRefused) {
+  RunningServer server(data_dir_, 0, [](ServerOptions& options) {
+    options.no_auth = true;
+    options.public_hosts = {"studio.example"};
+  });
+  const std::string port = std::to_string(server.port());
+  const auto get = [&](const std::string& host, const std::string& path) {
+    return rawExchange(server.port(), "GET " + path + " HTTP/1.1\r\nHost: " + host +
+                                          "\r\nConnection: close\r\n\r\n");
+  };
+  for (const std::string path : {"/api/characters", "/api/datasets/teacher", "/api/controller"}) {
+    EXPECT_EQ(get("evil.example:" + port, path).first, 421) << path;
+    EXPECT_EQ(get("127.evil.example:" + port, path).first, 421) << path;
+    EXPECT_EQ(get("127.0.0.1:" + port, path).first, 200) << path;
+  }
+  EXPECT_EQ(get("localhost:" + port, "/api/health").first, 200);
+  EXPECT_EQ(get("STUDIO.example", "/api/health").first, 200);  // names are case-insensitive
+  EXPECT_EQ(get("", "/api/health").first, 421);
+  const auto [status, body] =
+      rawExchange(server.port(), "POST /api/stop HTTP/1.1\r\nHost: 127.evil.example:" + port +
+                                     "\r\nOrigin: http://127.evil.example:" + port +
+                                     "\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(status, 421) << body;
+  EXPECT_NE(json::parse(body)["error"].get<std::string>().find("--public-host"), std::string::npos);
+}
+
+TEST(ServerHosts, NoAuthRefusesANameThatOnlyLooksLikeLoopback) {
+  const std::string command = std::string(SHUFA_SERVER_BINARY) +
+                              " --no-auth --listen 127.studio.example:0 --data /nonexistent 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  char buffer[512];
+  while (size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
+  const int status = ::pclose(pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 2) << output;
+  EXPECT_NE(output.find("loopback"), std::string::npos) << output;
 }
 
 }  // namespace

@@ -57,7 +57,7 @@ TEST_F(ServerTest, FramesShowTheJobAtATimeFromACamera) {
   EXPECT_GT(cv::norm(start, frame("t=3"), cv::NORM_L1), 0);
   EXPECT_GT(cv::norm(start, frame("t=0&az=120"), cv::NORM_L1), 0);
   EXPECT_EQ(cv::norm(start, frame("t=0"), cv::NORM_L1), 0);
-  for (const std::string& bad : {"t=-1", "t=x", "el=90", "w=10", "format=gif", "dist=0"}) {
+  for (const std::string bad : {"t=-1", "t=x", "el=90", "w=10", "format=gif", "dist=0"}) {
     auto result = server.client().Get(("/api/jobs/" + job + "/frame?" + bad).c_str());
     ASSERT_TRUE(result);
     EXPECT_EQ(result->status, 400) << bad;
