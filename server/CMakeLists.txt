@@ -10,7 +10,8 @@ add_library(shufa_storage STATIC ${SHUFA_STORAGE_SOURCES})
 target_include_directories(shufa_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(shufa_storage PUBLIC SQLite::SQLite3 Threads::Threads)
 
-add_library(shufa_server_core STATIC app.cpp http_util.cpp job_runner.cpp model_trainer.cpp
+add_library(shufa_server_core STATIC app.cpp connection_threads.cpp http_util.cpp job_runner.cpp
+                                     model_trainer.cpp
                                      routes_characters.cpp routes_controller.cpp routes_jobs.cpp
                                      routes_learn.cpp routes_render.cpp routes_styles.cpp
                                      render_worker.cpp requests.cpp)

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "app_impl.hpp"
+#include "connection_threads.hpp"
 #include "learn/dataset.hpp"
 #include "storage/files.hpp"
 #include "style/style.hpp"
@@ -325,7 +326,7 @@ bool isOwnHost(const ServerOptions& options, const std::string& host_header) {
 
 void App::Impl::addSystemRoutes() {
   http.set_payload_max_length(options.max_upload_bytes);
-  http.new_task_queue = [] { return new httplib::ThreadPool(kWorkerThreads); };
+  http.new_task_queue = [] { return new ConnectionThreads(kMaxConnections); };
   // Answers leave in two writes; without TCP_NODELAY Nagle holds the second until the
   // client's delayed ACK (~40 ms on every kept-alive request).
   http.set_tcp_nodelay(true);

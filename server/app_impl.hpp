@@ -64,10 +64,10 @@ struct App::Impl {
 
   /// Answers with a long-lived stream (Server-Sent Events, MJPEG): `next` writes the next
   /// part and returns false to end it. At most kMaxStreams are open at once (HttpError 503
-  /// beyond), so that short requests, STOP above all, always find a worker thread; an
-  /// exception inside ends the stream, not the process.
+  /// beyond), which bounds the threads they hold; an exception inside ends the stream, not
+  /// the process.
   static constexpr int kMaxStreams = 16;
-  static constexpr int kWorkerThreads = 32;
+  static constexpr int kMaxConnections = 256;  ///< Served at once, each on its own thread.
   void stream(httplib::Response& response, const std::string& content_type,
               std::function<bool(httplib::DataSink&)> next);
 

@@ -429,10 +429,11 @@ TEST_F(ServerTest, NoAuthRefusesChangesFromForeignPages) {
     EXPECT_NE(json::parse(result->body)["error"].get<std::string>().find("cross-origin"),
               std::string::npos);
   }
-  // DNS rebinding: a foreign name resolving to loopback sends a Host matching its Origin.
+  // DNS rebinding: a foreign name resolving to loopback sends a Host matching its Origin;
+  // the Host check refuses it first, on every route (hardening_test.cpp).
   EXPECT_EQ(post({{"Host", "evil.example:" + std::to_string(server.port())},
                   {"Origin", "http://evil.example:" + std::to_string(server.port())}}),
-            403);
+            421);
   // What was refused changed nothing: the controller is still the built-in one.
   auto put = server.client().Put("/api/controller", {{"Origin", "http://evil.example"}},
                                  R"({"url": "tcp://10.0.0.1:23"})", "application/json");

@@ -6,7 +6,10 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <thread>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -294,6 +297,53 @@ TEST(ServerHosts, NoAuthRefusesANameThatOnlyLooksLikeLoopback) {
   const int status = ::pclose(pipe);
   EXPECT_EQ(WEXITSTATUS(status), 2) << output;
   EXPECT_NE(output.find("loopback"), std::string::npos) << output;
+}
+
+// 64 kept-alive clients polling and 16 open event streams held every worker of a fixed pool:
+// STOP waited until the crowd quit. Now each connection has a thread: STOP and health are
+// answered while the crowd goes on (within the client's 10 s; they used to need the crowd
+// to stop, which here it does only after 15 s).
+TEST_F(ServerTest, StopAnswersWhileACrowdOfKeptAliveClientsPolls) {
+  RunningServer server(data_dir_);
+  const std::string character = server.upload(kYongPng)["id"];
+  const std::string job = server.post("/api/jobs", {{"character", character}}, 201)["id"];
+  std::atomic<bool> done{false};
+  std::atomic<int> polled{0};
+  std::vector<std::thread> crowd;
+  for (int i = 0; i < 64; ++i) {
+    crowd.emplace_back([&] {
+      httplib::Client client("127.0.0.1", server.port());
+      client.set_keep_alive(true);
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+      while (!done && std::chrono::steady_clock::now() < until) {
+        if (client.Get("/api/health")) ++polled;
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+    });
+  }
+  for (int i = 0; i < 16; ++i) {
+    crowd.emplace_back([&] {
+      httplib::Client client("127.0.0.1", server.port());
+      client.set_read_timeout(20, 0);
+      // A planned job's events stay open (a heartbeat every 5 s) until the receiver stops.
+      client.Get(("/api/jobs/" + job + "/events").c_str(),
+                 [&](const char*, size_t) { return !done.load(); });
+    });
+  }
+  while (polled < 64 * 4) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  httplib::Client stopper("127.0.0.1", server.port());
+  stopper.set_connection_timeout(10, 0);
+  stopper.set_read_timeout(10, 0);
+  const auto stop = stopper.Post("/api/stop", server.auth(), "{}", "application/json");
+  const auto health = stopper.Get("/api/health");
+  const bool crowd_still_polling = !done && polled > 0;
+  done = true;
+  for (auto& thread : crowd) thread.join();
+  ASSERT_TRUE(stop) << httplib::to_string(stop.error());
+  EXPECT_EQ(stop->status, 200);
+  ASSERT_TRUE(health);
+  EXPECT_EQ(health->status, 200);
+  EXPECT_TRUE(crowd_still_polling);
 }
 
 }  // namespace
