@@ -1,4 +1,5 @@
 // The arm controller: which one jobs go to, and a connection test.
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -90,12 +91,20 @@ void requireConsoleLine(const std::string& line) {
     if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f || c == '?' ||
         c == '!' || c == '~')
       throw HttpError(400, "\"line\" is one line of printable ASCII without ? ! ~");
-  const bool system = line[0] == '$';
-  const bool motion = line.rfind("$J=", 0) == 0 || line == "$H" || line == "$h";
-  if (!system || motion)
+  std::string upper = line;
+  for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  // Reports, unlock, check mode, and settings `$N=V` by number; not jogs, homing, or the
+  // startup blocks (`$N0=G1 ...` runs unchecked G-code at every reset) and restores.
+  const bool report = upper == "$" || upper == "$$" || upper == "$#" || upper == "$G" ||
+                      upper == "$I" || upper == "$N" || upper == "$X" || upper == "$C";
+  const size_t equals = upper.find('=');
+  const bool setting = upper.size() > 2 && equals != std::string::npos && equals > 1 &&
+                       upper.find_first_not_of("0123456789", 1) == equals;
+  if (!report && !setting)
     throw HttpError(400,
-                    "the console sends $ commands ($$, $#, $G, $I, $N=V, $X); motion goes "
-                    "through jog, home, park and jobs, which are checked against the arm");
+                    "the console sends $ commands ($$, $#, $G, $I, $N, $X, $C, $N=V by "
+                    "number); motion goes through jog, home, park and jobs, which are checked "
+                    "against the arm");
 }
 
 }  // namespace

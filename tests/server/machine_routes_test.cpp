@@ -186,6 +186,9 @@ TEST_F(MachineRoutesTest, RefusalsSendNothing) {
   EXPECT_NE(refused["error"].get<std::string>().find("homing switches"), std::string::npos);
   server->post("/api/controller/console", {{"line", "G1 X10 F100"}}, 400);
   server->post("/api/controller/console", {{"line", "$J=G91 X5 F100"}}, 400);
+  server->post("/api/controller/console", {{"line", "$N0=G1 X10 F100"}}, 400);  // at each reset
+  server->post("/api/controller/console", {{"line", "$RST=*"}}, 400);
+  server->post("/api/controller/console", {{"line", "$H"}}, 400);
   server->post("/api/controller/jog", {{"joint", 9}, {"by_deg", 1}}, 400);
   server->post("/api/controller/jog", json::object(), 400);
   // Whatever went out, no motion did: not one G1 or $J= past the set-pose.
@@ -197,6 +200,7 @@ TEST_F(MachineRoutesTest, RefusalsSendNothing) {
   const json console = server->post("/api/controller/console", {{"line", "$$"}}, 200);
   EXPECT_TRUE(console["ok"].get<bool>());
   EXPECT_NE(console["lines"].dump().find("$110="), std::string::npos);
+  EXPECT_TRUE(server->post("/api/controller/console", {{"line", "$110=600"}}, 200)["ok"]);
 
   const json jogged =
       server->post("/api/controller/jog", {{"joint", 1}, {"by_deg", 5}, {"wait", true}}, 200);
