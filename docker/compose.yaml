@@ -2,8 +2,8 @@
 # repository root (README, "Deploy"). The web UI and API: http://127.0.0.1:8080/.
 # Settings from the environment or a .env file beside this file:
 #   SHUFA_TOKEN       the access token (64 lowercase hex: openssl rand -hex 32); unset, the
-#                     server makes one at first start (docker compose logs server) and keeps it
-#                     in the data volume. compose.secret.yaml reads it from a file instead.
+#                     server makes one at first start and keeps it in the data volume
+#                     (docker compose exec server cat /var/lib/shufa/token). compose.secret.yaml reads it from a file instead.
 #   SHUFA_BIND        the host address the port is published on (default 127.0.0.1: this
 #                     machine only; the API speaks plain HTTP, put TLS in front before widening)
 #   SHUFA_PORT        the host port (default 8080)

@@ -1,7 +1,11 @@
 // shufa-server: the studio's HTTP server (docs/api.md). Flags are fixed: other tools use them.
+#include <sys/stat.h>
+#include <unistd.h>
 #include <algorithm>
+
 #include <csignal>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -30,6 +34,17 @@ constexpr const char* kUsage =
     "                           assets/arms/)\n";
 
 shufa::server::App* running_app = nullptr;
+
+/// A data directory made by an earlier version (0755, database 0644) is narrowed too.
+void keepPrivate(const std::filesystem::path& data_dir) {
+  namespace fs = std::filesystem;
+  std::error_code ignored;
+  fs::permissions(data_dir, fs::perms::owner_all, fs::perm_options::replace, ignored);
+  for (const char* name : {"shufa.sqlite3", "shufa.sqlite3-wal", "shufa.sqlite3-shm"})
+    if (fs::exists(data_dir / name, ignored))
+      fs::permissions(data_dir / name, fs::perms::owner_read | fs::perms::owner_write,
+                      fs::perm_options::replace, ignored);
+}
 
 void onSignal(int) {
   // httplib's stop() only flips flags and shuts the listening socket down.
@@ -110,15 +125,23 @@ int main(int argc, char** argv) {
               << "\n";
     return 2;
   }
+  // The data directory holds the token and the studio's work: this user's alone (0700, 0600).
+  ::umask(077);
   try {
     shufa::server::App app(options);
+    keepPrivate(options.data_dir);
     const int port = app.bind();
     running_app = &app;
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
     if (app.tokenCreated()) {
-      std::cout << "shufa-server: access token (shown once; kept in "
-                << (options.data_dir / "token").string() << "): " << app.token() << "\n";
+      const std::string file = (options.data_dir / "token").string();
+      // Only to a terminal: `shufa-server > log` would keep it in a file others may read.
+      if (::isatty(STDOUT_FILENO))
+        std::cout << "shufa-server: access token (shown once; kept in " << file
+                  << "): " << app.token() << "\n";
+      else
+        std::cout << "shufa-server: a new access token is in " << file << " (mode 0600)\n";
     }
     std::cout << "shufa-server: controller " << app.controllerUrl() << "\n";
     std::cout << "shufa-server: listening on http://" << options.host << ":" << port << "/"

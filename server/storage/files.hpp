@@ -23,7 +23,7 @@ std::string utcNow();
 /// Writes `file` whole or not at all: a temporary beside it, fsync, rename over it. The caller
 /// fsyncs the directory (once for many files) to make the new name itself durable.
 void writeFileDurably(const std::filesystem::path& file, const void* data, std::size_t size,
-                      mode_t mode = 0644);
+                      mode_t mode = 0600);  // the data directory is its user's alone
 
 /// Writes `file` only if it does not exist yet, durably (directory fsynced too). False when it
 /// already existed (another process made it first); it is then left as it was.

@@ -382,5 +382,45 @@ TEST_F(ProcessTest, TheLogCannotBeForgedThroughThePath) {
   EXPECT_TRUE(escaped) << readFile(log(1));
 }
 
+// `shufa-server > log` must not leave the token in a file others may read, and the data
+// directory is the user's alone.
+TEST_F(ProcessTest, TheTokenIsNotPrintedToAFileAndTheDataIsPrivate) {
+  fs::create_directories(data());
+  fs::permissions(data(), fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                              fs::perms::others_read | fs::perms::others_exec);  // 0755, as before
+  ServerProcess server(data(), log(1), 0);
+  auto client = server.client();
+  httplib::MultipartFormDataItems items = {{"image", kYongPng, "yong.png", "image/png"}};
+  std::string token = readFile(data() / "token");
+  if (!token.empty() && token.back() == '\n') token.pop_back();
+  ASSERT_EQ(token.size(), 64u);
+  auto uploaded = client->Post("/api/characters", {{"Authorization", "Bearer " + token}}, items);
+  ASSERT_TRUE(uploaded);
+  EXPECT_EQ(uploaded->status, 201);
+  EXPECT_EQ(server.output().find(token), std::string::npos) << "the token went to a pipe";
+  EXPECT_NE(server.output().find("a new access token is in"), std::string::npos) << server.output();
+  const auto mode = [](const fs::path& path) {
+    return fs::status(path).permissions() & fs::perms::all;
+  };
+  EXPECT_EQ(mode(data()), fs::perms::owner_all);
+  const fs::perms file_mode = fs::perms::owner_read | fs::perms::owner_write;
+  EXPECT_EQ(mode(data() / "shufa.sqlite3"), file_mode);
+  EXPECT_EQ(mode(data() / "token"), file_mode);
+  int files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(data())) {
+    if (entry.is_directory()) {
+      EXPECT_EQ(mode(entry.path()) & (fs::perms::group_all | fs::perms::others_all),
+                fs::perms::none)
+          << entry.path();
+    } else if (entry.is_regular_file()) {
+      ++files;
+      EXPECT_EQ(mode(entry.path()) & (fs::perms::group_all | fs::perms::others_all),
+                fs::perms::none)
+          << entry.path();
+    }
+  }
+  EXPECT_GT(files, 5);  // the database, the token, the character's image and masks
+}
+
 }  // namespace
 }  // namespace shufa::server
