@@ -28,8 +28,10 @@ control::PlanParams planParamsFromBody(const json& body) {
       }
       params.layout.first_cell_mm = {at[0].get<double>(), at[1].get<double>()};
     }
-    if (layout.contains("column"))
-      params.layout.column = layout["column"].is_boolean() && layout["column"].get<bool>();
+    if (layout.contains("column")) {
+      if (!layout["column"].is_boolean()) throw HttpError(400, "layout.column is true or false");
+      params.layout.column = layout["column"].get<bool>();
+    }
   }
   if (body.contains("style_anchors")) {
     const json& anchors = body["style_anchors"];

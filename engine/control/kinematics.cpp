@@ -13,6 +13,8 @@ namespace shufa::control {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180;
+constexpr double kFullTurn_rad = 2 * std::numbers::pi;
+constexpr double kFastest_rad_s = 3600 * kDeg, kFastest_rad_s2 = 1e6 * kDeg;  // far past any arm
 
 double number(const nlohmann::json& joint, const char* key, double fallback, bool required,
               const std::string& where) {
@@ -102,9 +104,17 @@ Arm readArm(const std::string& path) {
     joint.max_acceleration_rad_s2 = number(j, "max_acceleration_deg_s2", 0, true, where) * kDeg;
     joint.link_radius_mm = number(j, "link_radius_mm", 10, false, where);
     if (!(joint.min_rad < joint.max_rad)) throw ArmError(where + ": min_deg must be below max_deg");
+    // A revolute joint turns at most a full turn each way; beyond, a limit is no limit.
+    if (!(joint.min_rad >= -kFullTurn_rad && joint.max_rad <= kFullTurn_rad))
+      throw ArmError(where + ": min_deg and max_deg lie within [-360, 360] degrees");
     if (!(joint.max_velocity_rad_s > 0) || !(joint.max_acceleration_rad_s2 > 0)) {
       throw ArmError(where + ": velocity and acceleration limits must be positive");
     }
+    if (!(joint.max_velocity_rad_s <= kFastest_rad_s) ||
+        !(joint.max_acceleration_rad_s2 <= kFastest_rad_s2))
+      throw ArmError(where +
+                     ": max_velocity_deg_s is at most 3600 and max_acceleration_deg_s2 "
+                     "at most 1000000");
     arm.joints.push_back(joint);
   }
   if (json.contains("pen")) arm.pen = readPen(json["pen"], path + ": pen");

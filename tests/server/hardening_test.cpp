@@ -346,5 +346,22 @@ TEST_F(ServerTest, StopAnswersWhileACrowdOfKeptAliveClientsPolls) {
   EXPECT_TRUE(crowd_still_polling);
 }
 
+// Loose values are refused naming the field, not taken for something else.
+TEST_F(ServerTest, LooseValuesAreRefusedNamingTheField) {
+  RunningServer server(data_dir_);
+  const std::string character = server.upload(kYongPng)["id"];
+  const json column =
+      server.post("/api/jobs", {{"character", character}, {"layout", {{"column", "yes"}}}}, 400);
+  EXPECT_NE(column["error"].get<std::string>().find("layout.column"), std::string::npos);
+  json arm = json::parse(readFile(std::string(SHUFA_SOURCE_DIR) + "/assets/arms/paper-4dof.json"));
+  arm["name"] = "huge";
+  arm["joints"][0]["min_deg"] = -1e308;
+  arm["joints"][0]["max_deg"] = 1e308;
+  const json huge = server.post("/api/arms", arm, 400);
+  EXPECT_NE(huge["error"].get<std::string>().find("min_deg"), std::string::npos) << huge;
+  EXPECT_EQ(huge["error"].get<std::string>().find(data_dir_.string()), std::string::npos);
+  server.get("/api/arms/huge", 404);
+}
+
 }  // namespace
 }  // namespace shufa::server
