@@ -366,6 +366,11 @@ void App::Impl::addSystemRoutes() {
                     ": use its address, or start it with --public-host NAME");
       return httplib::Server::HandlerResponse::Handled;
     }
+    // A file name ends at NUL: /index.html%00.js would serve index.html as JavaScript.
+    if (request.path.find('\0') != std::string::npos) {
+      sendError(response, 400, "a path may not hold a NUL byte (%00)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;

@@ -1,5 +1,6 @@
 // Gestures (demonstrated strokes, recorded in the browser or imported from files) and the
 // styles they make.
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <regex>
@@ -116,6 +117,10 @@ void App::Impl::addStyleRoutes() {
           (file.filename.empty() ? std::string("upload") : safeFileName(file.filename)) + " (" +
           trajectory.source + ")";
       const std::vector<cv::Point2d> path = gesture::planarPath(trajectory);
+      // A stroke that never leaves its first point has no shape to map onto anything.
+      if (std::none_of(path.begin(), path.end(),
+                       [&](const cv::Point2d& p) { return cv::norm(p - path.front()) > 1e-9; }))
+        throw HttpError(400, "the gesture does not move: all its points are the same");
       std::lock_guard lock(styles_mutex);
       // Every style file is read for GET /api/styles: the number of new ones is bounded.
       if (!fs::exists(stylesDir() / (style_name + ".json")) &&
@@ -139,7 +144,13 @@ void App::Impl::addStyleRoutes() {
       answer["types"] = stored.strokes.size();
       return answer;
     } catch (const gesture::GestureError& error) {
-      throw HttpError(400, error.what());
+      // Name the file the client sent, not the server's scratch copy of it.
+      std::string message = error.what();
+      for (size_t at; (at = message.find(temporary.string())) != std::string::npos;)
+        message.replace(
+            at, temporary.string().size(),
+            file.filename.empty() ? std::string("upload") : safeFileName(file.filename));
+      throw HttpError(400, message);
     } catch (const style::StyleError& error) {
       throw HttpError(400, error.what());
     }

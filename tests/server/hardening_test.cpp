@@ -363,5 +363,30 @@ TEST_F(ServerTest, LooseValuesAreRefusedNamingTheField) {
   server.get("/api/arms/huge", 404);
 }
 
+TEST_F(ServerTest, NoNulInPathsAndNoGestureThatDoesNotMove) {
+  RunningServer server(data_dir_);
+  const auto js = server.client().Get("/index.html%00.js");
+  ASSERT_TRUE(js);
+  EXPECT_EQ(js->status, 400);
+  EXPECT_EQ(js->get_header_value("Content-Type").find("javascript"), std::string::npos);
+  const std::string still = R"({"units": "mm", "points": [{"t": 0, "x": 5, "y": 5},
+      {"t": 0.1, "x": 5, "y": 5}, {"t": 0.2, "x": 5, "y": 5}]})";
+  httplib::MultipartFormDataItems items = {{"file", still, "still.json", "application/json"},
+                                           {"style", "mine", "", ""},
+                                           {"type", "横", "", ""}};
+  auto refused = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 400) << refused->body;
+  EXPECT_NE(refused->body.find("does not move"), std::string::npos) << refused->body;
+  // A file the readers refuse is named as the client sent it, not by the server's copy.
+  items[0] = {"file", "{not json", "broken.json", "application/json"};
+  auto broken = server.client().Post("/api/gestures", server.auth(), items);
+  ASSERT_TRUE(broken);
+  EXPECT_EQ(broken->status, 400) << broken->body;
+  EXPECT_NE(broken->body.find("broken.json"), std::string::npos) << broken->body;
+  EXPECT_EQ(broken->body.find(data_dir_.string()), std::string::npos) << broken->body;
+  EXPECT_TRUE(server.get("/api/gestures?style=mine")["gestures"].empty());
+}
+
 }  // namespace
 }  // namespace shufa::server
