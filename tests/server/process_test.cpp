@@ -369,7 +369,7 @@ TEST_F(ProcessTest, TheLogCannotBeForgedThroughThePath) {
   auto client = server.client();
   auto forged = client->Get("/api/x%0aPOST%20/api/stop%20200%00");
   ASSERT_TRUE(forged);
-  EXPECT_EQ(forged->status, 404);
+  EXPECT_EQ(forged->status, 400);  // a path holding NUL is refused
   ASSERT_TRUE(client->Get("/api/health"));  // the line before it has been written by now
   EXPECT_EQ(server.terminate(), 0);
   std::istringstream lines(readFile(log(1)));
@@ -377,7 +377,7 @@ TEST_F(ProcessTest, TheLogCannotBeForgedThroughThePath) {
   for (std::string line; std::getline(lines, line);) {
     EXPECT_NE(line.rfind("POST /api/stop", 0), 0u) << "a forged line: " << line;  // none sent
     EXPECT_EQ(line.find('\0'), std::string::npos) << "a NUL reached the log";
-    escaped |= line == "GET /api/x\\x0aPOST\\x20/api/stop\\x20200\\x00 404";
+    escaped |= line == "GET /api/x\\x0aPOST\\x20/api/stop\\x20200\\x00 400";
   }
   EXPECT_TRUE(escaped) << readFile(log(1));
 }
