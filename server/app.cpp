@@ -374,6 +374,15 @@ void App::Impl::addSystemRoutes() {
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
+    // httplib 0.11 reads a chunked body whole, past any limit: refused before it is read.
+    // (httplib then reads what follows as requests, each refused: memory stays flat.)
+    if (request.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+      response.set_header("Connection", "close");
+      sendError(response, 411,
+                "chunked bodies are not taken: send the body with Content-Length (at most " +
+                    std::to_string(options.max_upload_bytes >> 20) + " MiB)");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     // Runs before httplib reads the body, on the request it goes on with.
     normalizeBodyHeaders(const_cast<httplib::Request&>(request));
     if (options.no_auth) {

@@ -388,5 +388,23 @@ TEST_F(ServerTest, NoNulInPathsAndNoGestureThatDoesNotMove) {
   EXPECT_TRUE(server.get("/api/gestures?style=mine")["gestures"].empty());
 }
 
+// A chunked body was read whole past the 20 MiB limit (1 GB seen) and stored (a 100 MB
+// PNG): refused at once (411) and nothing of it kept.
+TEST_F(ServerTest, AChunkedBodyIsRefusedUnreadAndStoresNothing) {
+  RunningServer server(data_dir_);
+  const std::string auth = server.auth().begin()->second;
+  const std::string chunk(1 << 20, 'x');
+  std::string body;
+  for (int i = 0; i < 24; ++i) body += "100000\r\n" + chunk + "\r\n";
+  body += "0\r\n\r\n";
+  const auto [status, answer] =
+      rawExchange(server.port(),
+                  "POST /api/characters HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + auth +
+                      "\r\nContent-Type: image/png\r\nTransfer-Encoding: chunked\r\n\r\n" + body);
+  EXPECT_EQ(status, 411) << answer;
+  EXPECT_NE(answer.find("Content-Length"), std::string::npos) << answer;
+  EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
+}
+
 }  // namespace
 }  // namespace shufa::server
