@@ -214,6 +214,19 @@ struct JobPlan {
 JobPlan planJob(const std::vector<CharacterInput>& characters, const style::Style& style,
                 const Arm& arm, const PlanParams& params = {});
 
+/// Where the tip of joint values q is: board (u, v) and the height off the board toward the
+/// arm (negative: pressed into it).
+struct TipOnBoard {
+  cv::Point2d board_mm;
+  double height_mm = 0;
+};
+TipOnBoard tipOnBoard(const Arm& arm, const Board& board, const std::vector<double>& q_rad);
+
+/// What is wrong with joint values against the arm's ranges: "joint 4 at 50.000 deg is outside
+/// [-45.0, 45.0] deg" for the first value beyond its range, or a count other than the arm's
+/// joints; empty when every value lies within its range.
+std::string rangeProblem(const Arm& arm, const std::vector<double>& q_rad);
+
 /// Checks the first move, from where the arm is (`from_rad`, as its controller reports it)
 /// in a straight joint-space line to the program's first waypoint: a known position within
 /// the ranges, and the tip at least 1 mm off the board all the way (the controller plans

@@ -343,6 +343,20 @@ Preflight preflight(const Arm& arm, const Board& board, const JointProgram& prog
   return {};
 }
 
+TipOnBoard tipOnBoard(const Arm& arm, const Board& board, const std::vector<double>& q_rad) {
+  const Eigen::Vector3d offset = forwardKinematics(arm, q_rad).translation() - board.origin_mm;
+  return {{offset.dot(board.right.normalized()), offset.dot(board.down.normalized())},
+          -offset.dot(board.intoBoard())};
+}
+
+std::string rangeProblem(const Arm& arm, const std::vector<double>& q_rad) {
+  if (q_rad.size() != arm.joints.size())
+    return std::to_string(q_rad.size()) + " joint values for an arm of " +
+           std::to_string(arm.joints.size()) + " joints";
+  const int j = jointBeyondLimits(arm, q_rad);
+  return j < 0 ? std::string() : jointRange(arm, j, q_rad[j]);
+}
+
 Preflight checkFirstMove(const Arm& arm, const JointProgram& program,
                          const std::vector<double>& from_rad) {
   Preflight result;
@@ -367,10 +381,10 @@ Preflight checkFirstMove(const Arm& arm, const JointProgram& program,
   for (int k = 0; k <= kSteps; ++k) {
     std::vector<double> q(from_rad.size());
     for (size_t j = 0; j < q.size(); ++j) q[j] = from_rad[j] + (to[j] - from_rad[j]) * k / kSteps;
-    const Eigen::Vector3d offset = forwardKinematics(arm, q).translation() - board.origin_mm;
-    const double height_mm = -offset.dot(board.intoBoard());
+    const TipOnBoard tip = tipOnBoard(arm, board, q);
+    const double height_mm = tip.height_mm;
     if (height_mm < 1) {
-      result.board_mm = {offset.dot(board.right.normalized()), offset.dot(board.down.normalized())};
+      result.board_mm = tip.board_mm;
       char text[200];
       std::snprintf(text, sizeof text,
                     "the first move, from where the arm is, would bring the tip %.1f mm %s the "

@@ -87,16 +87,8 @@ void appendJointMove(const Arm& arm, const Board& board, std::vector<Waypoint>& 
 }
 
 void requireWithinRanges(const Arm& arm, const std::vector<double>& q_rad, const char* whose) {
-  if (q_rad.size() != arm.joints.size())
-    throw PlanError(std::string(whose) + " has " + std::to_string(q_rad.size()) +
-                    " joint values; the arm has " + std::to_string(arm.joints.size()));
-  for (size_t j = 0; j < q_rad.size(); ++j) {
-    const Joint& joint = arm.joints[j];
-    if (!(q_rad[j] >= joint.min_rad - 1e-9 && q_rad[j] <= joint.max_rad + 1e-9))
-      throw PlanError(std::string(whose) + ": joint " + std::to_string(j + 1) +
-                      formatted(" at %.3f deg is outside [%.1f, %.1f] deg", q_rad[j] / kDeg,
-                                joint.min_rad / kDeg, joint.max_rad / kDeg));
-  }
+  if (const std::string problem = rangeProblem(arm, q_rad); !problem.empty())
+    throw PlanError(std::string(whose) + ": " + problem);
 }
 
 /// The lift every recovery starts with: the pose it starts from, then straight up to the
@@ -140,12 +132,6 @@ double travelHeight(const Arm& arm, const PlanParams& params) {
 }
 
 }  // namespace
-
-TipOnBoard tipOnBoard(const Arm& arm, const Board& board, const std::vector<double>& q_rad) {
-  const Eigen::Vector3d offset = forwardKinematics(arm, q_rad).translation() - board.origin_mm;
-  return {{offset.dot(board.right.normalized()), offset.dot(board.down.normalized())},
-          -offset.dot(board.intoBoard())};
-}
 
 double lowestHeight(const Arm& arm, const Board& board, const std::vector<double>& from_rad,
                     const std::vector<double>& to_rad) {

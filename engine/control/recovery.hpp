@@ -12,14 +12,6 @@
 
 namespace shufa::control {
 
-/// Where the tip of joint values q is: board (u, v) and the height off the board toward the
-/// arm (negative: pressed into it).
-struct TipOnBoard {
-  cv::Point2d board_mm;
-  double height_mm = 0;
-};
-TipOnBoard tipOnBoard(const Arm& arm, const Board& board, const std::vector<double>& q_rad);
-
 /// The lowest the tip goes on the straight joint-space line from `from_rad` to `to_rad`
 /// (what a controller runs for one G1 block), sampled finely enough for any arm's reach.
 double lowestHeight(const Arm& arm, const Board& board, const std::vector<double>& from_rad,

@@ -267,6 +267,8 @@ class Streamer {
   StatusReport queryStatus();
   /// The work offset known now, read again from `$#` when `refresh` (after G10, G92, $H).
   std::vector<double> workOffset(bool refresh = false);
+  /// Where the work offset known now was read: "WCO" (a status report), "$#", or "" (none).
+  std::string workOffsetSource() const;
   /// The joints in work coordinates from the last status report and the known work offset.
   std::vector<double> workPosition() const;
 

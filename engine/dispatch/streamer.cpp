@@ -145,6 +145,7 @@ struct Streamer::Impl {
   mutable std::mutex mutex;                    ///< Writes, close, status.
   StatusReport status;
   std::vector<double> work_offset;
+  std::string offset_source;  ///< Where work_offset was last read: "WCO" or "$#".
   std::atomic<bool> streaming{false};
   std::atomic<bool> stop_requested{false};
   bool stop_pending = false;  // stop() before stream(): the next stream() sends nothing.
@@ -207,7 +208,10 @@ struct Streamer::Impl {
   void noteStatus(const StatusReport& report) {
     std::lock_guard lock(mutex);
     status = report;
-    if (!report.work_offset.empty()) work_offset = report.work_offset;
+    if (!report.work_offset.empty()) {
+      work_offset = report.work_offset;
+      offset_source = "WCO";
+    }
   }
 
   StatusReport lastStatus() const {
@@ -220,14 +224,20 @@ struct Streamer::Impl {
     return dispatch::workPosition(status, work_offset);
   }
 
-  void setWorkOffset(std::vector<double> offset) {
+  void setWorkOffset(std::vector<double> offset, std::string source) {
     std::lock_guard lock(mutex);
     work_offset = std::move(offset);
+    offset_source = std::move(source);
   }
 
   std::vector<double> workOffset() const {
     std::lock_guard lock(mutex);
     return work_offset;
+  }
+
+  std::string workOffsetSource() const {
+    std::lock_guard lock(mutex);
+    return offset_source;
   }
 
   // `$#`'s G54 + G92; empty when the answer lacks them.
@@ -583,7 +593,7 @@ ControllerInfo Streamer::Impl::wake() {
     info.work_offset = readWorkOffset();
     info.offset_source = info.work_offset.empty() ? "" : "$#";
   }
-  setWorkOffset(info.work_offset);
+  setWorkOffset(info.work_offset, info.offset_source);
   info.work_pos = dispatch::workPosition(info.status, info.work_offset);
   woken = true;
   return info;
@@ -692,10 +702,12 @@ std::vector<double> Streamer::workOffset(bool refresh) {
   if (refresh) {
     if (!s.woken || !s.isOpen())
       throw DispatchError("not connected: call Streamer::connect() first");
-    if (auto offset = s.readWorkOffset(); !offset.empty()) s.setWorkOffset(std::move(offset));
+    if (auto offset = s.readWorkOffset(); !offset.empty()) s.setWorkOffset(std::move(offset), "$#");
   }
   return s.workOffset();
 }
+
+std::string Streamer::workOffsetSource() const { return impl_->workOffsetSource(); }
 
 std::vector<double> Streamer::workPosition() const { return impl_->position(); }
 

@@ -90,8 +90,6 @@ MachineStatus Machine::status() {
   const dispatch::StatusReport report = streamer_->queryStatus();
   MachineStatus status;
   status.state = report.state;
-  const bool settled =
-      report.state == dispatch::MachineState::Idle || report.state == dispatch::MachineState::Alarm;
   if (!report.work_pos.empty()) {
     status.joints_deg = report.work_pos;
     status.pose_source = "WPos";
@@ -101,10 +99,10 @@ MachineStatus Machine::status() {
     status.work_offset_deg = report.work_offset;
     status.pose_source = "MPos - WCO";
   } else {
-    // No WCO this time (it comes every 10-30 reports): `$#` says it, when the controller
-    // takes commands; while it moves, the offset last seen stands.
-    status.work_offset_deg = streamer_->workOffset(settled);
-    status.pose_source = settled ? "MPos - $#" : "MPos - WCO";
+    // No WCO this time (it comes every 10-30 reports): the offset known since connecting
+    // stands (it changes only by G10, G92 or $H, after which it is read again).
+    status.work_offset_deg = streamer_->workOffset();
+    status.pose_source = "MPos - " + streamer_->workOffsetSource();
   }
   status.machine_deg = dispatch::machinePosition(report, status.work_offset_deg);
   if (status.joints_deg.empty())
@@ -118,16 +116,7 @@ MachineStatus Machine::status() {
   const std::vector<double> q_rad = toRadians(status.joints_deg);
   status.tip = control::tipOnBoard(arm_, params_.board, q_rad);
   status.pen_down = status.tip.height_mm <= 0;
-  for (size_t j = 0; j < q_rad.size(); ++j) {
-    const control::Joint& joint = arm_.joints[j];
-    if (q_rad[j] < joint.min_rad - 1e-9 || q_rad[j] > joint.max_rad + 1e-9) {
-      char text[200];
-      std::snprintf(text, sizeof text, "joint %zu reads %.3f deg, outside [%.1f, %.1f] deg", j + 1,
-                    status.joints_deg[j], joint.min_rad / kDeg, joint.max_rad / kDeg);
-      status.range_problem = text;
-      break;
-    }
-  }
+  status.range_problem = control::rangeProblem(arm_, q_rad);
   return status;
 }
 
@@ -159,17 +148,9 @@ void Machine::setPose(const std::vector<double>& joints_deg) {
   if (joints_deg.size() != arm_.joints.size())
     throw MachineRefused("a pose needs " + std::to_string(arm_.joints.size()) +
                          " joint values, not " + std::to_string(joints_deg.size()));
-  const std::vector<double> q_rad = toRadians(joints_deg);
-  for (size_t j = 0; j < q_rad.size(); ++j) {
-    const control::Joint& joint = arm_.joints[j];
-    if (!(q_rad[j] >= joint.min_rad - 1e-9 && q_rad[j] <= joint.max_rad + 1e-9)) {
-      char text[200];
-      std::snprintf(text, sizeof text,
-                    "refusing the pose: joint %zu at %.3f deg is outside [%.1f, %.1f] deg", j + 1,
-                    joints_deg[j], joint.min_rad / kDeg, joint.max_rad / kDeg);
-      throw MachineRefused(text);
-    }
-  }
+  if (const std::string problem = control::rangeProblem(arm_, toRadians(joints_deg));
+      !problem.empty())
+    throw MachineRefused("refusing the pose: " + problem);
   requireIdle(status(), "declare the pose");
   require("G10 L20 P1 " + axisWords(joints_deg));
   streamer_->workOffset(true);

@@ -74,7 +74,7 @@ std::vector<Exemplar> exemplarsOf(const std::vector<OrderExample>& examples, int
 }
 
 constexpr int kExemplarColumns = 13;
-/// Files written before the ink pieces were stored (session 11's) lack the last column.
+/// Files written before the ink pieces were stored lack the last column.
 constexpr int kExemplarColumnsWithoutPieces = 12;
 /// Unit-frame coordinates are stored in these steps: far finer than the match distance, and
 /// integers keep the file small.

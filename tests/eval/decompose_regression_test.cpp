@@ -40,17 +40,11 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
   }
 }
 
-// Measured 2026-12-14 (docs/benchmarks.md), less a margin of about 0.01-0.02; the bridge
-// method's on 2026-12-15 after the crossing rejoin and the learned check at 0.8 (session 9:
-// top 500 outline 0.985, 0.935, 0.880; font 0.987, 0.901, 0.908; top 200 page 0.984,
-// 0.940, 0.875 after session 9's branch reach 0.885; combined 0.974, 0.874, 0.800) and
-// the order with session 11's model, trees and recall (top 500 outline order exact 0.794,
-// tau 0.973; font 0.812, 0.969; top 200 page 0.805, 0.959; combined 0.685, 0.948); and
-// combined after session 12's sharpening of blurred pages (and rotated pages cut from a
-// larger sheet): 0.986, 0.902, 0.885, order 0.760, tau 0.952; its order after session 13's
-// turning back of pages by their grid: 0.780, tau 0.964; the order after session 14's
-// connected pieces in recall (and a red grid's turn): top 500 outline 0.796, tau 0.973;
-// font 0.826, 0.974; top 200 page 0.825, 0.971; combined 0.815, 0.977.
+// Each floor is the figure last measured (docs/benchmarks.md), less a margin of about
+// 0.01-0.02. Paper method: measured 2026-12-14. Bridge method, F1 / mean IoU / exact:
+// top 500 outline 0.985, 0.935, 0.880; font 0.987, 0.901, 0.908; top 200 page 0.984, 0.940,
+// 0.885; combined 0.986, 0.902, 0.885. Order exact / Kendall tau (2026-12-21): top 500
+// outline 0.796, 0.973; font 0.826, 0.974; top 200 page 0.825, 0.971; combined 0.815, 0.977.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
                {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});

@@ -67,6 +67,17 @@ class MachineRoutesTest : public ServerTest {
     const std::string character = server.upload(test_support::kYongPng)["id"];
     return server.post("/api/jobs", {{"character", character}}, 201)["id"];
   }
+  /// Declared at home, rates from the arm file, the job dispatched.
+  void setUpAndDispatch(RunningServer& server, const std::string& job) {
+    server.post("/api/controller/set-pose", {{"home", true}}, 200);
+    server.post("/api/controller/configure", json::object(), 200);
+    server.post("/api/jobs/" + job + "/dispatch", json::object(), 202);
+  }
+  /// Until the controller has acknowledged some of the job.
+  void waitForProgress(RunningServer& server, const std::string& job) {
+    for (int i = 0; i < 400 && server.get("/api/jobs/" + job).value("progress", 0.0) == 0; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   json waitUntilIdle(RunningServer& server) {
     json status;
     for (int i = 0; i < 400; ++i) {
@@ -146,9 +157,7 @@ TEST_F(MachineRoutesTest, ParkAfterAStopLiftsThenGoesHome) {
   PoweredOnController controller(0.1);
   auto server = serve(controller);
   const std::string job = plannedJob(*server);
-  server->post("/api/controller/set-pose", {{"home", true}}, 200);
-  server->post("/api/controller/configure", json::object(), 200);
-  server->post("/api/jobs/" + job + "/dispatch", json::object(), 202);
+  setUpAndDispatch(*server, job);
   ASSERT_TRUE(controller.waitForPenDown(0));
   server->post("/api/jobs/" + job + "/cancel", json::object(), 200);
   server->waitForJob(job, "cancelled");
@@ -237,11 +246,8 @@ TEST_F(MachineRoutesTest, AResumeRightAfterAPauseIsAnswered) {
   PoweredOnController controller(1);  // the job takes its real 7 s
   auto server = serve(controller);
   const std::string job = plannedJob(*server);
-  server->post("/api/controller/set-pose", {{"home", true}}, 200);
-  server->post("/api/controller/configure", json::object(), 200);
-  server->post("/api/jobs/" + job + "/dispatch", json::object(), 202);
-  for (int i = 0; i < 400 && server->get("/api/jobs/" + job).value("progress", 0.0) == 0; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  setUpAndDispatch(*server, job);
+  waitForProgress(*server, job);
   for (int round = 0; round < 4; ++round) {
     EXPECT_EQ(server->post("/api/jobs/" + job + "/pause", json::object(), 200)["state"], "paused");
     EXPECT_EQ(server->post("/api/jobs/" + job + "/resume", json::object(), 200)["state"],
@@ -261,11 +267,8 @@ TEST_F(MachineRoutesTest, MachineCommandsWaitForARunningJobButStopDoesNot) {
   PoweredOnController controller(0.5);
   auto server = serve(controller);
   const std::string job = plannedJob(*server);
-  server->post("/api/controller/set-pose", {{"home", true}}, 200);
-  server->post("/api/controller/configure", json::object(), 200);
-  server->post("/api/jobs/" + job + "/dispatch", json::object(), 202);
-  for (int i = 0; i < 400 && server->get("/api/jobs/" + job).value("progress", 0.0) == 0; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  setUpAndDispatch(*server, job);
+  waitForProgress(*server, job);
   const json busy = server->post("/api/controller/jog", {{"joint", 1}, {"by_deg", 1}}, 409);
   EXPECT_NE(busy["error"].get<std::string>().find("busy"), std::string::npos) << busy;
   server->post("/api/controller/park", json::object(), 409);
