@@ -314,7 +314,10 @@ async function main() {
     await dragWhilePlaying;
     const r1 = query((await resumed).url());
     check((await attr('preview-play', 'aria-pressed')) === 'true', `dragging while playing showed frames, and the release resumed the stream from ${r1.from} s with az ${r1.az}`);
-    const pausedFrame = previewReq('frame', 'a frame after Space paused', (p) => +p.t > 0 && +p.t < duration);
+    // Pausing at the very time the drag showed would reuse that frame from the browser's cache
+    // and ask nothing, so let the stream move on first.
+    await waitFor(async () => +(await tid('preview-time').inputValue()) > +r1.from + 0.1, 'the slider to move after the resume');
+    const pausedFrame = previewReq('frame', 'a frame after Space paused', (p) => +p.t > +r1.from && +p.t < duration);
     await page.keyboard.press(' ');
     await pausedFrame;
     check((await attr('preview-play', 'aria-pressed')) === 'false', 'Space on the view paused it (a frame at the time reached)');
