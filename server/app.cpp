@@ -242,6 +242,65 @@ void App::Impl::eventStream(httplib::Response& response, const std::string& name
          });
 }
 
+namespace {
+
+/// Answers with the error and closes the connection after it, so that a body left unread
+/// (refused before reading, or cut at the limit) is never read as the next request. httplib
+/// 0.11 closes a kept-alive connection only when writing the answer fails, so the body goes
+/// out through a provider that reports failure once all of it is written.
+void sendErrorAndClose(httplib::Response& response, int status, const std::string& message) {
+  sendError(response, status, message);
+  auto body = std::make_shared<std::string>(std::move(response.body));
+  response.body.clear();
+  response.headers.erase("Content-Type");
+  response.set_header("Connection", "close");
+  response.set_content_provider(body->size(), "application/json",
+                                [body](size_t offset, size_t length, httplib::DataSink& sink) {
+                                  sink.write(body->data() + offset, length);
+                                  return false;
+                                });
+}
+
+/// Reads the request's body (raw or multipart) as httplib would, counting every byte against
+/// the limit whether it came with Content-Length or chunked: httplib 0.11 reads a chunked
+/// body whole, past any limit. Returns 0 when read, else the status to answer with.
+int readBodyWithin(const httplib::ContentReader& reader, httplib::Request& request,
+                   size_t limit_bytes) {
+  size_t total_bytes = 0;
+  bool too_large = false;
+  auto count = [&](size_t n) {
+    total_bytes += n;
+    too_large = total_bytes > limit_bytes;
+    return !too_large;
+  };
+  bool read = false;
+  if (request.is_multipart_form_data()) {
+    std::vector<httplib::MultipartFormData> parts;
+    read = reader(
+        [&](const httplib::MultipartFormData& part) {
+          parts.push_back(part);
+          return true;
+        },
+        [&](const char* data, size_t n) {
+          if (parts.empty() || !count(n)) return false;
+          parts.back().content.append(data, n);
+          return true;
+        });
+    for (httplib::MultipartFormData& part : parts)
+      request.files.emplace(part.name, std::move(part));
+  } else {
+    read = reader([&](const char* data, size_t n) {
+      if (!count(n)) return false;
+      request.body.append(data, n);
+      return true;
+    });
+  }
+  if (too_large) return 413;
+  return read ? 0 : 400;
+}
+
+}  // namespace
+
 void App::Impl::guard(Method method, const std::string& pattern, Handler handler) {
   auto wrapped = [handler](const httplib::Request& request, httplib::Response& response) {
     try {
@@ -262,15 +321,29 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
       sendError(response, 500, error.what());
     }
   };
+  const size_t limit_bytes = options.max_upload_bytes;
+  auto with_body = [wrapped, limit_bytes](const httplib::Request& request,
+                                          httplib::Response& response,
+                                          const httplib::ContentReader& reader) {
+    // The request is httplib's own, not const; reading the body here is what httplib would do
+    // before calling a plain handler.
+    const int refused = readBodyWithin(reader, const_cast<httplib::Request&>(request), limit_bytes);
+    if (refused == 413)
+      return sendErrorAndClose(
+          response, 413,
+          "the request body is too large (at most " + std::to_string(limit_bytes >> 20) + " MiB)");
+    if (refused != 0) return sendErrorAndClose(response, 400, "the request body is malformed");
+    wrapped(request, response);
+  };
   switch (method) {
     case Method::kGet:
       http.Get(pattern, wrapped);
       break;
     case Method::kPost:
-      http.Post(pattern, wrapped);
+      http.Post(pattern, with_body);
       break;
     case Method::kPut:
-      http.Put(pattern, wrapped);
+      http.Put(pattern, with_body);
       break;
     case Method::kDelete:
       http.Delete(pattern, wrapped);
@@ -351,57 +424,52 @@ void App::Impl::addSystemRoutes() {
         sendError(response, 500, "internal error");
       });
   http.set_error_handler([](const httplib::Request& request, httplib::Response& response) {
-    if (!response.body.empty()) return;
+    if (!response.body.empty() || response.content_provider_) return;
     const std::string message = response.status == 404   ? "not found: " + request.path
                                 : response.status == 413 ? "the request body is too large"
                                                          : "request failed";
     sendError(response, response.status, message);
   });
+  // A request refused here has its body unread: each refusal closes the connection.
   http.set_pre_routing_handler([this](const httplib::Request& request,
                                       httplib::Response& response) {
+    const auto refuse = [&](int status, const std::string& message) {
+      sendErrorAndClose(response, status, message);
+      return httplib::Server::HandlerResponse::Handled;
+    };
     // A page that rebinds its DNS name to this address still names itself in Host.
     if (const std::string host = request.get_header_value("Host"); !isOwnHost(options, host)) {
-      sendError(response, 421,
-                "this server does not answer to Host " + loggable(host.substr(0, 100)) +
-                    ": use its address, or start it with --public-host NAME");
-      return httplib::Server::HandlerResponse::Handled;
+      return refuse(421, "this server does not answer to Host " + loggable(host.substr(0, 100)) +
+                             ": use its address, or start it with --public-host NAME");
     }
     // A file name ends at NUL: /index.html%00.js would serve index.html as JavaScript.
     if (request.path.find('\0') != std::string::npos) {
-      sendError(response, 400, "a path may not hold a NUL byte (%00)");
-      return httplib::Server::HandlerResponse::Handled;
+      return refuse(400, "a path may not hold a NUL byte (%00)");
     }
     const bool mutating = request.method == "POST" || request.method == "PUT" ||
                           request.method == "DELETE" || request.method == "PATCH";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
-    // httplib 0.11 reads a chunked body whole, past any limit: refused before it is read.
-    // (httplib then reads what follows as requests, each refused: memory stays flat.)
-    if (request.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
-      response.set_header("Connection", "close");
-      sendError(response, 411,
-                "chunked bodies are not taken: send the body with Content-Length (at most " +
-                    std::to_string(options.max_upload_bytes >> 20) + " MiB)");
-      return httplib::Server::HandlerResponse::Handled;
-    }
     // Runs before httplib reads the body, on the request it goes on with.
     normalizeBodyHeaders(const_cast<httplib::Request&>(request));
+    // Refused before it is read (httplib would read and drop all of it first).
+    if (request.get_header_value<uint64_t>("Content-Length") > options.max_upload_bytes)
+      return refuse(413, "the request body is too large (at most " +
+                             std::to_string(options.max_upload_bytes >> 20) + " MiB)");
     if (options.no_auth) {
       // Without a token any page a browser shows could post here; browsers name the page's
       // origin on every POST, PUT and DELETE, so a foreign one is refused.
       const std::string origin = request.get_header_value("Origin");
       if (!origin.empty() && !isOwnOrigin(origin, request.get_header_value("Host"))) {
-        sendError(response, 403,
-                  "cross-origin request refused: Origin " + origin.substr(0, 200) +
-                      " is not this server (--no-auth accepts changes from its own pages only)");
-        return httplib::Server::HandlerResponse::Handled;
+        return refuse(
+            403, "cross-origin request refused: Origin " + origin.substr(0, 200) +
+                     " is not this server (--no-auth accepts changes from its own pages only)");
       }
       return httplib::Server::HandlerResponse::Unhandled;
     }
     const std::string header = request.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
     if (header.rfind(prefix, 0) != 0 || !constantTimeEqual(header.substr(prefix.size()), token)) {
-      sendError(response, 401, "this route needs the token: Authorization: Bearer TOKEN");
-      return httplib::Server::HandlerResponse::Handled;
+      return refuse(401, "this route needs the token: Authorization: Bearer TOKEN");
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });

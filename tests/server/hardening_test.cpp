@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <thread>
@@ -388,22 +389,102 @@ TEST_F(ServerTest, NoNulInPathsAndNoGestureThatDoesNotMove) {
   EXPECT_TRUE(server.get("/api/gestures?style=mine")["gestures"].empty());
 }
 
+/// Sends the request and reads every byte the server sends until it closes the connection
+/// (or 10 s pass). Returns what came, and whether the server closed.
+std::pair<std::string, bool> rawConversation(int port, const std::string& request) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = htons(static_cast<uint16_t>(port));
+  timeval wait{10, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
+    ::close(fd);
+    return {"", false};
+  }
+  for (size_t sent = 0; sent < request.size();) {
+    const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
+    if (n <= 0) break;  // the server may close while a refused body is still being sent
+    sent += static_cast<size_t>(n);
+  }
+  std::string answer;
+  char buffer[4096];
+  ssize_t n = 0;
+  while ((n = ::recv(fd, buffer, sizeof buffer, 0)) > 0)
+    answer.append(buffer, static_cast<size_t>(n));
+  ::close(fd);
+  return {answer, n == 0 || (n < 0 && errno == ECONNRESET)};
+}
+
+size_t countAnswers(const std::string& conversation) {
+  size_t count = 0;
+  for (size_t at = conversation.find("HTTP/1.1 "); at != std::string::npos;
+       at = conversation.find("HTTP/1.1 ", at + 1))
+    ++count;
+  return count;
+}
+
+// A body refused unread (no token, or a Host not served) was read as requests: nine bogus
+// ones after a multipart upload. A body that is itself a request must not be answered.
+TEST_F(ServerTest, ABodyRefusedUnreadIsNeverReadAsARequest) {
+  RunningServer server(data_dir_);
+  // Longer than httplib's 4 KiB read buffer, which hid a short body.
+  std::string smuggled;
+  for (int i = 0; i < 2000; ++i) smuggled += "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  const std::string length = std::to_string(smuggled.size());
+  for (const auto& [head, status] :
+       {std::pair<std::string, int>{"POST /api/characters HTTP/1.1\r\nHost: 127.0.0.1\r\n", 401},
+        {"POST /api/stop HTTP/1.1\r\nHost: rebound.example\r\n", 421}}) {
+    const auto [conversation, closed] = rawConversation(
+        server.port(),
+        head + "Content-Type: image/png\r\nContent-Length: " + length + "\r\n\r\n" + smuggled);
+    EXPECT_EQ(conversation.rfind("HTTP/1.1 " + std::to_string(status), 0), 0u) << conversation;
+    EXPECT_EQ(countAnswers(conversation), 1u) << conversation;
+    EXPECT_EQ(conversation.find("\"ok\":true"), std::string::npos) << conversation;
+    EXPECT_TRUE(closed) << "the connection was kept open after a refused body";
+  }
+}
+
+std::string chunked(const std::string& bytes, size_t chunk_bytes) {
+  std::string body;
+  for (size_t at = 0; at < bytes.size(); at += chunk_bytes) {
+    const std::string chunk = bytes.substr(at, chunk_bytes);
+    char size[32];
+    std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
+    body += size + chunk + "\r\n";
+  }
+  return body + "0\r\n\r\n";
+}
+
 // A chunked body was read whole past the 20 MiB limit (1 GB seen) and stored (a 100 MB
-// PNG): refused at once (411) and nothing of it kept.
-TEST_F(ServerTest, AChunkedBodyIsRefusedUnreadAndStoresNothing) {
+// PNG). Chunked bodies count against the same limit: within it they are taken, past it the
+// reading stops with 413 and nothing of it is kept.
+TEST_F(ServerTest, ChunkedBodiesCountAgainstTheLimit) {
   RunningServer server(data_dir_);
   const std::string auth = server.auth().begin()->second;
-  const std::string chunk(1 << 20, 'x');
-  std::string body;
-  for (int i = 0; i < 24; ++i) body += "100000\r\n" + chunk + "\r\n";
-  body += "0\r\n\r\n";
-  const auto [status, answer] =
-      rawExchange(server.port(),
-                  "POST /api/characters HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + auth +
-                      "\r\nContent-Type: image/png\r\nTransfer-Encoding: chunked\r\n\r\n" + body);
-  EXPECT_EQ(status, 411) << answer;
-  EXPECT_NE(answer.find("Content-Length"), std::string::npos) << answer;
-  EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
+  const std::string head =
+      "POST /api/characters HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + auth +
+      "\r\nContent-Type: image/png\r\n";
+  const auto [small_status, small_answer] =
+      rawExchange(server.port(), head + "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n" +
+                                     chunked(std::string(kYongPng), 4096));
+  EXPECT_EQ(small_status, 201) << small_answer;
+  ASSERT_EQ(server.get("/api/characters")["characters"].size(), 1u);
+
+  const std::string big(24u << 20, 'x');
+  const auto [conversation, closed] =
+      rawConversation(server.port(), head + "Transfer-Encoding: chunked\r\n\r\n" +
+                                         chunked("\x89PNG\r\n\x1a\n" + big, 1 << 20));
+  EXPECT_EQ(conversation.rfind("HTTP/1.1 413", 0), 0u) << conversation.substr(0, 300);
+  EXPECT_EQ(countAnswers(conversation), 1u) << conversation.substr(0, 300);
+  EXPECT_TRUE(closed);
+  // Declared too large: refused before a byte of it is read.
+  const auto [declared, declared_closed] =
+      rawConversation(server.port(), head + "Content-Length: 1000000000\r\n\r\n\x89PNG\r\n\x1a\n");
+  EXPECT_EQ(declared.rfind("HTTP/1.1 413", 0), 0u) << declared;
+  EXPECT_TRUE(declared_closed);
+  EXPECT_EQ(server.get("/api/characters")["characters"].size(), 1u);
 }
 
 }  // namespace
