@@ -25,6 +25,8 @@ constexpr const char* kUsage =
     "                           serial:///dev/ttyUSB0?baud=115200 ($SHUFA_CONTROLLER;\n"
     "                           default: a built-in arm simulator on loopback)\n"
     "  --armsim-time-scale X    built-in simulator speed (wall s per simulated s; default 1)\n"
+    "  --decompose-budget S     seconds one upload's decomposition may take (default 2.5);\n"
+    "                           past it the upload is refused with 422\n"
     "  --web DIR                static files (default: the source tree's web/;\n"
     "                           $SHUFA_WEB_DIR)\n"
     "  --public-host NAME       a Host name clients may use besides the loopback ones and\n"
@@ -108,6 +110,13 @@ int main(int argc, char** argv) {
       options.web_dir = argv[++i];
     } else if (arg == "--public-host" && has_value) {
       options.public_hosts.push_back(argv[++i]);
+    } else if (arg == "--decompose-budget" && has_value) {
+      char* end = nullptr;
+      options.decompose_budget_s = std::strtod(argv[++i], &end);
+      if (*end != '\0' || !(options.decompose_budget_s > 0)) {
+        std::cerr << "shufa-server: --decompose-budget needs a number of seconds > 0\n";
+        return 2;
+      }
     } else if (arg == "--armsim-time-scale" && has_value) {
       char* end = nullptr;
       options.armsim_time_scale = std::strtod(argv[++i], &end);

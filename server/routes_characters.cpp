@@ -2,6 +2,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <chrono>
 
 #include "decompose/decompose.hpp"
 #include "learn/result_json.hpp"
@@ -108,6 +109,10 @@ void App::Impl::addCharacterRoutes() {
     } catch (const decompose::DecomposeError& error) {
       throw HttpError(400, error.what());
     }
+    // From the start of the work, not of the wait for a slot.
+    params.deadline = std::chrono::steady_clock::now() +
+                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                          std::chrono::duration<double>(options.decompose_budget_s));
     decompose::PageDecomposition page = decompose::decomposePage(image, params);
     std::vector<std::vector<learn::Prediction>> predictions;
     std::map<std::string, std::vector<unsigned char>> files;

@@ -38,6 +38,12 @@ cv::Mat maskInInputFrame(const std::vector<cv::Point>& contour_working,
 
 }  // namespace
 
+void checkDeadline(const DecomposeParams& params, const char* step) {
+  if (std::chrono::steady_clock::now() > params.deadline)
+    throw DecomposeError(std::string("decomposition ran out of time (while ") + step +
+                         "): crop the image to its characters or scale it down");
+}
+
 const char* methodName(Method method) { return method == Method::kBridges ? "bridges" : "paper"; }
 
 Method parseMethod(const std::string& name) {
@@ -149,6 +155,7 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
     table = linkCrossCorners(result.cross_corners, result.contours, params);
   }
   result.links = table.links;
+  checkDeadline(params, "finding the cross-corners");
 
   auto pieces = strokePieces(traceStrokeContours(result.contours, result.cross_corners, table),
                              frame.binary, params);
@@ -158,6 +165,7 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
     absorbSmallPieces(pieces, stroke_width_px, params);
   }
   for (auto& piece : pieces) {
+    checkDeadline(params, "tracing the strokes");
     Stroke stroke;
     stroke.mask_working = piece.mask;
     if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;
@@ -230,6 +238,7 @@ PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams
   }
   std::string first_error;
   for (const cv::Rect& box : page.characters) {
+    checkDeadline(params, "decomposing the characters");
     // Each character alone on blank paper, so that its masks stay in the input frame.
     cv::Mat grey(page.ink_grey.size(), CV_8U, cv::Scalar(255));
     cv::Mat ink = cv::Mat::zeros(page.ink.size(), CV_8U);

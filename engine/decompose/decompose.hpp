@@ -5,6 +5,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <chrono>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -26,20 +27,29 @@ struct DecomposeParams {
   int margin_px = 8;                 ///< Blank border kept around the ink in the working frame.
   double max_input_megapixels = 50;  ///< Larger inputs are refused.
   double max_page_mask_megapixels = 2000;  ///< decomposePage: characters x strokes x image.
-  int page_strokes_per_character = 12;     ///< Stroke count assumed for that estimate.
-  int min_component_area_px = 6;           ///< Ink specks smaller than this are noise.
-  int harris_block_size = 3;               ///< cv::cornerHarris neighbourhood.
-  int harris_aperture = 3;                 ///< Sobel aperture for Harris.
-  double harris_k = 0.04;                  ///< Harris free parameter.
-  double harris_quality = 0.01;            ///< Response threshold relative to the strongest corner.
-  int harris_min_separation = 6;           ///< Contour points between two candidates, at least.
-  int tangent_iota_px = 5;                 ///< II-C-2 a): neighbour distance along the contour.
-  double tangent_delta_px = 5;             ///< II-C-2 b): tangent segment length.
-  double adjacent_radius_px = 25;          ///< II-C-3 step 3: adjacent cross-corner threshold.
-  int slope_neighbour_px = 5;              ///< II-C-3 step 5: previous/following point distance.
-  int min_stroke_area_px = 12;             ///< Stroke contours enclosing less ink are slivers.
-  double skeleton_rho_threshold = 1;       ///< II-C-4: rho <= this scans left to right (see docs).
-  int points_per_stroke = 15;              ///< II-D: 15 equidistant points.
+  /// Pages larger than this are cleaned at a smaller scale, and the result mapped back to
+  /// the input (cleaning costs pixels x stroke width): down to this size, as long as their
+  /// strokes stay prepare_min_stroke_width_px wide, and always until strokes are at most
+  /// prepare_stroke_width_px wide.
+  double prepare_max_megapixels = 4;
+  double prepare_stroke_width_px = 48;
+  double prepare_min_stroke_width_px = 12;
+  /// Work stops with DecomposeError once this time has passed (a server's budget per image).
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  int page_strokes_per_character = 12;  ///< Stroke count assumed for that estimate.
+  int min_component_area_px = 6;        ///< Ink specks smaller than this are noise.
+  int harris_block_size = 3;            ///< cv::cornerHarris neighbourhood.
+  int harris_aperture = 3;              ///< Sobel aperture for Harris.
+  double harris_k = 0.04;               ///< Harris free parameter.
+  double harris_quality = 0.01;         ///< Response threshold relative to the strongest corner.
+  int harris_min_separation = 6;        ///< Contour points between two candidates, at least.
+  int tangent_iota_px = 5;              ///< II-C-2 a): neighbour distance along the contour.
+  double tangent_delta_px = 5;          ///< II-C-2 b): tangent segment length.
+  double adjacent_radius_px = 25;       ///< II-C-3 step 3: adjacent cross-corner threshold.
+  int slope_neighbour_px = 5;           ///< II-C-3 step 5: previous/following point distance.
+  int min_stroke_area_px = 12;          ///< Stroke contours enclosing less ink are slivers.
+  double skeleton_rho_threshold = 1;    ///< II-C-4: rho <= this scans left to right (see docs).
+  int points_per_stroke = 15;           ///< II-D: 15 equidistant points.
 
   // The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
   int corner_baseline_px = 4;             ///< Contour points either side for the turn.

@@ -312,7 +312,10 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
   return kept;
 }
 
-Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
+namespace {
+
+/// Cleaning at the image's own scale.
+Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
   Page page;
   const cv::Mat grey = brightestChannel(toEightBit(image));
   const double shorter_side = std::min(grey.cols, grey.rows);
@@ -343,6 +346,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
     ink_outdated = true;
   }
+  checkDeadline(params, "evening the lighting");
   // Grid lines become paper before any smoothing can fuse them with the strokes they touch.
   if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
     if (ink_outdated) ink = inkOf(even);
@@ -357,6 +361,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
       ink_outdated = true;
     }
   }
+  checkDeadline(params, "removing grid lines");
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
   // clean image keeps its exact edges.
   const double smoothing_px = params.edge_smoothing_strokes * page.stroke_width_px;
@@ -379,6 +384,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
     sharpen(region, sigma_px, params.deblur_amount);
     binary = inkOf(even);
   }
+  checkDeadline(params, "smoothing and sharpening");
   const double speck_side =
       (page.grid_lines > 0 ? params.grid_remnant_width_ratio : params.speck_width_ratio) *
       page.stroke_width_px;
@@ -387,6 +393,7 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
     dropThinPieces(binary, params.thin_piece_strokes * page.stroke_width_px);
   }
+  checkDeadline(params, "dropping specks");
   page.characters = findCharacters(binary, params);
   // Ink outside every character (a grid remnant, a mark at the edge) is not decomposed.
   cv::Mat in_characters = cv::Mat::zeros(binary.size(), CV_8U);
@@ -399,6 +406,61 @@ Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
   page.ink_grey = cv::Mat(even.size(), CV_8U, cv::Scalar(255));
   even.copyTo(page.ink_grey, near_ink);
   return page;
+}
+
+/// The scale a large page is cleaned at (DecomposeParams::prepare_max_megapixels), its
+/// strokes measured on a copy of about a megapixel. 1 for pages within the limit.
+double preparationScale(const cv::Mat& image, const DecomposeParams& params) {
+  if (image.total() <= params.prepare_max_megapixels * 1e6) return 1;
+  const double preview_scale = std::sqrt(1e6 / static_cast<double>(image.total()));
+  const cv::Mat preview =
+      resizedBy(brightestChannel(toEightBit(image)), preview_scale, cv::INTER_AREA);
+  cv::Mat ink;
+  cv::threshold(preview, ink, inkThreshold(preview), 255, cv::THRESH_BINARY_INV);
+  const double stroke_width_px =
+      std::min(typicalStrokeWidth(ink), std::min(preview.cols, preview.rows) / 8.0) / preview_scale;
+  if (stroke_width_px <= 0) return 1;
+  const double to_size = std::sqrt(params.prepare_max_megapixels * 1e6 / image.total());
+  const double to_thinnest = params.prepare_min_stroke_width_px / stroke_width_px;
+  const double to_widest = params.prepare_stroke_width_px / stroke_width_px;
+  return std::min({1.0, to_widest, std::max(to_size, to_thinnest)});
+}
+
+/// A page cleaned at a smaller scale, brought to the input's size: the grey bilinear, ink
+/// thresholded from it within the character boxes.
+Page atInputSize(Page page, cv::Size input_size) {
+  const double fx = static_cast<double>(input_size.width) / page.ink.cols;
+  const double fy = static_cast<double>(input_size.height) / page.ink.rows;
+  cv::Mat grey;
+  cv::resize(page.ink_grey, grey, input_size, 0, 0, cv::INTER_LINEAR);
+  cv::Mat in_characters = cv::Mat::zeros(input_size, CV_8U);
+  const cv::Rect whole({0, 0}, input_size);
+  for (cv::Rect& box : page.characters) {
+    const int x0 = static_cast<int>(std::floor(box.x * fx));
+    const int y0 = static_cast<int>(std::floor(box.y * fy));
+    const int x1 = static_cast<int>(std::ceil(box.br().x * fx));
+    const int y1 = static_cast<int>(std::ceil(box.br().y * fy));
+    box = cv::Rect(cv::Point(x0, y0), cv::Point(x1, y1)) & whole;
+    in_characters(box).setTo(255);
+  }
+  cv::threshold(grey, page.ink, page.threshold, 255, cv::THRESH_BINARY_INV);
+  page.ink &= in_characters;
+  grey.setTo(255, ~in_characters);
+  page.ink_grey = grey;
+  page.stroke_width_px *= fx;
+  page.edge_blur_px *= fx;
+  return page;
+}
+
+}  // namespace
+
+Page preparePage(const cv::Mat& image, const DecomposeParams& params) {
+  const double scale = preparationScale(image, params);
+  if (scale >= 1) return prepareAtOwnScale(image, params);
+  cv::Mat small;
+  cv::resize(image, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  checkDeadline(params, "scaling the page down");
+  return atInputSize(prepareAtOwnScale(small, params), image.size());
 }
 
 }  // namespace shufa::decompose

@@ -42,7 +42,9 @@ TEST(PreparePage, RemovesRedAndGreyGridsUnderTheInk) {
     DecomposeParams keep_everything;
     keep_everything.grid_min_stroke_width_px = 1e9;  // grid line removal off
     // The grey grid is ink to a threshold: without line removal the IoU is far lower.
-    if (seed == 2) EXPECT_LT(inkIoU(page, keep_everything), 0.85);
+    if (seed == 2) {
+      EXPECT_LT(inkIoU(page, keep_everything), 0.85);
+    }
   }
 }
 
@@ -219,6 +221,57 @@ TEST(DecomposePage, RefusesPagesWhoseMasksWouldNotFit) {
   }
   small_budget.max_page_mask_megapixels += 0.2;
   EXPECT_EQ(decomposePage(image, small_budget).characters.size(), 2u);
+}
+
+// A large page is cleaned at the scale its strokes need (cleaning a 7000 px page at its own
+// scale took a minute) and mapped back: every frame stays the input's.
+TEST(DecomposePage, ALargePageIsCleanedSmallerAndMappedBack) {
+  std::vector<cv::Mat> left, right;
+  const cv::Mat small = twoCharacters("十", "人", &left, &right);
+  constexpr double kZoom = 6;
+  cv::Mat image;
+  cv::resize(small, image, cv::Size(), kZoom, kZoom, cv::INTER_LINEAR);
+  const DecomposeParams params;
+  ASSERT_GT(image.total(), params.prepare_max_megapixels * 1e6);
+  auto zoomed = [&](std::vector<cv::Mat> masks) {
+    for (cv::Mat& mask : masks) cv::resize(mask, mask, image.size(), 0, 0, cv::INTER_NEAREST);
+    return masks;
+  };
+  const PageDecomposition page = decomposePage(image, params);
+  EXPECT_EQ(page.page.ink.size(), image.size());
+  EXPECT_EQ(page.page.ink_grey.size(), image.size());
+  EXPECT_NEAR(page.page.stroke_width_px, kZoom * preparePage(small).stroke_width_px,
+              0.15 * kZoom * preparePage(small).stroke_width_px);
+  ASSERT_EQ(page.characters.size(), 2u);
+  for (size_t c = 0; c < 2; ++c) {
+    SCOPED_TRACE(c);
+    const cv::Rect box = page.boxes[c];
+    const cv::Rect small_box = decomposePage(small).boxes[c];
+    EXPECT_NEAR(box.x, kZoom * small_box.x, 2 * kZoom);
+    EXPECT_NEAR(box.width, kZoom * small_box.width, 2 * kZoom);
+    std::vector<cv::Mat> masks;
+    for (const auto& stroke : page.characters[c].strokes) {
+      ASSERT_EQ(stroke.mask_input.size(), image.size());
+      masks.push_back(stroke.mask_input);
+    }
+    const auto score = eval::scoreCharacter(masks, zoomed(c == 0 ? left : right));
+    EXPECT_TRUE(score.exact());
+    for (double iou : score.truth_iou) EXPECT_GT(iou, 0.9);
+  }
+}
+
+TEST(DecomposePage, StopsOnceItsDeadlineHasPassed) {
+  DecomposeParams params;
+  params.deadline = std::chrono::steady_clock::now();
+  const cv::Mat image = sharedCorpus().render("永", 300).outline_image;
+  try {
+    decomposePage(image, params);
+    ADD_FAILURE() << "decomposed past its deadline";
+  } catch (const DecomposeError& error) {
+    EXPECT_NE(std::string(error.what()).find("ran out of time"), std::string::npos) << error.what();
+  }
+  params.deadline = std::chrono::steady_clock::now() + std::chrono::minutes(1);
+  EXPECT_EQ(decomposePage(image, params).characters.size(), 1u);
 }
 
 TEST(DecomposePage, BlankPageIsAnError) {

@@ -389,6 +389,36 @@ TEST_F(ServerTest, NoNulInPathsAndNoGestureThatDoesNotMove) {
   EXPECT_TRUE(server.get("/api/gestures?style=mine")["gestures"].empty());
 }
 
+// A 28 KB 7000 x 7000 one-bit PNG of a plus took 62.9 s and 787 MB. It is cleaned at the
+// scale its strokes need and mapped back; what would still run long is refused with 422
+// once the budget is spent, and nothing is stored.
+TEST_F(ServerTest, ALargeCheapImageIsBoundedWork) {
+  cv::Mat plus(7000, 7000, CV_8U, cv::Scalar(255));
+  plus(cv::Rect(1000, 3300, 5000, 400)).setTo(0);
+  plus(cv::Rect(3300, 1000, 400, 5000)).setTo(0);
+  std::vector<unsigned char> png;
+  cv::imencode(".png", plus, png, {cv::IMWRITE_PNG_BILEVEL, 1});
+  ASSERT_LT(png.size(), 100'000u);
+  const std::string bytes(png.begin(), png.end());
+  {
+    // A generous budget: a sanitizer build is several times slower.
+    RunningServer server(data_dir_, 0, [](ServerOptions& o) { o.decompose_budget_s = 60; });
+    const json character = server.upload(bytes);
+    ASSERT_EQ(character["strokes"].size(), 2u) << character.dump().substr(0, 300);
+    const json box = character["characters"][0]["box"];
+    ASSERT_EQ(box.size(), 4u);
+    EXPECT_NEAR(box[0].get<double>(), 1000, 20);
+    EXPECT_NEAR(box[1].get<double>(), 1000, 20);
+    EXPECT_NEAR(box[2].get<double>(), 5000, 40);
+    EXPECT_NEAR(box[3].get<double>(), 5000, 40);
+  }
+  std::filesystem::remove_all(data_dir_);
+  RunningServer server(data_dir_, 0, [](ServerOptions& o) { o.decompose_budget_s = 1e-4; });
+  const json refused = server.upload(bytes, 422);
+  EXPECT_NE(refused.value("error", "").find("ran out of time"), std::string::npos) << refused;
+  EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
+}
+
 /// Sends the request and reads every byte the server sends until it closes the connection
 /// (or 10 s pass). Returns what came, and whether the server closed.
 std::pair<std::string, bool> rawConversation(int port, const std::string& request) {
