@@ -20,7 +20,7 @@ struct ServerOptions {
   std::filesystem::path web_dir;            ///< Static files; empty: the source tree's web/.
   std::size_t max_upload_bytes = 20 << 20;  ///< Larger bodies are refused (413).
   /// Time one upload's decomposition may take; past it the upload is refused (422).
-  double decompose_budget_s = 2.5;
+  double decompose_budget_s = 2;
   /// Host names (or addresses) the server answers to besides the loopback ones and a listen
   /// address that is not a wildcard (--public-host, repeatable): a request naming another
   /// Host (a DNS-rebinding page's) is refused with 421.

@@ -25,7 +25,7 @@ constexpr const char* kUsage =
     "                           serial:///dev/ttyUSB0?baud=115200 ($SHUFA_CONTROLLER;\n"
     "                           default: a built-in arm simulator on loopback)\n"
     "  --armsim-time-scale X    built-in simulator speed (wall s per simulated s; default 1)\n"
-    "  --decompose-budget S     seconds one upload's decomposition may take (default 2.5);\n"
+    "  --decompose-budget S     seconds one upload's decomposition may take (default 2);  \n"
     "                           past it the upload is refused with 422\n"
     "  --web DIR                static files (default: the source tree's web/;\n"
     "                           $SHUFA_WEB_DIR)\n"

@@ -42,10 +42,15 @@ std::string imageExtension(const std::string& bytes) {
   return ".img";
 }
 
-std::vector<unsigned char> pngBytes(const cv::Mat& image) {
+std::vector<unsigned char> pngBytes(const cv::Mat& image, const std::vector<int>& flags = {}) {
   std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", image, bytes)) throw std::runtime_error("cannot encode a PNG");
+  if (!cv::imencode(".png", image, bytes, flags)) throw std::runtime_error("cannot encode a PNG");
   return bytes;
+}
+
+/// A 0/255 mask as a one-bit PNG: an eighth of the bytes to deflate, decoded as 0/255.
+std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
+  return pngBytes(mask, {cv::IMWRITE_PNG_BILEVEL, 1});
 }
 
 json teacherJson(const LabelRow& label) {
@@ -103,32 +108,40 @@ void App::Impl::addCharacterRoutes() {
       std::counting_semaphore<4>& slots;
       ~Release() { slots.release(); }
     } release{decompose_slots};
+    // The budget runs from the start of the work, not of the wait for a slot, and covers
+    // decoding and encoding too.
+    params.deadline = std::chrono::steady_clock::now() +
+                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                          std::chrono::duration<double>(options.decompose_budget_s));
+    const auto inTime = [&params](const char* step) {
+      if (std::chrono::steady_clock::now() > params.deadline)
+        throw HttpError(422, std::string("the upload ran out of time (while ") + step +
+                                 "): crop the image to its characters or scale it down");
+    };
     cv::Mat image;
     try {
       image = decompose::decodeImage(data, params);
     } catch (const decompose::DecomposeError& error) {
       throw HttpError(400, error.what());
     }
-    // From the start of the work, not of the wait for a slot.
-    params.deadline = std::chrono::steady_clock::now() +
-                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                          std::chrono::duration<double>(options.decompose_budget_s));
     decompose::PageDecomposition page = decompose::decomposePage(image, params);
     std::vector<std::vector<learn::Prediction>> predictions;
     std::map<std::string, std::vector<unsigned char>> files;
     std::vector<std::vector<std::vector<double>>> features;
     for (size_t c = 0; c < page.characters.size(); ++c) {
+      inTime("ordering, naming and encoding the strokes");
       auto& character = page.characters[c];
       order::orderStrokes(character, order_model ? &*order_model : nullptr);
       if (model) predictions.push_back(learn::classifyStrokes(character, *model));
       features.emplace_back();
       for (size_t s = 0; s < character.strokes.size(); ++s) {
         files[learn::maskFileName(learn::characterPrefix(c), s)] =
-            pngBytes(character.strokes[s].mask_input);
+            maskPngBytes(character.strokes[s].mask_input);
         features.back().push_back(learn::strokeFeatures(character.strokes[s]));
       }
     }
-    files["binary.png"] = pngBytes(page.page.ink);
+    inTime("drawing the overlay");
+    files["binary.png"] = maskPngBytes(page.page.ink);
     files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
     json document =
         learn::pageJson(page, predictions, [](const std::string& name) { return name; });

@@ -8,6 +8,7 @@
 
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
+#include "math/mask_box.hpp"
 
 namespace shufa::decompose {
 namespace {
@@ -322,10 +323,16 @@ cv::Mat renderOverlay(const cv::Mat& image, const std::vector<DecompositionResul
   cv::cvtColor(grey, canvas, cv::COLOR_GRAY2BGR);
   for (const auto& result : characters) {
     for (size_t s = 0; s < result.strokes.size(); ++s) {
-      cv::Mat colour(canvas.size(), canvas.type(), kPalette[s % std::size(kPalette)]);
+      // Within the stroke's box only: a photo's masks are mostly paper.
+      const cv::Mat& mask = result.strokes[s].mask_input;
+      const cv::Rect box = math::maskBox(mask);
+      if (box.empty()) continue;
+      cv::Mat region = canvas(box);
       cv::Mat blended;
-      cv::addWeighted(canvas, 0.4, colour, 0.6, 0, blended);
-      blended.copyTo(canvas, result.strokes[s].mask_input);
+      cv::addWeighted(region, 0.4,
+                      cv::Mat(box.size(), canvas.type(), kPalette[s % std::size(kPalette)]), 0.6, 0,
+                      blended);
+      blended.copyTo(region, mask(box));
     }
   }
   if (zoom > 1) cv::resize(canvas, canvas, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
