@@ -1,6 +1,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <algorithm>
 
 #include <cctype>
 #include <chrono>
@@ -302,7 +303,20 @@ int readBodyWithin(const httplib::ContentReader& reader, httplib::Request& reque
 }  // namespace
 
 void App::Impl::guard(Method method, const std::string& pattern, Handler handler) {
-  auto wrapped = [handler](const httplib::Request& request, httplib::Response& response) {
+  // Storage and internal errors name the server's own files: to the log whole, to the client
+  // with the data directory as DATA.
+  const auto hidden = [this](const std::exception& error) {
+    std::string message = error.what();
+    std::string line = "shufa-server: " + message + "\n";
+    std::replace_if(
+        line.begin(), line.end() - 1, [](char c) { return static_cast<unsigned char>(c) < 0x20; },
+        ' ');
+    std::fwrite(line.data(), 1, line.size(), stderr);
+    for (const std::string& dir : {store.dataDir().string(), options.data_dir.string()})
+      message = withoutPath(message, dir, "DATA");
+    return message;
+  };
+  auto wrapped = [handler, hidden](const httplib::Request& request, httplib::Response& response) {
     try {
       handler(request, response);
     } catch (const HttpError& error) {
@@ -314,11 +328,11 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
     } catch (const decompose::DecomposeError& error) {
       sendError(response, 422, error.what());
     } catch (const StoreFullError& error) {
-      sendError(response, 507, error.what());
+      sendError(response, 507, hidden(error));
     } catch (const StoreError& error) {
-      sendError(response, 503, error.what());
+      sendError(response, 503, hidden(error));
     } catch (const std::exception& error) {
-      sendError(response, 500, error.what());
+      sendError(response, 500, hidden(error));
     }
   };
   const size_t limit_bytes = options.max_upload_bytes;

@@ -113,6 +113,14 @@ std::string safeFileName(const std::string& name) {
   return safe;
 }
 
+std::string withoutPath(std::string message, const std::string& path, const std::string& name) {
+  if (path.empty()) return message;
+  for (size_t at = message.find(path); at != std::string::npos;
+       at = message.find(path, at + name.size()))
+    message.replace(at, path.size(), name);
+  return message;
+}
+
 bool constantTimeEqual(const std::string& a, const std::string& b) {
   unsigned char difference = a.size() == b.size() ? 0 : 1;
   const std::string& longer = a.size() >= b.size() ? a : b;

@@ -57,6 +57,9 @@ std::string readFileBytes(const std::filesystem::path& path);
 bool isValidUtf8(const std::string& text);
 /// A file name a client sent, kept to printable ASCII (others become '_'), at most 100 bytes.
 std::string safeFileName(const std::string& name);
+/// An engine message with the server's own file path named as `name` instead: clients
+/// learn nothing of the data directory.
+std::string withoutPath(std::string message, const std::string& path, const std::string& name);
 bool constantTimeEqual(const std::string& a, const std::string& b);
 /// A client's word for one log line: control bytes, backslash and space as \xNN, the rest
 /// (UTF-8 included) as it came.

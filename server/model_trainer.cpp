@@ -8,6 +8,7 @@
 #include <set>
 #include <thread>
 
+#include "http_util.hpp"
 #include "learn/dataset.hpp"
 #include "storage/files.hpp"
 
@@ -191,6 +192,14 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
     detail::createDirectoriesDurably(request.model_path.parent_path());
     const fs::path temporary = request.model_path.string() + ".tmp";
     model.save(temporary.string());
+    // A model that reached "done" must activate: it is loaded back and asked once first.
+    try {
+      learn::StrokeClassifier::load(temporary.string()).predict(strokes.front().features);
+    } catch (const learn::ClassifyError& error) {
+      fs::remove(temporary);
+      throw learn::ClassifyError(std::string("the trained model does not load back: ") +
+                                 withoutPath(error.what(), temporary.string(), "its file"));
+    }
     // On the disk before it is "done": a power cut must not leave a done model without a file.
     detail::syncFile(temporary);
     fs::rename(temporary, request.model_path);

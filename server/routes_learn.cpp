@@ -225,8 +225,8 @@ void App::Impl::addLearnRoutes() {
                                      std::to_string(kMaxTrainingStrokes) + " are trained on");
           const std::string corpus_file = learn::defaultCorpusDatasetPath();
           if (base == "corpus" && !fs::exists(corpus_file))
-            throw HttpError(409, "the build's corpus data set is missing (" + corpus_file +
-                                     "): train with \"base\": \"none\"");
+            throw HttpError(
+                409, "this build's corpus data set is missing: train with \"base\": \"none\"");
           if (base == "none" &&
               learn::datasetClasses(learn::withLabels(strokes, training.labels)).size() < 2)
             throw HttpError(422,
@@ -278,20 +278,23 @@ void App::Impl::addLearnRoutes() {
   guard(Method::kPost, std::string("/api/models/(default|[0-9a-f]{16})/activate"),
         [this, modelAnswer](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1];
+          std::string path;
           if (id == "default") {
-            if (!fs::exists(learn::defaultClassifierPath()))
-              throw HttpError(409, "this build has no default model");
-            activateAndRemember("default", learn::defaultClassifierPath());
+            path = learn::defaultClassifierPath();
+            if (!fs::exists(path)) throw HttpError(409, "this build has no default model");
           } else {
             const auto row = store.model(id);
             if (!row) throw HttpError(404, "no model " + id);
             if (row->state != "done")
               throw HttpError(409, "model " + id + " is " + row->state + ", not done");
-            try {
-              activateAndRemember(id, (modelsDir() / (id + ".model")).string());
-            } catch (const learn::ClassifyError& error) {
-              throw HttpError(409, std::string("the model file cannot be loaded: ") + error.what());
-            }
+            path = (modelsDir() / (id + ".model")).string();
+          }
+          try {
+            activateAndRemember(id, path);
+          } catch (const learn::ClassifyError& error) {
+            // The client named a model, not a file of the server's.
+            throw HttpError(409, "model " + id + " cannot be loaded: " +
+                                     withoutPath(error.what(), path, "its file"));
           }
           sendJson(response, modelAnswer(id));
         });

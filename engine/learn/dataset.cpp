@@ -13,6 +13,14 @@
 namespace shufa::learn {
 namespace {
 
+/// Features are stroke offsets in character sizes (about -1.2..1.2): a value beyond ten
+/// sizes is not a stroke's, and values near the double's range overflow the SVM's kernel.
+constexpr double kMaxFeatureMagnitude = 10;
+
+bool isFeatureValue(double value) {
+  return std::isfinite(value) && std::abs(value) <= kMaxFeatureMagnitude;
+}
+
 using nlohmann::json;
 
 size_t featureCount(const FeatureParams& params) {
@@ -78,8 +86,10 @@ std::vector<LabeledStroke> datasetFromJson(const json& document, const std::stri
       throw ClassifyError(where + ": \"features\" must be " + std::to_string(width) + " numbers");
     }
     for (const auto& f : features) {
-      if (!f.is_number() || !std::isfinite(f.get<double>()))
-        throw ClassifyError(where + ": a feature is not a finite number");
+      if (!f.is_number() || !isFeatureValue(f.get<double>()))
+        throw ClassifyError(where +
+                            ": a feature is not a number within +-10 (features are "
+                            "stroke offsets in character sizes)");
       s.features.push_back(f.get<double>());
     }
     strokes.push_back(std::move(s));
@@ -148,8 +158,8 @@ std::vector<LabeledStroke> fromLibsvmText(const std::string& text,
       char* value_end = nullptr;
       const std::string value_text = word.substr(colon + 1);
       const double value = std::strtod(value_text.c_str(), &value_end);
-      if (value_text.empty() || *value_end != '\0' || !std::isfinite(value)) {
-        throw ClassifyError(lineError(origin, number, "\"" + word + "\" has no finite value"));
+      if (value_text.empty() || *value_end != '\0' || !isFeatureValue(value)) {
+        throw ClassifyError(lineError(origin, number, "\"" + word + "\" has no value within +-10"));
       }
       s.features[index - 1] = value;
       previous = index;

@@ -419,6 +419,64 @@ TEST_F(ServerTest, ALargeCheapImageIsBoundedWork) {
   EXPECT_TRUE(server.get("/api/characters")["characters"].empty());
 }
 
+json datasetOf(const std::vector<std::pair<std::string, double>>& strokes) {
+  json list = json::array();
+  for (const auto& [type, value] : strokes)
+    list.push_back(
+        {{"type", type}, {"character", "x"}, {"features", std::vector<double>(28, value)}});
+  return {{"strokes", list}};
+}
+
+// Features of 1e300 trained a model to "done" that activation then refused; its error named
+// the model file's absolute path. Such a data set is refused, a model that does not load
+// back never reaches "done", and errors name the model, not the server's files.
+TEST_F(ServerTest, DataSetsAreValidatedAndModelErrorsNameNoPath) {
+  RunningServer server(data_dir_);
+  auto import = [&](const std::string& content, const std::string& file_name,
+                    const std::string& classes) {
+    httplib::MultipartFormDataItems items = {{"file", content, file_name, "text/plain"}};
+    if (!classes.empty()) items.push_back({"classes", classes, "", ""});
+    return server.client().Post("/api/datasets", server.auth(), items);
+  };
+  const auto huge = import(datasetOf({{"横", 1e300}, {"竖", -1e300}}).dump(), "huge.json", "");
+  ASSERT_TRUE(huge);
+  EXPECT_EQ(huge->status, 400) << huge->body;
+  EXPECT_NE(huge->body.find("feature"), std::string::npos) << huge->body;
+  const auto huge_libsvm = import("1 1:1e300\n2 1:-1e300\n", "huge.libsvm", R"(["横", "竖"])");
+  ASSERT_TRUE(huge_libsvm);
+  EXPECT_EQ(huge_libsvm->status, 400) << huge_libsvm->body;
+  EXPECT_TRUE(server.get("/api/datasets")["datasets"].size() <= 1u);  // the teacher's own
+
+  const auto fine = import(
+      datasetOf(
+          {{"横", 0.1}, {"横", 0.12}, {"横", 0.14}, {"竖", -0.1}, {"竖", -0.12}, {"竖", -0.14}})
+          .dump(),
+      "fine.json", "");
+  ASSERT_TRUE(fine);
+  ASSERT_EQ(fine->status, 201) << fine->body;
+  const std::string dataset = json::parse(fine->body)["id"];
+  const std::string model = server.post(
+      "/api/models", {{"base", "none"}, {"folds", 0}, {"datasets", {dataset}}}, 202)["id"];
+  json state = json::object();
+  for (int i = 0;
+       i < 600 && state.value("state", "") != "done" && state.value("state", "") != "failed"; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    state = server.get("/api/models/" + model);
+  }
+  ASSERT_EQ(state["state"], "done") << state;
+  // The file damaged after training: activation is refused naming the model only.
+  std::FILE* file = std::fopen((data_dir_ / "models" / (model + ".model")).c_str(), "w");
+  ASSERT_NE(file, nullptr);
+  std::fputs("not a model\n", file);
+  std::fclose(file);
+  const json refused = server.post("/api/models/" + model + "/activate", json::object(), 409);
+  const std::string message = refused.value("error", "");
+  EXPECT_NE(message.find(model), std::string::npos) << message;
+  EXPECT_EQ(message.find(data_dir_.string()), std::string::npos) << message;
+  EXPECT_EQ(message.find("/models/"), std::string::npos) << message;
+  EXPECT_EQ(server.get("/api/models")["active"], "default");
+}
+
 /// Sends the request and reads every byte the server sends until it closes the connection
 /// (or 10 s pass). Returns what came, and whether the server closed.
 std::pair<std::string, bool> rawConversation(int port, const std::string& request) {

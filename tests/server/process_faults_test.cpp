@@ -184,6 +184,8 @@ TEST_F(ProcessFaultTest, FullDiskRefusesWritesClearlyAndKeepsServingReads) {
   EXPECT_TRUE(why.find("full") != std::string::npos ||
               why.find("No space left") != std::string::npos)
       << why;
+  // The server's own paths stay in its log.
+  EXPECT_EQ(why.find(disk.string()), std::string::npos) << why;
   // A label goes to the database: it fits in the WAL's existing pages, or is refused the same
   // way; either way the answer is true (checked after the restart).
   std::map<int, std::string> acked_labels = {{0, "横"}};
