@@ -15,8 +15,8 @@ add_library(shufa_server_core STATIC app.cpp connection_threads.cpp http_util.cp
                                      routes_characters.cpp routes_controller.cpp routes_jobs.cpp
                                      routes_learn.cpp routes_render.cpp routes_styles.cpp
                                      render_worker.cpp requests.cpp)
-target_include_directories(shufa_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-                                             SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIR})
+target_include_directories(shufa_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(shufa_server_core SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(shufa_server_core PUBLIC shufa_engine shufa_storage shufa_armsim
                                                ${HTTPLIB_LIBRARY})
 target_compile_definitions(shufa_server_core PRIVATE

@@ -169,8 +169,9 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
               }
             },
             [&] { return shared->isCancelled(id); });
+      } catch (const learn::TrainingCancelled&) {
+        throw;
       } catch (const learn::ClassifyError& error) {
-        if (std::string(error.what()) == "cancelled") throw;
         // Too few characters or types to hold any out: the model is still worth having.
         report["cv_error"] = error.what();
       }
@@ -207,8 +208,9 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
     report["support_vectors"] = model.supportVectors();
     report["training_seconds"] = secondsSince(start);
     end("done", "", report);
+  } catch (const learn::TrainingCancelled&) {
+    end("cancelled", "", report);
   } catch (const learn::ClassifyError& error) {
-    if (std::string(error.what()) == "cancelled") return end("cancelled", "", report);
     end("failed", error.what(), report);
   } catch (const std::exception& error) {
     end("failed", error.what(), report);

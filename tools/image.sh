@@ -22,10 +22,11 @@ fail() {
 }
 
 step "tools: buildah, debootstrap"
-if ! command -v buildah >/dev/null || ! command -v debootstrap >/dev/null; then
+if ! command -v buildah >/dev/null || ! command -v debootstrap >/dev/null ||
+  ! command -v ss >/dev/null || ! command -v jq >/dev/null; then
   apt-get update -qq >>"$log" 2>&1
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-    buildah debootstrap curl jq ca-certificates >>"$log" 2>&1 || fail "apt-get install buildah debootstrap"
+    buildah debootstrap curl jq iproute2 ca-certificates >>"$log" 2>&1 || fail "apt-get install buildah debootstrap"
 fi
 
 # The Dockerfile's two FROM lines, made here from Debian's own packages (minbase is what the
@@ -47,10 +48,18 @@ if ! buildah images --noheading localhost/debian:bookworm-slim 2>/dev/null | gre
   rm -rf "$work/root"
 fi
 
+# Where this machine reaches the npm registry through a proxy with its own certificate
+# authority ($NODE_EXTRA_CA_CERTS), the build's npm is given it too; the image keeps neither.
+volumes=()
+if [[ -n ${NODE_EXTRA_CA_CERTS:-} && -f $NODE_EXTRA_CA_CERTS ]]; then
+  echo "cafile=/etc/shufa-build-ca.crt" >"$work/npmrc"
+  volumes=(--volume "$NODE_EXTRA_CA_CERTS:/etc/shufa-build-ca.crt:ro"
+    --volume "$work/npmrc:/root/.npmrc:ro")
+fi
 step "buildah bud -f docker/Dockerfile (installs the build tools and compiles: minutes)"
 build_started=$(date +%s)
-(cd "$repo" && buildah bud --pull-never --isolation chroot --layers=false -f docker/Dockerfile \
-  -t "$tag" .) >>"$log" 2>&1 || fail "buildah bud (see the end of $log)"
+(cd "$repo" && buildah bud --pull-never --isolation chroot --layers "${volumes[@]}" \
+  -f docker/Dockerfile -t "$tag" .) >>"$log" 2>&1 || fail "buildah bud (see the end of $log)"
 build_seconds=$(($(date +%s) - build_started))
 size=$(buildah images --noheading --format '{{.Size}}' "$tag" | head -1)
 step "built $tag in $build_seconds s, size $size"
@@ -90,9 +99,12 @@ done
 health=$(curl -sf "$base/api/health") || fail "no health answer (see $work/server.log)"
 [[ $health == *'"ok":true'* ]] || fail "health: $health"
 step "ok: GET /api/health: $health"
-run_in "$container" -- shufa-healthcheck || fail "shufa-healthcheck in the image"
+run_in --env SHUFA_LISTEN="127.0.0.1:$server_port" "$container" -- shufa-healthcheck ||
+  fail "shufa-healthcheck in the image"
 step "ok: shufa-healthcheck exits 0"
-server_uid=$(ps -o uid= -C shufa-server | tr -d ' ' | head -1)
+# The process that listens on the server's port, whoever else runs a shufa-server here.
+server_pid=$(ss -Hltnp "sport = :$server_port" | grep -o 'pid=[0-9]*' | head -1 | cut -d= -f2)
+server_uid=$(ps -o uid= -p "${server_pid:-0}" | tr -d ' ')
 [[ -n $server_uid && $server_uid != 0 ]] || fail "shufa-server runs as uid '${server_uid}'"
 step "ok: shufa-server runs as uid $server_uid"
 

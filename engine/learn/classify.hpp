@@ -20,6 +20,12 @@ class ClassifyError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Training stopped because its caller asked it to (not a failure).
+class TrainingCancelled : public ClassifyError {
+ public:
+  TrainingCancelled() : ClassifyError("cancelled") {}
+};
+
 /// The paper's five classes, in this order.
 const std::vector<std::string>& paperClasses();
 

@@ -190,7 +190,7 @@ CrossValidation crossValidate(const std::vector<LabeledStroke>& strokes, const S
   for (const auto& name : datasetClasses(strokes)) result.confusion.add(name, name);
   for (auto& row : result.confusion.counts) std::fill(row.begin(), row.end(), 0);
   for (int f = 0; f < folds; ++f) {
-    if (cancelled && cancelled()) throw ClassifyError("cancelled");
+    if (cancelled && cancelled()) throw TrainingCancelled();
     if (!test[f].empty() && datasetClasses(train[f]).size() >= 2) {
       const StrokeClassifier model = StrokeClassifier::train(train[f], p);
       for (const auto& s : test[f]) result.confusion.add(s.type, model.predict(s.features).type);

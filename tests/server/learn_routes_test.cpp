@@ -5,6 +5,7 @@
 #include <set>
 
 #include "corpus/corpus.hpp"
+#include "order/order.hpp"
 #include "server/running_server.hpp"
 
 namespace shufa::server {
@@ -205,7 +206,8 @@ TEST_F(ServerTest, ModelsTrainInTheBackgroundAndTheActiveOneSurvivesARestart) {
         {"土", {"横", "竖", "横"}},
         {"王", {"横", "横", "竖", "横"}}};
     long labelled = 0;
-    for (const auto& [character, types] : truth) {
+    std::set<int> folds_held;
+    auto label = [&](const std::string& character, const std::vector<std::string>& types) {
       const json uploaded = server.upload(characterPng(character));
       ASSERT_EQ(uploaded["strokes"].size(), types.size()) << character;
       const std::string id = uploaded["id"];
@@ -218,7 +220,13 @@ TEST_F(ServerTest, ModelsTrainInTheBackgroundAndTheActiveOneSurvivesARestart) {
                    {{"type", dx > dy ? "横" : "竖"}}, 200);
         ++labelled;
       }
-    }
+      // Cross-validation holds characters out by their id's fold.
+      folds_held.insert(order::foldOf(id, 2));
+    };
+    for (const auto& [character, types] : truth) label(character, types);
+    // Ids are random: another 十 until both folds hold a character, so that the
+    // cross-validation below is always run and checked.
+    while (folds_held.size() < 2) label("十", truth.at("十"));
     const json queued = server.post(
         "/api/models", {{"base", "none"}, {"folds", 2}, {"gamma", 1}, {"name", "hv"}}, 202);
     model_id = queued["id"];
@@ -228,16 +236,13 @@ TEST_F(ServerTest, ModelsTrainInTheBackgroundAndTheActiveOneSurvivesARestart) {
     EXPECT_EQ(model["progress"], 1.0);
     EXPECT_EQ(model["strokes"], labelled);
     EXPECT_EQ(model["classes"], json({"横", "竖"}));
-    if (model["cv"].is_object()) {
-      long counted = 0;
-      const json counts = model["cv"]["confusion"]["counts"];
-      for (const auto& row : counts)
-        for (const auto& n : row) counted += n.get<long>();
-      EXPECT_EQ(counted, labelled);
-      EXPECT_GE(model["cv"]["accuracy"].get<double>(), 0.8);
-    } else {
-      EXPECT_TRUE(model["cv_error"].is_string()) << model;
-    }
+    ASSERT_TRUE(model["cv"].is_object()) << model;
+    long counted = 0;
+    const json counts = model["cv"]["confusion"]["counts"];
+    for (const auto& row : counts)
+      for (const auto& n : row) counted += n.get<long>();
+    EXPECT_EQ(counted, labelled);
+    EXPECT_GE(model["cv"]["accuracy"].get<double>(), 0.8);
     EXPECT_EQ(server.get("/api/models")["active"], "default");
     server.post("/api/models/" + model_id + "/cancel", json::object(), 409);
     server.post("/api/models/0123456789abcdef/activate", json::object(), 404);
