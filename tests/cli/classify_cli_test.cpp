@@ -122,7 +122,9 @@ TEST(ClassifyCli, ClassifyPrintsTypesLabelsAndAlternatives) {
   const std::set<std::string> five = {"horizontal", "vertical", "left-falling", "right-falling",
                                       "point"};
   for (const auto& s : report["strokes"]) {
-    if (!s["label"].is_null()) EXPECT_TRUE(five.count(s["label"].get<std::string>()));
+    if (!s["label"].is_null()) {
+      EXPECT_TRUE(five.count(s["label"].get<std::string>()));
+    }
     ASSERT_FALSE(s["top"].empty());
     EXPECT_EQ(s["top"][0]["type"], s["type"]);
     for (size_t k = 1; k < s["top"].size(); ++k) {

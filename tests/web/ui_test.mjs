@@ -383,12 +383,14 @@ async function main() {
   await waitFor(async () => /J1 0\.000°/.test(await text('machine-write-joints')), 'J1 jogged back to 0°');
   await tid('machine-write-jog-joint').selectOption('4');
   await tid('machine-write-jog-step-deg').selectOption('10');
-  for (let i = 0; i < 8 && !/joint 4/.test(await text('machine-write-message')); i++) {
+  // Until the refusal: the message names joint 4 while a jog is on its way too.
+  for (let i = 0; i < 8 && !/refusing the jog/.test(await text('machine-write-message')); i++) {
     const answered = page.waitForResponse((r) => /\/api\/controller\/jog$/.test(r.url()));
     await tid('machine-write-jog-plus').click();
     await answered;
   }
-  check(/refusing the jog: .*joint 4.*45\.0/.test(await text('machine-write-message')), `a jog past J4's limit is refused, naming it ("${await text('machine-write-message')}")`);
+  const refusal = await text('machine-write-message');
+  check(/refusing the jog: .*joint 4.*45\.0/.test(refusal), `a jog past J4's limit is refused, naming it ("${refusal}")`);
   check(/J4 40\.000°/.test(await text('machine-write-joints')), `and the arm stayed at the last good step ("${await text('machine-write-joints')}")`);
   // The pen brought down onto the paper (by the API: 10 mm steps would take a while), then a
   // new job: the refusal offers to lift and park, which makes it writable again.
