@@ -41,13 +41,14 @@ void expectFloors(decompose::Method method, int top_n, const std::vector<Floor>&
 }
 
 // Each floor is the figure last measured (docs/benchmarks.md), less a margin of about
-// 0.01-0.02. Paper method: measured 2026-12-14. Bridge method, F1 / mean IoU / exact:
+// 0.01-0.02. Paper method (2026-12-24), F1 / mean IoU / exact / order exact / Kendall tau:
+// top 500 outline 0.705, 0.541, 0.174, 0.148, 0.907; font 0.682, 0.499, 0.156, 0.136, 0.900. Bridge method, F1 / mean IoU / exact:
 // top 500 outline 0.985, 0.935, 0.880; font 0.987, 0.901, 0.908; top 200 page 0.984, 0.940,
 // 0.885; combined 0.986, 0.902, 0.885. Order exact / Kendall tau (2026-12-21): top 500
 // outline 0.796, 0.973; font 0.826, 0.974; top 200 page 0.825, 0.971; combined 0.815, 0.977.
 TEST(DecomposeRegression, PaperMethodTop500HoldsItsFloor) {
   expectFloors(decompose::Method::kPaper, 500,
-               {{"outline", 0.69, 0.53, 0.16}, {"font", 0.67, 0.49, 0.14}});
+               {{"outline", 0.69, 0.53, 0.16, 0.13, 0.88}, {"font", 0.67, 0.49, 0.14, 0.12, 0.88}});
 }
 
 TEST(DecomposeRegression, BridgeMethodTop500HoldsItsFloor) {
