@@ -1,4 +1,4 @@
-// Robot-control benchmark (issue 5): inverse kinematics throughput, image to a streamed-ready
+// Robot-control benchmark: inverse kinematics throughput, image to a streamed-ready
 // joint program for 10-stroke characters, and streaming overhead against the arm simulator at
 // its fastest time scale. Characters: the first --characters of Jun Da ranks 1-3,500 with 10
 // strokes, rendered from the gkai00mp font at 160 px.

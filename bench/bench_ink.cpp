@@ -1,4 +1,4 @@
-// Ink fidelity (issue 7): how closely what the robot would write matches the input. Each
+// Ink fidelity: how closely what the robot would write matches the input. Each
 // character of Jun Da ranks 1..N is rendered from the gkai00mp font at 160 px, decomposed,
 // ordered, classified, planned in a style on the default arm, and its ink (the pen's path
 // pressed to the planned depth, read back through the pen curve) drawn in the input's frame

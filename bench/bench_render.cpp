@@ -1,4 +1,4 @@
-// 3D preview benchmark (issue 7): frames per second of the off-screen renderer (EGL + GLES 3,
+// 3D preview benchmark: frames per second of the off-screen renderer (EGL + GLES 3,
 // llvmpipe without a GPU) at 640 x 480 with 4x MSAA, the paper arm writing over ~400 ink
 // segments, its pose changing every frame and the camera orbiting; then the latency of one
 // frame right after a camera change (mean, p95). Also the same loop without MSAA and the

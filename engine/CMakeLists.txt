@@ -1,41 +1,70 @@
-# One library, a folder per module (decompose, order, gesture, learn, style, control, corpus,
-# eval, math, dispatch, machine, render).
-file(GLOB SHUFA_ENGINE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/decompose/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/corpus/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/order/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/gesture/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/learn/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/style/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/control/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/dispatch/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/machine/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/render/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/math/*.cpp)
-add_library(shufa_engine STATIC ${SHUFA_ENGINE_SOURCES})
+# A library per module, as OpenCV's modules: each links only the modules it uses (listed
+# here, in the order data flows), and the EngineModuleIncludes test fails when a file of a
+# module includes a module it does not list. shufa_engine is the runtime (what the server
+# links); corpus and eval (ground truth, scoring, benchmarks, training data) are apart.
+add_library(shufa_engine_base INTERFACE)
+target_include_directories(shufa_engine_base INTERFACE ${CMAKE_SOURCE_DIR}/engine)
+target_include_directories(shufa_engine_base SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(shufa_engine_base INTERFACE ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+                                                  Eigen3::Eigen Threads::Threads)
+set(SHUFA_MODULE_GRAPH "")
+function(shufa_module name)
+  cmake_parse_arguments(M "" "" "USES" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  add_library(shufa_${name} STATIC ${sources})
+  set(modules "")
+  foreach(used IN LISTS M_USES)
+    list(APPEND modules shufa_${used})
+  endforeach()
+  target_link_libraries(shufa_${name} PUBLIC shufa_engine_base ${modules})
+  set(SHUFA_MODULE_GRAPH "${SHUFA_MODULE_GRAPH}${name}:${M_USES}\n" PARENT_SCOPE)
+endfunction()
+
+shufa_module(math)
+shufa_module(gesture)
+shufa_module(dispatch)
+shufa_module(decompose USES math)
+shufa_module(order USES decompose math)
+shufa_module(learn USES decompose math order)
+shufa_module(style USES decompose learn)
+shufa_module(control USES decompose learn style)
+shufa_module(render USES control)
+shufa_module(machine USES control dispatch)
+shufa_module(corpus)
+shufa_module(eval USES corpus decompose learn math order style)
+# Read by the EngineModuleIncludes test (tests/engine_modules.cmake).
+file(WRITE ${CMAKE_BINARY_DIR}/engine-modules.txt "${SHUFA_MODULE_GRAPH}")
+
+add_library(shufa_engine INTERFACE)
+target_link_libraries(shufa_engine INTERFACE shufa_math shufa_gesture shufa_dispatch
+                      shufa_decompose shufa_order shufa_learn shufa_style shufa_control
+                      shufa_render shufa_machine)
+
+target_include_directories(shufa_learn SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
+target_link_libraries(shufa_learn PRIVATE ${LIBSVM_LIBRARY})
+target_link_libraries(shufa_corpus PRIVATE Freetype::Freetype)
 # The 3D preview (render/gl_*.cpp): EGL and OpenGL ES 3 through glvnd, Mesa's llvmpipe
 # without a GPU (libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri).
 find_path(EGL_INCLUDE_DIR EGL/egl.h REQUIRED)
 find_path(GLES3_INCLUDE_DIR GLES3/gl3.h REQUIRED)
 find_library(EGL_LIBRARY EGL REQUIRED)
 find_library(GLES_LIBRARY GLESv2 REQUIRED)
-target_include_directories(shufa_engine SYSTEM PRIVATE ${EGL_INCLUDE_DIR} ${GLES3_INCLUDE_DIR})
-target_include_directories(shufa_engine PUBLIC ${CMAKE_SOURCE_DIR}/engine)
-target_include_directories(shufa_engine SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_include_directories(shufa_engine SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
-target_link_libraries(shufa_engine PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json Eigen3::Eigen
-                                      PRIVATE Freetype::Freetype Threads::Threads ${LIBSVM_LIBRARY}
-                                              ${EGL_LIBRARY} ${GLES_LIBRARY})
-target_compile_definitions(shufa_engine PRIVATE
+target_include_directories(shufa_render SYSTEM PRIVATE ${EGL_INCLUDE_DIR} ${GLES3_INCLUDE_DIR})
+target_link_libraries(shufa_render PRIVATE ${EGL_LIBRARY} ${GLES_LIBRARY})
+
+target_compile_definitions(shufa_corpus PRIVATE
   SHUFA_DEFAULT_NODE_MODULES="${SHUFA_NODE_MODULES}"
   SHUFA_DEFAULT_TYPES_TSV="${CMAKE_BINARY_DIR}/data/stroke-types.tsv"
-  SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}"
-  SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz"
-  SHUFA_DEFAULT_CLASSIFIER="${CMAKE_BINARY_DIR}/data/stroke-classifier.model"
-  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles"
+  SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}")
+target_compile_definitions(shufa_order PRIVATE
+  SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz")
+target_compile_definitions(shufa_learn PRIVATE
+  SHUFA_DEFAULT_CLASSIFIER="${CMAKE_BINARY_DIR}/data/stroke-classifier.model")
+target_compile_definitions(shufa_style PRIVATE
+  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles")
+target_compile_definitions(shufa_control PRIVATE
   SHUFA_DEFAULT_ARM="${CMAKE_SOURCE_DIR}/assets/arms/paper-4dof.json")
-add_dependencies(shufa_engine shufa_stroke_types)
+add_dependencies(shufa_corpus shufa_stroke_types)
 
 # cnchar-order keeps its table inside minified JavaScript: node exports it as TSV.
 add_custom_command(

@@ -2,8 +2,8 @@
 file(GLOB_RECURSE SHUFA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(shufa_tests ${SHUFA_TEST_SOURCES})
 target_include_directories(shufa_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(shufa_tests PRIVATE shufa_engine shufa_armsim shufa_server_core GTest::gtest
-                                          GTest::gtest_main)
+target_link_libraries(shufa_tests PRIVATE shufa_engine shufa_eval shufa_armsim shufa_server_core
+                                          GTest::gtest GTest::gtest_main)
 target_compile_definitions(shufa_tests PRIVATE
   SHUFA_BINARY="$<TARGET_FILE:shufa>"
   SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
@@ -26,3 +26,8 @@ add_test(NAME ApiDocExamples
                  ${CMAKE_BINARY_DIR}
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(ApiDocExamples PROPERTIES TIMEOUT 240)
+
+add_test(NAME EngineModuleIncludes
+         COMMAND ${CMAKE_COMMAND} -DENGINE_DIR=${CMAKE_SOURCE_DIR}/engine
+                 -DSERVER_DIR=${CMAKE_SOURCE_DIR}/server -DGRAPH=${CMAKE_BINARY_DIR}/engine-modules.txt
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/engine_modules.cmake)

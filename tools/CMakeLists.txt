@@ -1,6 +1,6 @@
 file(GLOB SHUFA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shufa/*.cpp)
 add_executable(shufa ${SHUFA_CLI_SOURCES})
-target_link_libraries(shufa PRIVATE shufa_engine)
+target_link_libraries(shufa PRIVATE shufa_engine shufa_eval)
 
 # The default stroke classifier, trained from the corpus once per build tree (about 2 minutes
 # on 2 cores; decomposed strokes only: medians too would take 8).

@@ -90,7 +90,7 @@ struct PlanParams {
   /// (start and end only); K > 1 also pins the style stroke's points at arc-length fractions
   /// k/K to the skeleton's, Eq. 6-7 mapping each piece between (mapStyleStrokeAnchored).
   /// 4 keeps the style's shape within each quarter and the character's overall shape: chosen
-  /// on ranks 1-3,500 in gkai00mp by ink IoU (docs/benchmarks.md, issue 7).
+  /// on ranks 1-3,500 in gkai00mp by ink IoU (docs/benchmarks.md).
   int style_anchors = 4;
   bool width_from_input = true;  ///< Pen width from the detected stroke, else the style's.
   double sample_mm = 1;          ///< Longest step along a written stroke.

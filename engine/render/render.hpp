@@ -1,4 +1,4 @@
-// The preview of a job (issue 7): where the arm is at time t, the ink it has laid down by
+// The preview of a job: where the arm is at time t, the ink it has laid down by
 // then, the flat paper view of the written character, and an off-screen OpenGL ES 3 view of
 // the arm, board, pen and ink through EGL (Mesa's llvmpipe on machines without a GPU).
 #pragma once

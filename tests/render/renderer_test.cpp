@@ -1,4 +1,4 @@
-// The 3D view (issue 7): the paper arm at home in front of the default board, rendered off
+// The 3D view: the paper arm at home in front of the default board, rendered off
 // screen through EGL and checked pixel by pixel where projectToImage says each part lands;
 // determinism, frame sizes, two renderers on two threads, and the error without EGL.
 #include "render/render.hpp"
