@@ -389,6 +389,8 @@ async function main() {
     await tid('machine-write-jog-plus').click();
     await answered;
   }
+  // The answer can arrive before the page has shown it.
+  await waitFor(async () => /refusing the jog/.test(await text('machine-write-message')), 'the jog past J4\'s limit to be refused');
   const refusal = await text('machine-write-message');
   check(/refusing the jog: .*joint 4.*45\.0/.test(refusal), `a jog past J4's limit is refused, naming it ("${refusal}")`);
   check(/J4 40\.000°/.test(await text('machine-write-joints')), `and the arm stayed at the last good step ("${await text('machine-write-joints')}")`);
