@@ -19,7 +19,7 @@
 
 #include "control/input.hpp"
 #include "corpus/corpus.hpp"
-#include "learn/classify.hpp"
+#include "learn/read_page.hpp"
 #include "math/parallel.hpp"
 #include "order/order.hpp"
 #include "render/render.hpp"
@@ -128,18 +128,13 @@ int main(int argc, char** argv) {
     math::parallelFor(characters.size(), threads, [&](size_t i) {
       const corpus::GroundTruth truth = corpus.render(characters[i], 160);
       if (truth.font_image.empty()) return fail("no glyph");
-      decompose::PageDecomposition page;
+      learn::PageReading reading;
       try {
-        page = decompose::decomposePage(truth.font_image);
+        reading = learn::readPage(truth.font_image, {}, {&order_model, &classifier});
       } catch (const std::exception&) {
         return fail("decomposition failed");
       }
-      std::vector<std::vector<learn::Prediction>> predictions;
-      for (auto& result : page.characters) {
-        order::orderStrokes(result, &order_model);
-        predictions.push_back(learn::classifyStrokes(result, classifier));
-      }
-      auto inputs = control::charactersOf(page, predictions);
+      auto inputs = control::charactersOf(reading.page, reading.predictions);
       if (skeleton)
         for (auto& c : inputs)
           for (auto& s : c.strokes) s.type.clear();

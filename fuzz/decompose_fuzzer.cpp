@@ -9,6 +9,7 @@
 
 #include "decompose/decompose.hpp"
 #include "learn/classify.hpp"
+#include "learn/read_page.hpp"
 #include "learn/result_json.hpp"
 #include "order/order.hpp"
 
@@ -42,12 +43,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   decompose::PageDecomposition page;
   try {
-    page = decompose::decomposePage(image, params);
+    page = learn::readPage(image, params, {&orderModel(), nullptr}).page;
   } catch (const decompose::DecomposeError&) {
     return 0;
   }
   for (auto& character : page.characters) {
-    order::orderStrokes(character, &orderModel());
     for (const auto& stroke : character.strokes) (void)learn::strokeFeatures(stroke);
   }
   (void)decompose::renderOverlay(image, page.characters);

@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "decompose/decompose.hpp"
+#include "learn/read_page.hpp"
 #include "learn/result_json.hpp"
 #include "style/style.hpp"
 
@@ -124,15 +125,15 @@ void App::Impl::addCharacterRoutes() {
     } catch (const decompose::DecomposeError& error) {
       throw HttpError(400, error.what());
     }
-    decompose::PageDecomposition page = decompose::decomposePage(image, params);
-    std::vector<std::vector<learn::Prediction>> predictions;
+    learn::PageReading reading =
+        learn::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
+    decompose::PageDecomposition& page = reading.page;
+    const auto& predictions = reading.predictions;
     std::map<std::string, std::vector<unsigned char>> files;
     std::vector<std::vector<std::vector<double>>> features;
     for (size_t c = 0; c < page.characters.size(); ++c) {
-      inTime("ordering, naming and encoding the strokes");
-      auto& character = page.characters[c];
-      order::orderStrokes(character, order_model ? &*order_model : nullptr);
-      if (model) predictions.push_back(learn::classifyStrokes(character, *model));
+      inTime("encoding the strokes");
+      const auto& character = page.characters[c];
       features.emplace_back();
       for (size_t s = 0; s < character.strokes.size(); ++s) {
         files[learn::maskFileName(learn::characterPrefix(c), s)] =

@@ -12,7 +12,7 @@
 
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
-#include "learn/classify.hpp"
+#include "learn/read_page.hpp"
 #include "learn/result_json.hpp"
 #include "order/order.hpp"
 
@@ -113,16 +113,15 @@ int runDecompose(int argc, char** argv) {
                 << ": strokes are left unlabeled\n";
     }
     const cv::Mat image = loadImage(image_path, params);
-    PageDecomposition page = decomposePage(image, params);
-    for (auto& character : page.characters) {
-      order::orderStrokes(character, order_model ? &*order_model : nullptr);
-    }
+    const learn::PageReading reading = learn::readPage(
+        image, params,
+        {order_model ? &*order_model : nullptr, classifier ? &*classifier : nullptr});
+    const PageDecomposition& page = reading.page;
+    const auto& predictions = reading.predictions;
 
     fs::create_directories(out_dir);
-    std::vector<std::vector<learn::Prediction>> predictions;
     for (size_t c = 0; c < page.characters.size(); ++c) {
       const DecompositionResult& character = page.characters[c];
-      if (classifier) predictions.push_back(learn::classifyStrokes(character, *classifier));
       for (size_t s = 0; s < character.strokes.size(); ++s) {
         writePng(fs::path(out_dir) / learn::maskFileName(learn::characterPrefix(c), s),
                  character.strokes[s].mask_input);

@@ -2,7 +2,7 @@
 
 #include "control/input.hpp"
 #include "decompose/decompose.hpp"
-#include "learn/classify.hpp"
+#include "learn/read_page.hpp"
 #include "order/order.hpp"
 
 namespace shufa::cli {
@@ -13,15 +13,10 @@ std::vector<control::CharacterInput> charactersFromImage(const std::string& imag
   decompose::DecomposeParams params;
   const cv::Mat image = decompose::loadImage(image_path, params);
   if (input_size) *input_size = image.size();
-  decompose::PageDecomposition page = decompose::decomposePage(image, params);
   const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
   const auto classifier = learn::StrokeClassifier::load(classifier_path);
-  std::vector<std::vector<learn::Prediction>> predictions;
-  for (auto& character : page.characters) {
-    order::orderStrokes(character, &order_model);
-    predictions.push_back(learn::classifyStrokes(character, classifier));
-  }
-  return control::charactersOf(page, predictions);
+  const learn::PageReading reading = learn::readPage(image, params, {&order_model, &classifier});
+  return control::charactersOf(reading.page, reading.predictions);
 }
 
 }  // namespace shufa::cli

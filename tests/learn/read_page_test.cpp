@@ -1,0 +1,44 @@
+// readPage: the one reading of an image that the server, the CLI and the benchmarks share.
+#include <gtest/gtest.h>
+
+#include "corpus/corpus.hpp"
+#include "learn/read_page.hpp"
+
+namespace shufa::learn {
+namespace {
+
+TEST(ReadPage, OrdersAndNamesEveryStrokeAsTheStepsDoOneByOne) {
+  const corpus::Corpus corpus(corpus::defaultSources());
+  const cv::Mat image = corpus.render("永", 200).outline_image;
+  const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
+  const auto classifier = StrokeClassifier::load(defaultClassifierPath());
+  const PageReading reading = readPage(image, {}, {&order_model, &classifier});
+  // The oracle: the steps called one by one.
+  decompose::PageDecomposition steps = decompose::decomposePage(image);
+  ASSERT_EQ(reading.page.characters.size(), steps.characters.size());
+  ASSERT_EQ(reading.predictions.size(), steps.characters.size());
+  for (size_t c = 0; c < steps.characters.size(); ++c) {
+    order::orderStrokes(steps.characters[c], &order_model);
+    const auto predictions = classifyStrokes(steps.characters[c], classifier);
+    const auto& strokes = reading.page.characters[c].strokes;
+    ASSERT_EQ(strokes.size(), steps.characters[c].strokes.size());
+    ASSERT_EQ(reading.predictions[c].size(), strokes.size());
+    for (size_t s = 0; s < strokes.size(); ++s) {
+      EXPECT_EQ(strokes[s].points_input, steps.characters[c].strokes[s].points_input) << s;
+      EXPECT_EQ(reading.predictions[c][s].type, predictions[s].type) << s;
+    }
+  }
+  EXPECT_EQ(reading.page.characters[0].strokes.size(), 5u);
+}
+
+TEST(ReadPage, WithoutAClassifierNamesNothingAndStopsAtItsDeadline) {
+  const corpus::Corpus corpus(corpus::defaultSources());
+  const cv::Mat image = corpus.render("十", 200).outline_image;
+  EXPECT_TRUE(readPage(image, {}, {}).predictions.empty());
+  decompose::DecomposeParams late;
+  late.deadline = std::chrono::steady_clock::now();
+  EXPECT_THROW(readPage(image, late, {}), decompose::DecomposeError);
+}
+
+}  // namespace
+}  // namespace shufa::learn
