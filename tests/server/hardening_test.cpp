@@ -172,9 +172,9 @@ TEST_F(ServerTest, OpenStreamsAreBoundedAndStopStillAnswers) {
   for (auto& client : clients) client.join();
 }
 
-/// One request written as given over a fresh TCP connection; the status line's code, and
-/// the body. Reads for up to 10 s: longer than the server's own read timeout (5 s).
-std::pair<int, std::string> rawExchange(int port, const std::string& request) {
+/// A fresh TCP connection to the loopback port whose reads wait up to 10 s (longer than the
+/// server's own read timeout, 5 s); -1 when it cannot be made.
+int connectLoopback(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in address{};
   address.sin_family = AF_INET;
@@ -184,8 +184,16 @@ std::pair<int, std::string> rawExchange(int port, const std::string& request) {
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
   if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
     ::close(fd);
-    return {-1, ""};
+    return -1;
   }
+  return fd;
+}
+
+/// One request written as given over a fresh TCP connection; the status line's code, and
+/// the body.
+std::pair<int, std::string> rawExchange(int port, const std::string& request) {
+  const int fd = connectLoopback(port);
+  if (fd < 0) return {-1, ""};
   ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
   std::string answer;
   char buffer[4096];
@@ -480,17 +488,8 @@ TEST_F(ServerTest, DataSetsAreValidatedAndModelErrorsNameNoPath) {
 /// Sends the request and reads every byte the server sends until it closes the connection
 /// (or 10 s pass). Returns what came, and whether the server closed.
 std::pair<std::string, bool> rawConversation(int port, const std::string& request) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  address.sin_port = htons(static_cast<uint16_t>(port));
-  timeval wait{10, 0};
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-    ::close(fd);
-    return {"", false};
-  }
+  const int fd = connectLoopback(port);
+  if (fd < 0) return {"", false};
   for (size_t sent = 0; sent < request.size();) {
     const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
     if (n <= 0) break;  // the server may close while a refused body is still being sent
