@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything shufa needs on Debian 12 (run as root): the C++ toolchain
 # and libraries from Debian, the Kai fonts, chromium (the web UI test), curl and jq (the API
-# examples in docs/api.md), and the npm
+# examples in docs/api.md), iproute2 (ss reads the listen backlog in a test), and the npm
 # packages pinned by package-lock.json (ground truth, and playwright-core for the UI test);
 # clang with its sanitizer and libFuzzer runtimes and llvm-symbolizer (tools/fuzz.sh, the
 # sanitizer suite of tools/test.sh).
@@ -15,7 +15,7 @@ packages=(
   libsqlite3-dev libgtest-dev libgmock-dev libfreetype-dev
   fonts-arphic-gkai00mp fonts-arphic-ukai
   chromium
-  curl jq
+  curl jq iproute2
   clang libclang-rt-14-dev llvm
 )
 missing=()
