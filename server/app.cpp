@@ -101,6 +101,11 @@ App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.
   addLearnRoutes();
   addControllerRoutes();
   addRenderRoutes();
+  // Last: a body sent to no route is read within the limit too (httplib would read it whole).
+  for (const Method method : {Method::kPost, Method::kPut})
+    guard(method, "/.*", [](const httplib::Request& request, httplib::Response&) {
+      throw HttpError(404, "not found: " + request.path);
+    });
   const fs::path web = options.web_dir.empty() ? fs::path(SHUFA_WEB_DIR) : options.web_dir;
   if (fs::is_directory(web)) http.set_mount_point("/", web.string());
 }
@@ -442,6 +447,11 @@ void App::Impl::addSystemRoutes() {
     const std::string message = response.status == 404   ? "not found: " + request.path
                                 : response.status == 413 ? "the request body is too large"
                                                          : "request failed";
+    // httplib answered without reading a body it was sent (no route took it): closing is
+    // the only way it is not read as requests.
+    if (request.has_header("Transfer-Encoding") ||
+        request.get_header_value<uint64_t>("Content-Length") > 0)
+      return sendErrorAndClose(response, response.status, message);
     sendError(response, response.status, message);
   });
   // A request refused here has its body unread: each refusal closes the connection.
@@ -460,8 +470,14 @@ void App::Impl::addSystemRoutes() {
     if (request.path.find('\0') != std::string::npos) {
       return refuse(400, "a path may not hold a NUL byte (%00)");
     }
-    const bool mutating = request.method == "POST" || request.method == "PUT" ||
-                          request.method == "DELETE" || request.method == "PATCH";
+    // httplib reads bodies of POST, PUT and PATCH only (and DELETE with Content-Length): any
+    // other body would be read as the next request. No route here takes one.
+    const bool takes_body =
+        request.method == "POST" || request.method == "PUT" || request.method == "PATCH";
+    if (!takes_body && (request.has_header("Transfer-Encoding") ||
+                        request.get_header_value<uint64_t>("Content-Length") > 0))
+      return refuse(400, request.method + " takes no body here");
+    const bool mutating = takes_body || request.method == "DELETE";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
     // Runs before httplib reads the body, on the request it goes on with.
     normalizeBodyHeaders(const_cast<httplib::Request&>(request));

@@ -572,6 +572,20 @@ TEST_F(ServerTest, ChunkedBodiesCountAgainstTheLimit) {
   EXPECT_EQ(declared.rfind("HTTP/1.1 413", 0), 0u) << declared;
   EXPECT_TRUE(declared_closed);
   EXPECT_EQ(server.get("/api/characters")["characters"].size(), 1u);
+  // A body sent to no route counts the same; one on a method that takes none (httplib
+  // would not read it) is refused; neither is read as requests.
+  for (const auto& [line, status] :
+       {std::pair<std::string, std::string>{"POST /api/no-such-route", "413"},
+        {"DELETE /api/datasets/0123456789abcdef", "400"},
+        {"GET /api/health", "400"}}) {
+    SCOPED_TRACE(line);
+    const auto [answer, answer_closed] = rawConversation(
+        server.port(), line + " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: " + auth +
+                           "\r\nTransfer-Encoding: chunked\r\n\r\n" + chunked(big, 1 << 20));
+    EXPECT_EQ(answer.rfind("HTTP/1.1 " + status, 0), 0u) << answer.substr(0, 300);
+    EXPECT_EQ(countAnswers(answer), 1u) << answer.substr(0, 600);
+    EXPECT_TRUE(answer_closed);
+  }
 }
 
 }  // namespace
