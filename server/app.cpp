@@ -250,6 +250,16 @@ void App::Impl::eventStream(httplib::Response& response, const std::string& name
 
 namespace {
 
+/// Whether a request says a body follows (Content-Length above 0, or chunked).
+bool carriesBody(const httplib::Request& request) {
+  return request.has_header("Transfer-Encoding") ||
+         request.get_header_value<uint64_t>("Content-Length") > 0;
+}
+
+std::string tooLargeMessage(size_t limit_bytes) {
+  return "the request body is too large (at most " + std::to_string(limit_bytes >> 20) + " MiB)";
+}
+
 /// Answers with the error and closes the connection after it, so that a body left unread
 /// (refused before reading, or cut at the limit) is never read as the next request. httplib
 /// 0.11 closes a kept-alive connection only when writing the answer fails, so the body goes
@@ -347,10 +357,7 @@ void App::Impl::guard(Method method, const std::string& pattern, Handler handler
     // The request is httplib's own, not const; reading the body here is what httplib would do
     // before calling a plain handler.
     const int refused = readBodyWithin(reader, const_cast<httplib::Request&>(request), limit_bytes);
-    if (refused == 413)
-      return sendErrorAndClose(
-          response, 413,
-          "the request body is too large (at most " + std::to_string(limit_bytes >> 20) + " MiB)");
+    if (refused == 413) return sendErrorAndClose(response, 413, tooLargeMessage(limit_bytes));
     if (refused != 0) return sendErrorAndClose(response, 400, "the request body is malformed");
     wrapped(request, response);
   };
@@ -442,16 +449,14 @@ void App::Impl::addSystemRoutes() {
       [](const httplib::Request&, httplib::Response& response, std::exception_ptr) {
         sendError(response, 500, "internal error");
       });
-  http.set_error_handler([](const httplib::Request& request, httplib::Response& response) {
+  http.set_error_handler([this](const httplib::Request& request, httplib::Response& response) {
     if (!response.body.empty() || response.content_provider_) return;
     const std::string message = response.status == 404   ? "not found: " + request.path
-                                : response.status == 413 ? "the request body is too large"
+                                : response.status == 413 ? tooLargeMessage(options.max_upload_bytes)
                                                          : "request failed";
     // httplib answered without reading a body it was sent (no route took it): closing is
     // the only way it is not read as requests.
-    if (request.has_header("Transfer-Encoding") ||
-        request.get_header_value<uint64_t>("Content-Length") > 0)
-      return sendErrorAndClose(response, response.status, message);
+    if (carriesBody(request)) return sendErrorAndClose(response, response.status, message);
     sendError(response, response.status, message);
   });
   // A request refused here has its body unread: each refusal closes the connection.
@@ -474,8 +479,7 @@ void App::Impl::addSystemRoutes() {
     // other body would be read as the next request. No route here takes one.
     const bool takes_body =
         request.method == "POST" || request.method == "PUT" || request.method == "PATCH";
-    if (!takes_body && (request.has_header("Transfer-Encoding") ||
-                        request.get_header_value<uint64_t>("Content-Length") > 0))
+    if (!takes_body && carriesBody(request))
       return refuse(400, request.method + " takes no body here");
     const bool mutating = takes_body || request.method == "DELETE";
     if (!mutating) return httplib::Server::HandlerResponse::Unhandled;
@@ -483,8 +487,7 @@ void App::Impl::addSystemRoutes() {
     normalizeBodyHeaders(const_cast<httplib::Request&>(request));
     // Refused before it is read (httplib would read and drop all of it first).
     if (request.get_header_value<uint64_t>("Content-Length") > options.max_upload_bytes)
-      return refuse(413, "the request body is too large (at most " +
-                             std::to_string(options.max_upload_bytes >> 20) + " MiB)");
+      return refuse(413, tooLargeMessage(options.max_upload_bytes));
     if (options.no_auth) {
       // Without a token any page a browser shows could post here; browsers name the page's
       // origin on every POST, PUT and DELETE, so a foreign one is refused.

@@ -114,11 +114,6 @@ void App::Impl::addCharacterRoutes() {
     params.deadline = std::chrono::steady_clock::now() +
                       std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                           std::chrono::duration<double>(options.decompose_budget_s));
-    const auto inTime = [&params](const char* step) {
-      if (std::chrono::steady_clock::now() > params.deadline)
-        throw HttpError(422, std::string("the upload ran out of time (while ") + step +
-                                 "): crop the image to its characters or scale it down");
-    };
     cv::Mat image;
     try {
       image = decompose::decodeImage(data, params);
@@ -132,7 +127,7 @@ void App::Impl::addCharacterRoutes() {
     std::map<std::string, std::vector<unsigned char>> files;
     std::vector<std::vector<std::vector<double>>> features;
     for (size_t c = 0; c < page.characters.size(); ++c) {
-      inTime("encoding the strokes");
+      decompose::checkDeadline(params, "encoding the strokes");
       const auto& character = page.characters[c];
       features.emplace_back();
       for (size_t s = 0; s < character.strokes.size(); ++s) {
@@ -141,7 +136,7 @@ void App::Impl::addCharacterRoutes() {
         features.back().push_back(learn::strokeFeatures(character.strokes[s]));
       }
     }
-    inTime("drawing the overlay");
+    decompose::checkDeadline(params, "drawing the overlay");
     files["binary.png"] = maskPngBytes(page.page.ink);
     files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
     json document =

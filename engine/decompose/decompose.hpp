@@ -123,6 +123,10 @@ class DecomposeError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Throws DecomposeError naming the step when params.deadline has passed; callers that add
+/// work of their own to a decomposition check the same deadline with it.
+void checkDeadline(const DecomposeParams& params, const char* step);
+
 /// Maps working-frame coordinates (160 x 160) back to input pixels: input = p * scale + offset.
 struct FrameTransform {
   double scale = 1;

@@ -9,9 +9,6 @@
 
 namespace shufa::decompose {
 
-/// Throws DecomposeError naming the step when params.deadline has passed.
-void checkDeadline(const DecomposeParams& params, const char* step);
-
 /// Any 8/16-bit grey, BGR or BGRA image -> 8-bit grey or BGR; transparency counts as paper.
 cv::Mat toEightBit(const cv::Mat& image);
 
