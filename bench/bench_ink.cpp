@@ -19,7 +19,7 @@
 
 #include "control/input.hpp"
 #include "corpus/corpus.hpp"
-#include "learn/read_page.hpp"
+#include "pipeline/read_page.hpp"
 #include "math/parallel.hpp"
 #include "order/order.hpp"
 #include "render/render.hpp"
@@ -128,9 +128,9 @@ int main(int argc, char** argv) {
     math::parallelFor(characters.size(), threads, [&](size_t i) {
       const corpus::GroundTruth truth = corpus.render(characters[i], 160);
       if (truth.font_image.empty()) return fail("no glyph");
-      learn::PageReading reading;
+      pipeline::PageReading reading;
       try {
-        reading = learn::readPage(truth.font_image, {}, {&order_model, &classifier});
+        reading = pipeline::readPage(truth.font_image, {}, {&order_model, &classifier});
       } catch (const std::exception&) {
         return fail("decomposition failed");
       }

@@ -20,25 +20,27 @@ function(shufa_module name)
   set(SHUFA_MODULE_GRAPH "${SHUFA_MODULE_GRAPH}${name}:${M_USES}\n" PARENT_SCOPE)
 endfunction()
 
+shufa_module(core)
 shufa_module(math)
-shufa_module(gesture)
+shufa_module(gesture USES core)
 shufa_module(dispatch)
-shufa_module(decompose USES math)
-shufa_module(order USES decompose math)
-shufa_module(learn USES decompose math order)
-shufa_module(style USES decompose learn)
-shufa_module(control USES decompose learn style)
+shufa_module(decompose USES core math)
+shufa_module(order USES core decompose math)
+shufa_module(learn USES core decompose math)
+shufa_module(pipeline USES core decompose order learn)
+shufa_module(style USES core)
+shufa_module(control USES core decompose learn style)
 shufa_module(render USES control)
 shufa_module(machine USES control dispatch)
 shufa_module(corpus)
-shufa_module(eval USES corpus decompose learn math order style)
+shufa_module(eval USES core corpus decompose learn math order style)
 # Read by the EngineModuleIncludes test (tests/engine_modules.cmake).
 file(WRITE ${CMAKE_BINARY_DIR}/engine-modules.txt "${SHUFA_MODULE_GRAPH}")
 
 add_library(shufa_engine INTERFACE)
-target_link_libraries(shufa_engine INTERFACE shufa_math shufa_gesture shufa_dispatch
-                      shufa_decompose shufa_order shufa_learn shufa_style shufa_control
-                      shufa_render shufa_machine)
+target_link_libraries(shufa_engine INTERFACE shufa_core shufa_math shufa_gesture shufa_dispatch
+                      shufa_decompose shufa_order shufa_learn shufa_pipeline shufa_style
+                      shufa_control shufa_render shufa_machine)
 
 target_include_directories(shufa_learn SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(shufa_learn PRIVATE ${LIBSVM_LIBRARY})

@@ -9,8 +9,8 @@
 
 #include "decompose/decompose.hpp"
 #include "learn/classify.hpp"
-#include "learn/read_page.hpp"
-#include "learn/result_json.hpp"
+#include "pipeline/read_page.hpp"
+#include "pipeline/result_json.hpp"
 #include "order/order.hpp"
 
 using namespace shufa;
@@ -43,7 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   decompose::PageDecomposition page;
   try {
-    page = learn::readPage(image, params, {&orderModel(), nullptr}).page;
+    page = pipeline::readPage(image, params, {&orderModel(), nullptr}).page;
   } catch (const decompose::DecomposeError&) {
     return 0;
   }
@@ -51,6 +51,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     for (const auto& stroke : character.strokes) (void)learn::strokeFeatures(stroke);
   }
   (void)decompose::renderOverlay(image, page.characters);
-  (void)learn::pageJson(page, {}, [](const std::string& name) { return name; }).dump();
+  (void)pipeline::pageJson(page, {}, [](const std::string& name) { return name; }).dump();
   return 0;
 }

@@ -5,8 +5,8 @@
 #include <chrono>
 
 #include "decompose/decompose.hpp"
-#include "learn/read_page.hpp"
-#include "learn/result_json.hpp"
+#include "pipeline/read_page.hpp"
+#include "pipeline/result_json.hpp"
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
@@ -55,7 +55,7 @@ std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
 }
 
 json teacherJson(const LabelRow& label) {
-  const auto five = learn::paperClassOf(label.type);
+  const auto five = core::paperClassOf(label.type);
   return {{"type", label.type},
           {"label", five ? json(*five) : json()},
           {"teacher", label.teacher},
@@ -120,8 +120,8 @@ void App::Impl::addCharacterRoutes() {
     } catch (const decompose::DecomposeError& error) {
       throw HttpError(400, error.what());
     }
-    learn::PageReading reading =
-        learn::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
+    pipeline::PageReading reading =
+        pipeline::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
     decompose::PageDecomposition& page = reading.page;
     const auto& predictions = reading.predictions;
     std::map<std::string, std::vector<unsigned char>> files;
@@ -131,7 +131,7 @@ void App::Impl::addCharacterRoutes() {
       const auto& character = page.characters[c];
       features.emplace_back();
       for (size_t s = 0; s < character.strokes.size(); ++s) {
-        files[learn::maskFileName(learn::characterPrefix(c), s)] =
+        files[pipeline::maskFileName(pipeline::characterPrefix(c), s)] =
             maskPngBytes(character.strokes[s].mask_input);
         features.back().push_back(learn::strokeFeatures(character.strokes[s]));
       }
@@ -140,7 +140,7 @@ void App::Impl::addCharacterRoutes() {
     files["binary.png"] = maskPngBytes(page.page.ink);
     files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
     json document =
-        learn::pageJson(page, predictions, [](const std::string& name) { return name; });
+        pipeline::pageJson(page, predictions, [](const std::string& name) { return name; });
     document["method"] = decompose::methodName(params.method);
     document["order"] = "model";
     document["model"] = model_id;

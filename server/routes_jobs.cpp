@@ -5,6 +5,7 @@
 #include <numbers>
 #include <thread>
 
+#include "control/input.hpp"
 #include "control/recovery.hpp"
 #include "machine/machine.hpp"
 #include "render/render.hpp"
@@ -60,29 +61,11 @@ json cellsJson(const control::Layout& layout, const std::vector<control::BoardSt
   return cells;
 }
 
-std::vector<control::CharacterInput> charactersOf(const json& document,
-                                                  const std::vector<LabelRow>& labels) {
-  std::map<int, std::string> teacher_types;
-  for (const auto& label : labels) teacher_types[label.stroke] = label.type;
-  std::vector<control::CharacterInput> characters;
-  for (const auto& character : document.at("characters")) {
-    control::CharacterInput input;
-    const auto& box = character.at("box");
-    input.box_px = {box[0].get<double>(), box[1].get<double>(), box[2].get<double>(),
-                    box[3].get<double>()};
-    const bool first = character.value("index", 0) == 0;
-    for (const auto& stroke : character.at("strokes")) {
-      control::StrokeInput s;
-      for (const auto& p : stroke.at("skeleton")) s.skeleton_px.emplace_back(p[0], p[1]);
-      for (const auto& w : stroke.at("width")) s.width_px.push_back(w.get<double>());
-      if (stroke["type"].is_string()) s.type = stroke["type"].get<std::string>();
-      const int index = stroke.value("index", -1);
-      if (first && teacher_types.count(index)) s.type = teacher_types[index];
-      if (!s.skeleton_px.empty()) input.strokes.push_back(std::move(s));
-    }
-    characters.push_back(std::move(input));
-  }
-  return characters;
+/// The teacher's type of each labelled stroke, by stroke index.
+std::map<int, std::string> teacherTypes(const std::vector<LabelRow>& labels) {
+  std::map<int, std::string> types;
+  for (const auto& label : labels) types[label.stroke] = label.type;
+  return types;
 }
 
 json planJob(App::Impl& impl, const json& body) {
@@ -105,9 +88,9 @@ json planJob(App::Impl& impl, const json& body) {
   const control::PlanParams params = planParamsFromBody(body);
   control::JobPlan plan;
   try {
-    plan = control::planJob(
-        charactersOf(json::parse(row->result_json), impl.store.labels(character_id)), style, arm,
-        params);
+    plan = control::planJob(control::charactersOf(json::parse(row->result_json),
+                                                  teacherTypes(impl.store.labels(character_id))),
+                            style, arm, params);
   } catch (const control::PlanError& error) {
     throw HttpError(422, error.what());
   }

@@ -24,4 +24,59 @@ std::vector<CharacterInput> charactersOf(
   return characters;
 }
 
+namespace {
+
+using nlohmann::json;
+
+cv::Point2d pointOf(const json& point) {
+  if (!point.is_array() || point.size() != 2 || !point[0].is_number() || !point[1].is_number()) {
+    throw PlanError("result.json: a skeleton point is not [x, y]");
+  }
+  return {point[0].get<double>(), point[1].get<double>()};
+}
+
+StrokeInput strokeOf(const json& stroke) {
+  StrokeInput input;
+  for (const auto& p : stroke.at("skeleton")) input.skeleton_px.push_back(pointOf(p));
+  if (const auto width = stroke.find("width"); width != stroke.end() && width->is_array()) {
+    for (const auto& w : *width) {
+      if (!w.is_number()) throw PlanError("result.json: a stroke width is not a number");
+      input.width_px.push_back(w.get<double>());
+    }
+  }
+  if (const auto type = stroke.find("type"); type != stroke.end() && type->is_string()) {
+    input.type = type->get<std::string>();
+  }
+  return input;
+}
+
+}  // namespace
+
+std::vector<CharacterInput> charactersOf(const json& result_json,
+                                         const std::map<int, std::string>& teacher_types) {
+  try {
+    std::vector<CharacterInput> characters;
+    for (const auto& character : result_json.at("characters")) {
+      CharacterInput input;
+      const auto& box = character.at("box");
+      input.box_px = {box.at(0).get<double>(), box.at(1).get<double>(), box.at(2).get<double>(),
+                      box.at(3).get<double>()};
+      const bool first = character.value("index", 0) == 0;
+      for (const auto& stroke : character.at("strokes")) {
+        StrokeInput s = strokeOf(stroke);
+        const int index = stroke.value("index", -1);
+        if (const auto teacher = teacher_types.find(index);
+            first && teacher != teacher_types.end()) {
+          s.type = teacher->second;
+        }
+        if (!s.skeleton_px.empty()) input.strokes.push_back(std::move(s));
+      }
+      characters.push_back(std::move(input));
+    }
+    return characters;
+  } catch (const json::exception& error) {
+    throw PlanError(std::string("result.json: ") + error.what());
+  }
+}
+
 }  // namespace shufa::control

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/polyline.hpp"
+
 namespace shufa::control {
 namespace {
 
@@ -14,10 +16,7 @@ constexpr size_t kMaxWaypoints = 2'000'000;
 
 /// Cumulative arc length of a polyline, as fractions of its length (0 .. 1).
 std::vector<double> arcFractions(const std::vector<cv::Point2d>& points) {
-  std::vector<double> fractions(points.size(), 0);
-  for (size_t i = 1; i < points.size(); ++i) {
-    fractions[i] = fractions[i - 1] + cv::norm(points[i] - points[i - 1]);
-  }
+  std::vector<double> fractions = core::arcLengths(points);
   const double total = fractions.empty() ? 0 : fractions.back();
   for (size_t i = 0; i < fractions.size(); ++i) {
     fractions[i] = total > kTiny ? fractions[i] / total
@@ -102,8 +101,7 @@ std::vector<cv::Point2d> catmullRom(const std::vector<cv::Point2d>& points, int 
 
 /// Evenly spaced points no farther apart than `step` along a polyline, ends kept.
 std::vector<double> resampleFractions(const std::vector<cv::Point2d>& polyline, double step) {
-  double length = 0;
-  for (size_t i = 1; i < polyline.size(); ++i) length += cv::norm(polyline[i] - polyline[i - 1]);
+  const double length = core::polylineLength(polyline);
   if (!(length / step < kMaxWaypoints))
     throw PlanError("a stroke would need more than 2 million moves");
   const int count = std::max(1, static_cast<int>(std::ceil(length / step)));

@@ -28,7 +28,7 @@ struct TreeNode {
 };
 
 /// Regression trees stored end to end, grouped in folds: fold f's trees were trained
-/// without the characters of fold f (order::foldOf), so benchmarks can hold them out.
+/// without the characters of fold f (core::foldOf), so benchmarks can hold them out.
 struct TreeEnsemble {
   std::vector<TreeNode> nodes;
   std::vector<int> roots;       ///< First node of each tree.

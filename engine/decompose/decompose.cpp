@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/polyline.hpp"
 #include "decompose/geometry.hpp"
 #include "decompose/steps.hpp"
 #include "math/mask_box.hpp"
@@ -180,7 +181,8 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
       std::reverse(stroke.skeleton_input.begin(), stroke.skeleton_input.end());
       std::reverse(stroke.width_input.begin(), stroke.width_input.end());
     }
-    stroke.points_input = resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
+    stroke.points_input =
+        core::resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
     stroke.representation = toDeltaRepresentation(stroke.points_input);
     result.strokes.push_back(std::move(stroke));
   }

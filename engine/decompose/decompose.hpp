@@ -67,7 +67,7 @@ struct DecomposeParams {
   /// Candidates the learned check (bridge_trees.hpp) gives less are not bridged; 0: no check.
   double bridge_min_probability = 0.8;
   /// Which of the check's folds decides: -1 all (their mean); k the trees trained without the
-  /// characters of fold k (order::foldOf), for benchmarks that hold a character out.
+  /// characters of fold k (core::foldOf), for benchmarks that hold a character out.
   int bridge_model_fold = -1;
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;

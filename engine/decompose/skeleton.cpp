@@ -123,30 +123,6 @@ bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<d
   return last_width > params.direction_thickness_ratio * first_width;
 }
 
-std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count) {
-  std::vector<cv::Point2d> points;
-  if (polyline.empty() || count <= 0) return points;
-  std::vector<double> arc(polyline.size(), 0);
-  for (size_t i = 1; i < polyline.size(); ++i) {
-    const cv::Point2d d = polyline[i] - polyline[i - 1];
-    arc[i] = arc[i - 1] + std::hypot(d.x, d.y);
-  }
-  const double total = arc.back();
-  size_t segment = 1;
-  for (int k = 0; k < count; ++k) {
-    const double target = count == 1 ? 0 : total * k / (count - 1);
-    while (segment + 1 < polyline.size() && arc[segment] < target) ++segment;
-    if (polyline.size() == 1 || total == 0) {
-      points.push_back(polyline.front());
-      continue;
-    }
-    const double span = arc[segment] - arc[segment - 1];
-    const double t = span > 0 ? std::clamp((target - arc[segment - 1]) / span, 0.0, 1.0) : 0;
-    points.push_back(polyline[segment - 1] + t * (polyline[segment] - polyline[segment - 1]));
-  }
-  return points;
-}
-
 std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points) {
   std::vector<cv::Point2d> representation;
   for (size_t i = 0; i < points.size(); ++i) {

@@ -142,9 +142,6 @@ std::vector<double> widthProfile(const cv::Mat& mask, const std::vector<cv::Poin
 bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<double>& widths,
                    const DecomposeParams& params);
 
-/// count points equally spaced by arc length along the polyline (ends included).
-std::vector<cv::Point2d> resampleEquidistant(const std::vector<cv::Point2d>& polyline, int count);
-
 /// Eq. 2/5: the first point, then the difference of each point to the one before.
 std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points);
 

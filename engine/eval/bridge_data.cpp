@@ -57,7 +57,7 @@ std::vector<decompose::BridgeExample> bridgeExamples(const corpus::Corpus& corpu
     } catch (const corpus::CorpusError&) {
       return;
     }
-    const int fold = order::foldOf(characters[i], folds);
+    const int fold = core::foldOf(characters[i], folds);
     for (const cv::Mat* image : {&truth.outline_image, &truth.font_image}) {
       if (image->empty()) continue;
       try {

@@ -19,7 +19,7 @@ namespace shufa::eval {
 int separatesStrokes(const std::vector<cv::Mat>& stroke_masks, cv::Point2d a, cv::Point2d b);
 
 /// Candidates (decompose::bridgeCandidates) of the top_n characters, both renderings, each
-/// labelled by separatesStrokes and given its character's fold (order::foldOf).
+/// labelled by separatesStrokes and given its character's fold (core::foldOf).
 std::vector<decompose::BridgeExample> bridgeExamples(const corpus::Corpus& corpus, int top_n,
                                                      int folds = 5, int threads = 1,
                                                      const decompose::DecomposeParams& params = {});

@@ -24,7 +24,7 @@ struct Split {
 Split byFold(const Strokes& strokes, int test_fold) {
   Split split;
   for (const auto& s : strokes) {
-    (order::foldOf(s.character, 5) == test_fold ? split.test : split.train).push_back(s);
+    (core::foldOf(s.character, 5) == test_fold ? split.test : split.train).push_back(s);
   }
   return split;
 }

@@ -1,5 +1,5 @@
 // Stroke classification benchmark: the classifier trained on characters of four folds
-// (order::foldOf, 5 folds) and measured on the characters of the fifth, on ground-truth
+// (core::foldOf, 5 folds) and measured on the characters of the fifth, on ground-truth
 // medians and end to end on decomposed strokes, for the five classes and the full taxonomy,
 // with the paper's own small protocol beside it.
 #pragma once

@@ -137,12 +137,12 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
   // The outline decomposition decides domain membership for every input set, so it runs
   // even when only the font is benchmarked. A failed decomposition is not in the domain.
   const int fold =
-      options.order_model ? order::foldOf(character, options.order_model->folds()) : -1;
+      options.order_model ? core::foldOf(character, options.order_model->folds()) : -1;
   // The bridge check learnt from these characters: each is judged by the trees of the fold
   // that never saw it.
   decompose::DecomposeParams params = options.params;
   if (params.bridge_model_fold < 0) {
-    params.bridge_model_fold = order::foldOf(character, decompose::shippedBridgeTrees().folds());
+    params.bridge_model_fold = core::foldOf(character, decompose::shippedBridgeTrees().folds());
   }
   const InputOutcome outline = runInput(truth.outline_image, truth.stroke_masks, fold, params,
                                         stages, options, &outcome.in_domain);
@@ -163,7 +163,7 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
         if (page_truth.stroke_masks.empty()) page_truth = stages.render_page(character);
         // One page per character and set, the same on every run.
         const std::uint64_t seed =
-            static_cast<std::uint64_t>(order::foldOf(character, 1 << 30)) * 31 + i;
+            static_cast<std::uint64_t>(core::foldOf(character, 1 << 30)) * 31 + i;
         page = degradePage(page_truth, degradationsOf(input), seed, options.page_size_px);
       } catch (const std::exception&) {
         continue;

@@ -146,7 +146,7 @@ nlohmann::json heldOutOrderReport(const std::vector<order::OrderExample>& exampl
   std::mt19937 random(20261215);
   std::map<std::string, OrderTally> buckets;
   for (const auto& example : examples) {
-    const int fold = order::foldOf(example.character, model.folds());
+    const int fold = core::foldOf(example.character, model.folds());
     const std::vector<int> predicted = orderShuffled(
         example.strokes, [&](const auto& strokes) { return model.order(strokes, fold); }, &random);
     overall.add(predicted);

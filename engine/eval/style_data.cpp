@@ -5,7 +5,7 @@
 #include <cmath>
 #include <map>
 
-#include "decompose/steps.hpp"
+#include "core/polyline.hpp"
 #include "math/parallel.hpp"
 
 namespace shufa::eval {
@@ -27,7 +27,7 @@ std::vector<std::pair<std::string, Sum>> strokeSums(const corpus::GroundTruth& t
     if (truth.medians[s].size() < 2) continue;
     cv::Mat distance;
     cv::distanceTransform(truth.stroke_masks[s], distance, cv::DIST_L2, 3);
-    const auto points = decompose::resampleEquidistant(truth.medians[s], 15);
+    const auto points = core::resampleEquidistant(truth.medians[s], 15);
     Sum& sum = sums.emplace_back(truth.type_names[s], Sum{}).second;
     for (int i = 0; i < 15; ++i) {
       sum.points[i] += (points[i] - points[0]) / extent;

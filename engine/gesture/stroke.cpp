@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "core/polyline.hpp"
 #include "gesture/gesture.hpp"
 
 namespace shufa::gesture {
@@ -11,31 +12,13 @@ namespace shufa::gesture {
 StrokeSamples sampleStroke(const std::vector<cv::Point2d>& path, int count) {
   if (count < 2) throw std::invalid_argument("sampleStroke: count must be at least 2");
   if (path.empty()) throw std::invalid_argument("sampleStroke: empty path");
-  std::vector<double> along(path.size(), 0);  // arc length up to each vertex
-  for (size_t i = 0; i < path.size(); ++i) {
-    if (!std::isfinite(path[i].x) || !std::isfinite(path[i].y)) {
+  for (const auto& p : path) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
       throw std::invalid_argument("sampleStroke: non-finite point");
     }
-    if (i > 0) along[i] = along[i - 1] + cv::norm(path[i] - path[i - 1]);
   }
-  const double total = along.back();
   StrokeSamples samples;
-  size_t segment = 0;  // the sample lies on path[segment] .. path[segment + 1]
-  for (int k = 0; k < count; ++k) {
-    if (k == count - 1) {  // exactly the end, not the end plus rounding
-      samples.points.push_back(path.back());
-      break;
-    }
-    const double target = total * k / (count - 1);
-    while (segment + 2 < path.size() && along[segment + 1] < target) ++segment;
-    const double length = segment + 1 < path.size() ? along[segment + 1] - along[segment] : 0;
-    if (length <= 0) {
-      samples.points.push_back(path[segment]);
-      continue;
-    }
-    const double t = std::min(1.0, (target - along[segment]) / length);
-    samples.points.push_back(path[segment] + t * (path[segment + 1] - path[segment]));
-  }
+  samples.points = core::resampleEquidistant(path, count);
   samples.deltas.push_back(samples.points.front());
   for (size_t i = 1; i < samples.points.size(); ++i) {
     samples.deltas.push_back(samples.points[i] - samples.points[i - 1]);

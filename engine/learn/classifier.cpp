@@ -13,7 +13,7 @@
 
 #include "learn/classify.hpp"
 #include "math/parallel.hpp"
-#include "order/order.hpp"
+#include "core/vocabulary.hpp"
 
 namespace shufa::learn {
 namespace {
@@ -407,7 +407,7 @@ GridSearchResult gridSearch(const std::vector<LabeledStroke>& strokes,
 
   std::vector<std::vector<LabeledStroke>> train(params.folds), test(params.folds);
   for (const auto& s : strokes) {
-    const int fold = order::foldOf(s.character, params.folds);
+    const int fold = core::foldOf(s.character, params.folds);
     for (int f = 0; f < params.folds; ++f) (f == fold ? test : train)[f].push_back(s);
   }
   std::vector<std::vector<long>> right(result.grid.size(), std::vector<long>(params.folds, 0));

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/vocabulary.hpp"
 #include "decompose/decompose.hpp"
 
 namespace shufa::learn {
@@ -25,18 +26,6 @@ class TrainingCancelled : public ClassifyError {
  public:
   TrainingCancelled() : ClassifyError("cancelled") {}
 };
-
-/// The paper's five classes, in this order.
-const std::vector<std::string>& paperClasses();
-
-/// The five-class name of a cnchar stroke name: 横 horizontal, 竖 vertical, 撇 left-falling,
-/// 捺 right-falling, 点 and 点2 point; a five-class name is its own; nullopt for every other
-/// type (提, 横折, ...).
-std::optional<std::string> paperClassOf(const std::string& type_name);
-
-/// The cnchar primitive a five-class name stands for (horizontal 横, vertical 竖,
-/// left-falling 撇, right-falling 捺, point 点); any other name as it is.
-std::string primitiveOf(const std::string& type_name);
 
 /// Which label set a classifier or data set uses.
 enum class LabelSet { kPaper, kFull };
@@ -138,7 +127,7 @@ ConfusionMatrix evaluate(const StrokeClassifier& classifier,
                          const std::vector<LabeledStroke>& strokes);
 
 /// Grid search over (C, gamma) with k-fold cross-validation split by character
-/// (order::foldOf), as libsvm's guide does over exponents of 2. Probability estimates are
+/// (core::foldOf), as libsvm's guide does over exponents of 2. Probability estimates are
 /// not trained during the search.
 struct GridSearchParams {
   std::vector<double> log2_c = {-1, 1, 3, 5, 7};

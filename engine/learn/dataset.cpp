@@ -8,7 +8,7 @@
 #include <set>
 #include <sstream>
 
-#include "order/order.hpp"
+#include "core/vocabulary.hpp"
 
 namespace shufa::learn {
 namespace {
@@ -183,7 +183,7 @@ CrossValidation crossValidate(const std::vector<LabeledStroke>& strokes, const S
   p.probability = false;
   std::vector<std::vector<LabeledStroke>> train(folds), test(folds);
   for (const auto& s : strokes) {
-    const int fold = order::foldOf(s.character, folds);
+    const int fold = core::foldOf(s.character, folds);
     for (int f = 0; f < folds; ++f) (f == fold ? test : train)[f].push_back(s);
   }
   CrossValidation result;

@@ -43,7 +43,7 @@ std::vector<LabeledStroke> fromLibsvmText(const std::string& text,
 /// $SHUFA_CORPUS_DATASET if set, else stroke-dataset.json in defaultClassifierPath()'s folder.
 std::string defaultCorpusDatasetPath();
 
-/// k-fold cross-validation split by character (order::foldOf): each fold trained without
+/// k-fold cross-validation split by character (core::foldOf): each fold trained without
 /// probability estimates on the others and predicted; the counts of every fold together.
 struct CrossValidation {
   int folds = 0;

@@ -1,50 +1,12 @@
 // Label sets and the features a stroke is classified by.
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdlib>
 
-#include "decompose/steps.hpp"
+#include "core/polyline.hpp"
 #include "learn/classify.hpp"
 
 namespace shufa::learn {
-
-namespace {
-
-// The paper's five classes and the cnchar stroke each stands for, in paperClasses() order.
-constexpr std::array<std::pair<const char*, const char*>, 5> kPrimitives = {
-    {{"horizontal", "横"},
-     {"vertical", "竖"},
-     {"left-falling", "撇"},
-     {"right-falling", "捺"},
-     {"point", "点"}}};
-
-}  // namespace
-
-const std::vector<std::string>& paperClasses() {
-  static const std::vector<std::string> classes = [] {
-    std::vector<std::string> names;
-    for (const auto& [five, cnchar] : kPrimitives) names.push_back(five);
-    return names;
-  }();
-  return classes;
-}
-
-std::optional<std::string> paperClassOf(const std::string& type_name) {
-  // cnchar names a second, slanted dot form 点2; both are the paper's point stroke.
-  if (type_name == "点2") return "point";
-  for (const auto& [five, cnchar] : kPrimitives) {
-    if (type_name == cnchar || type_name == five) return five;
-  }
-  return std::nullopt;
-}
-
-std::string primitiveOf(const std::string& type_name) {
-  for (const auto& [five, cnchar] : kPrimitives) {
-    if (type_name == five) return cnchar;
-  }
-  return type_name;
-}
 
 const char* labelSetName(LabelSet set) { return set == LabelSet::kPaper ? "five" : "full"; }
 
@@ -58,8 +20,7 @@ std::vector<double> strokeFeatures(const std::vector<cv::Point2d>& points_workin
                                    const FeatureParams& params) {
   if (points_working.empty()) throw ClassifyError("a stroke without points has no features");
   if (params.scale_px <= 0 || params.points < 2) throw ClassifyError("bad feature parameters");
-  const std::vector<cv::Point2d> points =
-      decompose::resampleEquidistant(points_working, params.points);
+  const std::vector<cv::Point2d> points = core::resampleEquidistant(points_working, params.points);
   std::vector<double> features;
   features.reserve(2 * (points.size() - 1));
   for (size_t i = 1; i < points.size(); ++i) {
@@ -95,7 +56,7 @@ std::vector<LabeledStroke> withLabels(const std::vector<LabeledStroke>& strokes,
   for (const auto& s : strokes) {
     if (set == LabelSet::kFull) {
       kept.push_back(s);
-    } else if (const auto name = paperClassOf(s.type)) {
+    } else if (const auto name = core::paperClassOf(s.type)) {
       kept.push_back(s);
       kept.back().type = *name;
     }

@@ -24,13 +24,6 @@ StrokeOrderModel::StrokeOrderModel(StrokeOrderModel&&) noexcept = default;
 StrokeOrderModel& StrokeOrderModel::operator=(StrokeOrderModel&&) noexcept = default;
 StrokeOrderModel::~StrokeOrderModel() = default;
 
-int foldOf(const std::string& character, int folds) {
-  // FNV-1a: stable across runs, compilers and machines, unlike std::hash.
-  std::uint32_t hash = 2166136261u;
-  for (unsigned char c : character) hash = (hash ^ c) * 16777619u;
-  return static_cast<int>(hash % static_cast<std::uint32_t>(std::max(1, folds)));
-}
-
 namespace {
 
 /// Both orders of every pair, labelled +1 when the first stroke is written first.
@@ -68,7 +61,7 @@ std::vector<Exemplar> exemplarsOf(const std::vector<OrderExample>& examples, int
   for (const auto& example : examples) {
     if (!seen.insert(example.character).second) continue;
     exemplars.push_back(
-        exemplarOf(example.character, foldOf(example.character, folds), example.strokes));
+        exemplarOf(example.character, core::foldOf(example.character, folds), example.strokes));
   }
   return exemplars;
 }
@@ -144,7 +137,7 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
   math::parallelFor(static_cast<size_t>(params.folds), params.threads, [&](size_t fold) {
     std::vector<const OrderExample*> training;
     for (const auto& example : examples) {
-      if (foldOf(example.character, params.folds) != static_cast<int>(fold)) {
+      if (core::foldOf(example.character, params.folds) != static_cast<int>(fold)) {
         training.push_back(&example);
       }
     }

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "core/vocabulary.hpp"
 #include "decompose/decompose.hpp"
 
 namespace shufa::order {
@@ -50,7 +51,7 @@ struct Exemplar {
     int ink_piece = -1;  ///< Which connected piece of the character's ink holds it; -1 unknown.
   };
   std::string character;  ///< May be empty once loaded from a model file.
-  int fold = 0;           ///< foldOf(character, folds) of the model that holds it.
+  int fold = 0;           ///< core::foldOf(character, folds) of the model that holds it.
   std::vector<Stroke> strokes;
 };
 /// The parts of a character a recursive XY cut of its strokes' boxes finds (widest gap
@@ -161,10 +162,6 @@ struct OrderExample {
   std::string character;
   std::vector<StrokeShape> strokes;
 };
-
-/// Fold of a character (0 .. folds-1): a stable hash of its UTF-8 bytes, so that the folds
-/// are the same on every run and machine.
-int foldOf(const std::string& character, int folds);
 
 /// Boosted-tree pairwise order models, one per fold, and the training characters as
 /// exemplars: a pair's log-odds are the trees' plus kRecallLogOdds times the recall evidence

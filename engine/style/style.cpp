@@ -11,8 +11,8 @@
 #include <random>
 #include <sstream>
 
-#include "decompose/steps.hpp"
-#include "learn/classify.hpp"
+#include "core/polyline.hpp"
+#include "core/vocabulary.hpp"
 
 namespace shufa::style {
 namespace {
@@ -72,8 +72,8 @@ std::optional<StyleStroke> ownStroke(const Style& style, const std::string& type
     }
   }
   // A primitive under its other name: horizontal for 横, 横 for horizontal.
-  if (const auto five = learn::paperClassOf(type)) {
-    for (const std::string& name : {*five, learn::primitiveOf(*five)}) {
+  if (const auto five = core::paperClassOf(type)) {
+    for (const std::string& name : {*five, core::primitiveOf(*five)}) {
       if (auto own = style.strokes.find(name); own != style.strokes.end()) return own->second;
     }
   }
@@ -98,7 +98,7 @@ StyleStroke joined(const std::vector<StyleStroke>& parts, const std::string& sou
     at += part.points.back();
   }
   StyleStroke stroke;
-  stroke.points = decompose::resampleEquidistant(path, kPoints);
+  stroke.points = core::resampleEquidistant(path, kPoints);
   if (widths && width.size() == path.size()) {
     for (int i = 0; i < kPoints; ++i) {
       stroke.width.push_back(width[std::lround(i * (width.size() - 1) / double(kPoints - 1))]);
@@ -118,8 +118,8 @@ std::vector<std::string> halves(const std::string& type) {
 
 const std::vector<std::string>& knownTypes() {
   static const std::vector<std::string> types = [] {
-    std::vector<std::string> all = learn::paperClasses();
-    for (const auto& five : learn::paperClasses()) all.push_back(learn::primitiveOf(five));
+    std::vector<std::string> all = core::paperClasses();
+    for (const auto& five : core::paperClasses()) all.push_back(core::primitiveOf(five));
     all.insert(all.end(),
                {"横撇|横钩", "斜钩|卧钩", "横折折|横折弯", "横折折折钩|横撇弯钩", "竖折撇|竖折折"});
     for (const auto& [type, parts] : composition()) all.push_back(type);
@@ -314,7 +314,7 @@ StyleStroke strokeFromPath(const std::vector<cv::Point2d>& path, double extent,
   if (path.size() < 2) throw StyleError(source + ": a stroke needs at least 2 points");
   if (!(extent > 0)) throw StyleError(source + ": the character extent must be positive");
   StyleStroke stroke;
-  for (const auto& p : decompose::resampleEquidistant(path, kPoints)) {
+  for (const auto& p : core::resampleEquidistant(path, kPoints)) {
     stroke.points.push_back((p - path.front()) / extent);
   }
   stroke.source = source;

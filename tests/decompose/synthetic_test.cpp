@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "core/polyline.hpp"
 #include "decompose/shapes.hpp"
 #include "decompose/steps.hpp"
 
@@ -175,17 +176,17 @@ TEST(DecomposeSkeleton, VerticalBarScansTopToBottom) {
 
 TEST(DecomposePoints, FifteenEquidistantPointsAndDeltas) {
   const std::vector<cv::Point2d> line{{0, 0}, {10, 0}, {28, 0}};
-  const auto points = resampleEquidistant(line, 15);
+  const auto points = core::resampleEquidistant(line, 15);
   ASSERT_EQ(points.size(), 15u);
   for (int k = 0; k < 15; ++k) EXPECT_NEAR(points[k].x, 2.0 * k, 1e-9);
   const auto deltas = toDeltaRepresentation(points);
   EXPECT_EQ(deltas[0], cv::Point2d(0, 0));
   for (int k = 1; k < 15; ++k) EXPECT_NEAR(deltas[k].x, 2.0, 1e-9);
   // An L-shaped path: arc length, not straight-line distance.
-  const auto corner = resampleEquidistant({{0, 0}, {10, 0}, {10, 10}}, 3);
+  const auto corner = core::resampleEquidistant({{0, 0}, {10, 0}, {10, 10}}, 3);
   EXPECT_NEAR(corner[1].x, 10, 1e-9);
   EXPECT_NEAR(corner[1].y, 0, 1e-9);
-  EXPECT_EQ(resampleEquidistant({{3, 4}}, 15).size(), 15u);
+  EXPECT_EQ(core::resampleEquidistant({{3, 4}}, 15).size(), 15u);
 }
 
 TEST(DecomposeInput, BlankAndBadImagesAreRefused) {

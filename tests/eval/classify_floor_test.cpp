@@ -24,10 +24,10 @@ struct Split {
 Split split(learn::LabelSet set) {
   Split s;
   for (const auto& stroke : learn::withLabels(top600().medians, set)) {
-    (order::foldOf(stroke.character, 5) == 0 ? s.test_medians : s.train).push_back(stroke);
+    (core::foldOf(stroke.character, 5) == 0 ? s.test_medians : s.train).push_back(stroke);
   }
   for (const auto& stroke : learn::withLabels(top600().decomposed, set)) {
-    (order::foldOf(stroke.character, 5) == 0 ? s.test_decomposed : s.train).push_back(stroke);
+    (core::foldOf(stroke.character, 5) == 0 ? s.test_decomposed : s.train).push_back(stroke);
   }
   return s;
 }

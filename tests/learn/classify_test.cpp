@@ -38,19 +38,6 @@ std::vector<LabeledStroke> syntheticStrokes(int per_class, unsigned seed) {
   return strokes;
 }
 
-TEST(LearnLabels, PaperClassesOfCncharNames) {
-  EXPECT_EQ(paperClassOf("横"), "horizontal");
-  EXPECT_EQ(paperClassOf("竖"), "vertical");
-  EXPECT_EQ(paperClassOf("撇"), "left-falling");
-  EXPECT_EQ(paperClassOf("捺"), "right-falling");
-  EXPECT_EQ(paperClassOf("点"), "point");
-  EXPECT_EQ(paperClassOf("点2"), "point");
-  EXPECT_EQ(paperClassOf("point"), "point");
-  EXPECT_FALSE(paperClassOf("提").has_value());
-  EXPECT_FALSE(paperClassOf("横折").has_value());
-  EXPECT_FALSE(paperClassOf("横撇|横钩").has_value());
-}
-
 TEST(LearnLabels, WithLabelsKeepsOrRenames) {
   const std::vector<LabeledStroke> strokes = {
       {{0}, "横", "", ""}, {{0}, "提", "", ""}, {{0}, "点2", "", ""}};

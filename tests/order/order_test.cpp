@@ -105,18 +105,6 @@ TEST(PairFeatures, RefusesMasksOfDifferentSizes) {
   EXPECT_THROW(pairFeatures(strokes), OrderError);
 }
 
-TEST(FoldOf, StableAndSpread) {
-  EXPECT_EQ(foldOf("永", 5), foldOf("永", 5));
-  std::vector<int> count(5, 0);
-  for (const auto& c : sharedCorpus().topCharacters(200)) {
-    const int fold = foldOf(c, 5);
-    ASSERT_GE(fold, 0);
-    ASSERT_LT(fold, 5);
-    ++count[fold];
-  }
-  for (int n : count) EXPECT_GT(n, 20);  // 40 expected per fold
-}
-
 TEST(StrokeOrderModel, MissingOrForeignFilesAreClearErrors) {
   EXPECT_THROW(StrokeOrderModel::load("/nonexistent/model.yml.gz"), OrderError);
   const auto path = std::filesystem::temp_directory_path() / "shufa_wrong_model.yml";
@@ -166,7 +154,7 @@ TEST(StrokeOrderModel, TrainsSavesAndLoadsTheSameModel) {
   ASSERT_EQ(loaded.exemplars().size(), examples.size());
   for (size_t i = 0; i < examples.size(); ++i) {
     const Exemplar &saved = model.exemplars()[i], &read = loaded.exemplars()[i];
-    EXPECT_EQ(read.fold, foldOf(examples[i].character, 2));
+    EXPECT_EQ(read.fold, core::foldOf(examples[i].character, 2));
     ASSERT_EQ(read.strokes.size(), saved.strokes.size());
     for (size_t k = 0; k < saved.strokes.size(); ++k) {
       EXPECT_LT(cv::norm(read.strokes[k].start - saved.strokes[k].start), 1e-4);
@@ -386,7 +374,7 @@ TEST_P(WellKnownCharacter, HeldOutModelWritesTheCorpusOrder) {
   const std::string character = GetParam();
   auto shapes = eval::truthShapes(sharedCorpus().render(character, 160));
   std::reverse(shapes.begin(), shapes.end());
-  const int fold = foldOf(character, shippedModel().folds());
+  const int fold = core::foldOf(character, shippedModel().folds());
   std::vector<int> expected(shapes.size());
   std::iota(expected.rbegin(), expected.rend(), 0);
   EXPECT_EQ(shippedModel().order(shapes, fold), expected);
@@ -401,7 +389,7 @@ TEST(OrderStrokes, DecomposedStrokesComeInWritingOrder) {
     SCOPED_TRACE(character);
     const corpus::GroundTruth truth = sharedCorpus().render(character, 160);
     decompose::DecompositionResult result = decompose::decompose(truth.outline_image);
-    orderStrokes(result, &shippedModel(), foldOf(character, shippedModel().folds()));
+    orderStrokes(result, &shippedModel(), core::foldOf(character, shippedModel().folds()));
     std::vector<cv::Mat> masks;
     for (const auto& stroke : result.strokes) masks.push_back(stroke.mask_input);
     const eval::CharacterScore score = eval::scoreCharacter(masks, truth.stroke_masks);

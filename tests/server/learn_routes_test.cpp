@@ -221,7 +221,7 @@ TEST_F(ServerTest, ModelsTrainInTheBackgroundAndTheActiveOneSurvivesARestart) {
         ++labelled;
       }
       // Cross-validation holds characters out by their id's fold.
-      folds_held.insert(order::foldOf(id, 2));
+      folds_held.insert(core::foldOf(id, 2));
     };
     for (const auto& [character, types] : truth) label(character, types);
     // Ids are random: another 十 until both folds hold a character, so that the

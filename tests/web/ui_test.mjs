@@ -712,7 +712,7 @@ async function main() {
   noErrors('on Label');
 
   // ---- Train: teacher labels only (base none), 2 folds; follow it to done; the confusion matrix; activate
-  // Cross-validation splits by character, by a hash of the id (order::foldOf, FNV-1a), so with
+  // Cross-validation splits by character, by a hash of the id (core::foldOf, FNV-1a), so with
   // few characters one fold may get them all. Add labelled characters until each fold of 2 has
   // a character and each fold's complement both types: then both folds are trained.
   const foldOf = (c, k) => { let hh = 2166136261; for (const b of Buffer.from(c, 'utf8')) hh = Math.imul(hh ^ b, 16777619) >>> 0; return hh % k; };

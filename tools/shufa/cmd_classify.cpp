@@ -168,7 +168,7 @@ int runTrainClassifier(const std::vector<std::string>& words) {
     for (const auto& [type, stroke] : s.strokes) {
       std::vector<cv::Point2d> points;
       for (const auto& p : stroke.points) points.push_back(p * learn::FeatureParams{}.scale_px);
-      strokes.push_back({learn::strokeFeatures(points), learn::primitiveOf(type), "", "gesture"});
+      strokes.push_back({learn::strokeFeatures(points), core::primitiveOf(type), "", "gesture"});
     }
   }
   strokes = learn::withLabels(strokes, options.labels);
@@ -314,7 +314,7 @@ int runClassify(int argc, char** argv) {
   nlohmann::json strokes = nlohmann::json::array();
   for (size_t i = 0; i < predictions.size(); ++i) {
     const auto& p = predictions[i];
-    const auto label = learn::paperClassOf(p.type);
+    const auto label = core::paperClassOf(p.type);
     nlohmann::json top = nlohmann::json::array();
     for (size_t k = 0; k < std::min<size_t>(3, p.probabilities.size()); ++k) {
       top.push_back(

@@ -12,8 +12,8 @@
 
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
-#include "learn/read_page.hpp"
-#include "learn/result_json.hpp"
+#include "pipeline/read_page.hpp"
+#include "pipeline/result_json.hpp"
 #include "order/order.hpp"
 
 namespace shufa::cli {
@@ -113,7 +113,7 @@ int runDecompose(int argc, char** argv) {
                 << ": strokes are left unlabeled\n";
     }
     const cv::Mat image = loadImage(image_path, params);
-    const learn::PageReading reading = learn::readPage(
+    const pipeline::PageReading reading = pipeline::readPage(
         image, params,
         {order_model ? &*order_model : nullptr, classifier ? &*classifier : nullptr});
     const PageDecomposition& page = reading.page;
@@ -123,14 +123,14 @@ int runDecompose(int argc, char** argv) {
     for (size_t c = 0; c < page.characters.size(); ++c) {
       const DecompositionResult& character = page.characters[c];
       for (size_t s = 0; s < character.strokes.size(); ++s) {
-        writePng(fs::path(out_dir) / learn::maskFileName(learn::characterPrefix(c), s),
+        writePng(fs::path(out_dir) / pipeline::maskFileName(pipeline::characterPrefix(c), s),
                  character.strokes[s].mask_input);
       }
     }
     const DecompositionResult& result = page.characters.front();
     writePng(fs::path(out_dir) / "binary.png", page.page.ink);
     writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, page.characters));
-    json document = learn::pageJson(page, predictions, fileName);
+    json document = pipeline::pageJson(page, predictions, fileName);
     document["method"] = method;
     document["order"] = order_by;
     writeJsonAtomically(fs::path(out_dir) / "result.json", document);

@@ -2,7 +2,7 @@
 
 #include "control/input.hpp"
 #include "decompose/decompose.hpp"
-#include "learn/read_page.hpp"
+#include "pipeline/read_page.hpp"
 #include "order/order.hpp"
 
 namespace shufa::cli {
@@ -15,7 +15,7 @@ std::vector<control::CharacterInput> charactersFromImage(const std::string& imag
   if (input_size) *input_size = image.size();
   const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
   const auto classifier = learn::StrokeClassifier::load(classifier_path);
-  const learn::PageReading reading = learn::readPage(image, params, {&order_model, &classifier});
+  const pipeline::PageReading reading = pipeline::readPage(image, params, {&order_model, &classifier});
   return control::charactersOf(reading.page, reading.predictions);
 }
 

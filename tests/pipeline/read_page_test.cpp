@@ -2,16 +2,16 @@
 #include <gtest/gtest.h>
 
 #include "corpus/corpus.hpp"
-#include "learn/read_page.hpp"
+#include "pipeline/read_page.hpp"
 
-namespace shufa::learn {
+namespace shufa::pipeline {
 namespace {
 
 TEST(ReadPage, OrdersAndNamesEveryStrokeAsTheStepsDoOneByOne) {
   const corpus::Corpus corpus(corpus::defaultSources());
   const cv::Mat image = corpus.render("永", 200).outline_image;
   const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
-  const auto classifier = StrokeClassifier::load(defaultClassifierPath());
+  const auto classifier = learn::StrokeClassifier::load(learn::defaultClassifierPath());
   const PageReading reading = readPage(image, {}, {&order_model, &classifier});
   // The oracle: the steps called one by one.
   decompose::PageDecomposition steps = decompose::decomposePage(image);
@@ -19,7 +19,7 @@ TEST(ReadPage, OrdersAndNamesEveryStrokeAsTheStepsDoOneByOne) {
   ASSERT_EQ(reading.predictions.size(), steps.characters.size());
   for (size_t c = 0; c < steps.characters.size(); ++c) {
     order::orderStrokes(steps.characters[c], &order_model);
-    const auto predictions = classifyStrokes(steps.characters[c], classifier);
+    const auto predictions = learn::classifyStrokes(steps.characters[c], classifier);
     const auto& strokes = reading.page.characters[c].strokes;
     ASSERT_EQ(strokes.size(), steps.characters[c].strokes.size());
     ASSERT_EQ(reading.predictions[c].size(), strokes.size());
@@ -41,4 +41,4 @@ TEST(ReadPage, WithoutAClassifierNamesNothingAndStopsAtItsDeadline) {
 }
 
 }  // namespace
-}  // namespace shufa::learn
+}  // namespace shufa::pipeline

@@ -11,7 +11,7 @@
 #include "decompose/decompose.hpp"
 #include "learn/classify.hpp"
 
-namespace shufa::learn {
+namespace shufa::pipeline {
 
 /// Turns a file name ("binary.png", "stroke_000.png") into what the JSON refers to: the name
 /// itself for files beside result.json, a URL for the server.
@@ -23,8 +23,8 @@ std::string maskFileName(const std::string& prefix, size_t stroke);
 /// The "strokes" list: index, mask, contour, skeleton, width, points, representation, and
 /// label/type/confidence from `predictions` (null where there is none). Input pixels.
 nlohmann::json strokesJson(const decompose::DecompositionResult& result,
-                           const std::vector<Prediction>& predictions, const std::string& prefix,
-                           const FileReference& reference);
+                           const std::vector<learn::Prediction>& predictions,
+                           const std::string& prefix, const FileReference& reference);
 
 /// The "stages" object: binary image, working frame, contours, candidates, cross-corners,
 /// links, holes.
@@ -39,7 +39,7 @@ std::string characterPrefix(size_t character);
 /// character's "strokes" and "stages", every character's box and strokes in "characters", and
 /// "page" facts. `predictions` holds one list per character (may be shorter).
 nlohmann::json pageJson(const decompose::PageDecomposition& page,
-                        const std::vector<std::vector<Prediction>>& predictions,
+                        const std::vector<std::vector<learn::Prediction>>& predictions,
                         const FileReference& reference);
 
-}  // namespace shufa::learn
+}  // namespace shufa::pipeline

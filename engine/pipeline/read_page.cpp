@@ -1,8 +1,8 @@
-#include "learn/read_page.hpp"
+#include "pipeline/read_page.hpp"
 
 #include "decompose/steps.hpp"
 
-namespace shufa::learn {
+namespace shufa::pipeline {
 
 PageReading readPage(const cv::Mat& image, const decompose::DecomposeParams& params,
                      const ReadingModels& models) {
@@ -12,9 +12,9 @@ PageReading readPage(const cv::Mat& image, const decompose::DecomposeParams& par
     decompose::checkDeadline(params, "ordering and naming the strokes");
     order::orderStrokes(character, models.order);
     if (models.classifier)
-      reading.predictions.push_back(classifyStrokes(character, *models.classifier));
+      reading.predictions.push_back(learn::classifyStrokes(character, *models.classifier));
   }
   return reading;
 }
 
-}  // namespace shufa::learn
+}  // namespace shufa::pipeline

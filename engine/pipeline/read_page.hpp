@@ -8,19 +8,19 @@
 #include "learn/classify.hpp"
 #include "order/order.hpp"
 
-namespace shufa::learn {
+namespace shufa::pipeline {
 
 /// The models a reading uses; a null one is skipped (reading order, no types).
 struct ReadingModels {
   const order::StrokeOrderModel* order = nullptr;
-  const StrokeClassifier* classifier = nullptr;
+  const learn::StrokeClassifier* classifier = nullptr;
 };
 
 /// Every character of the page with its strokes ordered, and each stroke's prediction
 /// (`predictions[c][s]`; empty without a classifier).
 struct PageReading {
   decompose::PageDecomposition page;
-  std::vector<std::vector<Prediction>> predictions;
+  std::vector<std::vector<learn::Prediction>> predictions;
 };
 
 /// decomposePage, then each character ordered and classified. Throws DecomposeError as
@@ -28,4 +28,4 @@ struct PageReading {
 PageReading readPage(const cv::Mat& image, const decompose::DecomposeParams& params,
                      const ReadingModels& models);
 
-}  // namespace shufa::learn
+}  // namespace shufa::pipeline

@@ -1,10 +1,10 @@
 // result.json (README): a decomposed character's stages and labeled strokes as JSON.
-#include "learn/result_json.hpp"
+#include "pipeline/result_json.hpp"
 
 #include <cmath>
 #include <cstdio>
 
-namespace shufa::learn {
+namespace shufa::pipeline {
 namespace {
 
 using nlohmann::json;
@@ -73,8 +73,9 @@ std::string maskFileName(const std::string& prefix, size_t stroke) {
   return prefix + name;
 }
 
-json strokesJson(const DecompositionResult& result, const std::vector<Prediction>& predictions,
-                 const std::string& prefix, const FileReference& reference) {
+json strokesJson(const DecompositionResult& result,
+                 const std::vector<learn::Prediction>& predictions, const std::string& prefix,
+                 const FileReference& reference) {
   json strokes = json::array();
   for (size_t s = 0; s < result.strokes.size(); ++s) {
     const auto& stroke = result.strokes[s];
@@ -93,7 +94,7 @@ json strokesJson(const DecompositionResult& result, const std::vector<Prediction
                        {"type", nullptr},
                        {"confidence", nullptr}});
     if (s < predictions.size()) {
-      const auto label = paperClassOf(predictions[s].type);
+      const auto label = core::paperClassOf(predictions[s].type);
       strokes.back()["label"] = label ? json(*label) : json();
       strokes.back()["type"] = predictions[s].type;
       strokes.back()["confidence"] = std::round(predictions[s].confidence * 1000) / 1000;
@@ -107,7 +108,7 @@ std::string characterPrefix(size_t character) {
 }
 
 json pageJson(const PageDecomposition& page,
-              const std::vector<std::vector<Prediction>>& predictions,
+              const std::vector<std::vector<learn::Prediction>>& predictions,
               const FileReference& reference) {
   if (page.characters.empty()) throw DecomposeError("the page holds no character");
   json characters = json::array();
@@ -118,7 +119,7 @@ json pageJson(const PageDecomposition& page,
          {"box", {box.x, box.y, box.width, box.height}},
          {"strokes",
           strokesJson(page.characters[c],
-                      c < predictions.size() ? predictions[c] : std::vector<Prediction>{},
+                      c < predictions.size() ? predictions[c] : std::vector<learn::Prediction>{},
                       characterPrefix(c), reference)}});
   }
   const DecompositionResult& first = page.characters.front();
@@ -134,4 +135,4 @@ json pageJson(const PageDecomposition& page,
           {"stages", stagesJson(first, reference)}};
 }
 
-}  // namespace shufa::learn
+}  // namespace shufa::pipeline
