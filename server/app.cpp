@@ -87,8 +87,7 @@ App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.
       row->stage = s.stage;
       row->error = s.error;
       row->report_json = s.report.dump();
-      if (s.state == "done" || s.state == "failed" || s.state == "cancelled")
-        row->finished_at = detail::utcNow();
+      if (isFinal(s.state)) row->finished_at = detail::utcNow();
       store.updateModel(*row);
     } catch (const std::exception& error) {
       std::cerr << "shufa-server: model " << id << ": " << error.what() << "\n";
@@ -223,6 +222,17 @@ void App::Impl::stream(httplib::Response& response, const std::string& content_t
       [open = open_streams_](bool) { open->fetch_sub(1); });
 }
 
+namespace {
+
+/// A job's or a model's final state as its JSON names it: an event stream ends there.
+bool isFinalStateName(const std::string& name) {
+  const auto job = jobStateNamed(name);
+  const auto model = modelStateNamed(name);
+  return (job && isFinal(*job)) || (model && isFinal(*model));
+}
+
+}  // namespace
+
 void App::Impl::eventStream(httplib::Response& response, const std::string& name,
                             std::function<json()> snapshot) {
   auto last = std::make_shared<std::string>();
@@ -238,8 +248,7 @@ void App::Impl::eventStream(httplib::Response& response, const std::string& name
                *sent_at = now;
                const std::string event = "event: " + name + "\ndata: " + text + "\n\n";
                if (!sink.write(event.data(), event.size())) return false;
-               const std::string state = now_json.value("state", "");
-               if (state == "done" || state == "failed" || state == "cancelled") sink.done();
+               if (isFinalStateName(now_json.value("state", ""))) sink.done();
                return true;  // called again for the next event
              }
              if (!sink.is_writable()) return false;

@@ -81,7 +81,7 @@ bool JobRunner::start(const std::string& job_id, control::Arm arm, Builder build
     job_id_ = job_id;
     asked_ = Asked::kNone;
     status_ = JobStatus{};
-    status_.state = "running";
+    status_.state = JobState::kRunning;
     running = status_;
   }
   // "running" is reported before the thread exists, so that it can never land after the
@@ -202,7 +202,8 @@ dispatch::StreamResult JobRunner::streamJob(machine::Machine& machine, const Bui
           s.last_acked_stroke = acked > 0 ? strokes[acked - 1] : 0;
           s.elapsed_s = secondsSince(start);
           s.remaining_s = total_s - (acked > 0 ? line_times[acked - 1] : 0);
-          if (s.state == "running" || s.state == "paused") s.state = followHold(progress.state);
+          if (s.state == JobState::kRunning || s.state == JobState::kPaused)
+            s.state = followHold(progress.state);
         },
         notify);
   };
@@ -244,9 +245,9 @@ void JobRunner::run(std::string job_id, std::string controller_url, control::Arm
     std::lock_guard lock(mutex_);
     end = status_;
   }
-  end.state = result.outcome == dispatch::Outcome::Done        ? "done"
-              : result.outcome == dispatch::Outcome::Cancelled ? "cancelled"
-                                                               : "failed";
+  end.state = result.outcome == dispatch::Outcome::Done        ? JobState::kDone
+              : result.outcome == dispatch::Outcome::Cancelled ? JobState::kCancelled
+                                                               : JobState::kFailed;
   if (result.outcome == dispatch::Outcome::Done) {
     end.progress = 1;
     end.remaining_s = 0;
@@ -275,40 +276,38 @@ std::optional<std::pair<std::string, JobStatus>> JobRunner::current() const {
   return std::pair{job_id_, status_};
 }
 
-std::string JobRunner::followHold(dispatch::MachineState reported) {
+JobState JobRunner::followHold(dispatch::MachineState reported) {
   const bool held = reported == dispatch::MachineState::Hold;
   if ((asked_ == Asked::kHold && held) || (asked_ == Asked::kResume && !held))
     asked_ = Asked::kNone;
   // GRBL ignores `~` until a hold has come to rest (Hold:1): asked again until it runs.
   if (asked_ == Asked::kResume && streamer_) streamer_->resume();
   const bool paused = asked_ == Asked::kHold || (asked_ == Asked::kNone && held);
-  return paused ? "paused" : "running";
+  return paused ? JobState::kPaused : JobState::kRunning;
 }
 
 bool JobRunner::pause(const std::string& job_id) {
   std::lock_guard lock(mutex_);
-  if (job_id != job_id_ || !streamer_ || status_.state != "running") return false;
+  if (job_id != job_id_ || !streamer_ || status_.state != JobState::kRunning) return false;
   if (!streamer_->hold()) return false;
   // Paused from now on, though the next report may still say Run: resume must work at once.
   asked_ = Asked::kHold;
-  status_.state = "paused";
+  status_.state = JobState::kPaused;
   return true;
 }
 
 bool JobRunner::resume(const std::string& job_id) {
   std::lock_guard lock(mutex_);
-  if (job_id != job_id_ || !streamer_ || status_.state != "paused") return false;
+  if (job_id != job_id_ || !streamer_ || status_.state != JobState::kPaused) return false;
   if (!streamer_->resume()) return false;
   asked_ = Asked::kResume;
-  status_.state = "running";
+  status_.state = JobState::kRunning;
   return true;
 }
 
 bool JobRunner::cancel(const std::string& job_id) {
   std::lock_guard lock(mutex_);
-  if (job_id != job_id_ || !running_ || status_.state == "done" || status_.state == "failed" ||
-      status_.state == "cancelled")
-    return false;
+  if (job_id != job_id_ || !running_ || isFinal(status_.state)) return false;
   stop_requested_ = true;
   if (streamer_) streamer_->stop();
   return true;

@@ -18,13 +18,14 @@
 #include "control/kinematics.hpp"
 #include "dispatch/dispatch.hpp"
 #include "machine/machine.hpp"
+#include "storage/states.hpp"
 
 namespace shufa::server {
 
 /// What a job looks like while it runs (and after: the last state it reached).
 struct JobStatus {
-  std::string state = "planned";  ///< planned, running, paused, done, failed, cancelled
-  double progress = 0;            ///< Acknowledged lines over all lines.
+  JobState state = JobState::kPlanned;
+  double progress = 0;  ///< Acknowledged lines over all lines.
   std::vector<double> position_deg;
   std::string error;
   long last_acked_line = -1;
@@ -81,7 +82,7 @@ class JobRunner {
   bool waitUntilFree(std::unique_lock<std::mutex>& lock);
   void release();
   /// The job's state from a status report, a pause or resume not yet seen kept (mutex_ held).
-  std::string followHold(dispatch::MachineState reported);
+  JobState followHold(dispatch::MachineState reported);
   void update(const std::function<void(JobStatus&)>& change, bool notify);
   dispatch::StreamResult streamJob(machine::Machine& machine, const Builder& builder);
 

@@ -95,12 +95,12 @@ bool ModelTrainer::cancel(const std::string& model_id) {
   const auto found = shared_->statuses.find(model_id);
   if (found == shared_->statuses.end()) return false;
   TrainingStatus& status = found->second;
-  if (status.state != "queued" && status.state != "training") return false;
+  if (isFinal(status.state)) return false;
   shared_->cancelled.insert(model_id);
   for (auto it = shared_->queue.begin(); it != shared_->queue.end(); ++it) {
     if (it->model_id != model_id) continue;
     shared_->queue.erase(it);
-    status.state = "cancelled";
+    status.state = ModelState::kCancelled;
     status.stage = "cancelled before it started";
     if (shared_->on_change) shared_->on_change(model_id, status);
     break;
@@ -126,26 +126,25 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
   const auto start = std::chrono::steady_clock::now();
   const auto stageIs = [&](double progress, const std::string& stage) {
     return shared->update(id, [&](TrainingStatus& s) {
-      s.state = "training";
+      s.state = ModelState::kTraining;
       s.progress = progress;
       s.stage = stage;
     });
   };
-  const auto end = [&](const std::string& state, const std::string& error,
-                       const nlohmann::json& report) {
+  const auto end = [&](ModelState state, const std::string& error, const nlohmann::json& report) {
     std::lock_guard lock(shared->mutex);
     if (shared->closed) return;
     TrainingStatus& s = shared->statuses[id];
     s.state = state;
     s.error = error;
-    if (state == "done") s.progress = 1;
-    s.stage = state == "done" ? "done" : state;
+    if (state == ModelState::kDone) s.progress = 1;
+    s.stage = nameOf(state);
     if (!report.is_null()) s.report = report;
     if (shared->on_change) shared->on_change(id, s);
   };
   nlohmann::json report = nlohmann::json::object();
   try {
-    if (!stageIs(0, "gathering the strokes")) return end("cancelled", "", nullptr);
+    if (!stageIs(0, "gathering the strokes")) return end(ModelState::kCancelled, "", nullptr);
     std::vector<learn::LabeledStroke> strokes = learn::withLabels(request.gather(), request.labels);
     std::set<std::string> characters;
     for (const auto& s : strokes) characters.insert(s.character);
@@ -156,7 +155,7 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
     if (request.folds >= 2) {
       const int folds = request.folds;
       if (!stageIs(kGatherShare, "cross-validation fold 1 of " + std::to_string(folds)))
-        return end("cancelled", "", report);
+        return end(ModelState::kCancelled, "", report);
       std::optional<learn::CrossValidation> validation;
       try {
         validation = learn::crossValidate(
@@ -185,11 +184,11 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
         request.folds >= 2 ? kGatherShare + kValidationShare : kGatherShare;
     if (!stageIs(trained_share,
                  "training the final model on " + std::to_string(strokes.size()) + " strokes"))
-      return end("cancelled", "", report);
+      return end(ModelState::kCancelled, "", report);
     learn::SvmParams svm = request.svm;
     svm.probability = true;
     const auto model = learn::StrokeClassifier::train(strokes, svm, request.labels);
-    if (shared->isCancelled(id)) return end("cancelled", "", report);
+    if (shared->isCancelled(id)) return end(ModelState::kCancelled, "", report);
     detail::createDirectoriesDurably(request.model_path.parent_path());
     const fs::path temporary = request.model_path.string() + ".tmp";
     model.save(temporary.string());
@@ -207,13 +206,13 @@ void train(const std::shared_ptr<ModelTrainer::Shared>& shared, TrainingRequest 
     detail::syncDirectory(request.model_path.parent_path());
     report["support_vectors"] = model.supportVectors();
     report["training_seconds"] = secondsSince(start);
-    end("done", "", report);
+    end(ModelState::kDone, "", report);
   } catch (const learn::TrainingCancelled&) {
-    end("cancelled", "", report);
+    end(ModelState::kCancelled, "", report);
   } catch (const learn::ClassifyError& error) {
-    end("failed", error.what(), report);
+    end(ModelState::kFailed, error.what(), report);
   } catch (const std::exception& error) {
-    end("failed", error.what(), report);
+    end(ModelState::kFailed, error.what(), report);
   }
 }
 

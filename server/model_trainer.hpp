@@ -14,6 +14,8 @@
 
 #include "learn/classify.hpp"
 
+#include "storage/states.hpp"
+
 namespace shufa::server {
 
 struct TrainingRequest {
@@ -27,7 +29,7 @@ struct TrainingRequest {
 };
 
 struct TrainingStatus {
-  std::string state = "queued";  ///< queued, training, done, failed, cancelled
+  ModelState state = ModelState::kQueued;
   double progress = 0;
   std::string stage;
   std::string error;

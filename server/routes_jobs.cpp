@@ -35,7 +35,7 @@ json jobJson(const JobRow& row, const std::optional<JobStatus>& live) {
   plan["character"] = row.character_id;
   plan["style"] = row.style;
   plan["arm"] = row.arm;
-  plan["state"] = live ? live->state : row.state;
+  plan["state"] = nameOf(live ? live->state : row.state);
   plan["progress"] = live ? live->progress : row.progress;
   plan["error"] = live ? live->error : row.error;
   plan["last_acked_line"] = live ? live->last_acked_line : row.last_acked_line;
@@ -156,8 +156,11 @@ void App::Impl::dispatchJob(const JobRow& row, const json& body) {
     throw HttpError(409,
                     "the job failed preflight: " + plan["preflight"]["message"].get<std::string>());
   // A stopped or failed job may go again (whole, or from a stroke); a done one is history.
-  if (row.state != "planned" && row.state != "cancelled" && row.state != "failed")
-    throw HttpError(409, "the job is " + row.state + ", not planned, cancelled or failed");
+  if (row.state != JobState::kPlanned && row.state != JobState::kCancelled &&
+      row.state != JobState::kFailed) {
+    throw HttpError(
+        409, "the job is " + std::string(nameOf(row.state)) + ", not planned, cancelled or failed");
+  }
   const fs::path arm_file = armFile(row.arm);
   if (arm_file.empty())
     throw HttpError(409, "the job's arm " + row.arm + " is gone: plan the job again");

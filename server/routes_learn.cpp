@@ -33,7 +33,7 @@ json modelJson(const ModelRow& row, bool active) {
   const json report = row.report_json.empty() ? json::object() : json::parse(row.report_json);
   json model = {{"id", row.id},
                 {"name", row.name},
-                {"state", row.state},
+                {"state", nameOf(row.state)},
                 {"progress", row.progress},
                 {"stage", row.stage},
                 {"params", json::parse(row.params_json)},
@@ -208,8 +208,7 @@ void App::Impl::addLearnRoutes() {
           std::string name = request_body.name;
           // Trainings run one at a time and a libsvm solve cannot be interrupted: a bounded queue.
           int waiting = 0;
-          for (const auto& row : store.models(kModelsListed))
-            waiting += row.state == "queued" || row.state == "training";
+          for (const auto& row : store.models(kModelsListed)) waiting += !isFinal(row.state);
           if (waiting >= kMaxQueuedModels)
             throw HttpError(409, std::to_string(waiting) +
                                      " models are queued or training: wait, or cancel one");
@@ -285,8 +284,10 @@ void App::Impl::addLearnRoutes() {
           } else {
             const auto row = store.model(id);
             if (!row) throw HttpError(404, "no model " + id);
-            if (row->state != "done")
-              throw HttpError(409, "model " + id + " is " + row->state + ", not done");
+            if (row->state != ModelState::kDone) {
+              throw HttpError(
+                  409, "model " + id + " is " + std::string(nameOf(row->state)) + ", not done");
+            }
             path = (modelsDir() / (id + ".model")).string();
           }
           try {

@@ -234,15 +234,16 @@ void App::Impl::addRenderRoutes() {
               const int waypoint = preview->waypoint_of_line[line];
               if (waypoint >= 0) t = preview->times_s[waypoint];
             }
-            if ((status ? status->state : row->state) == "done") t = preview->program.duration_s;
+            if ((status ? status->state : row->state) == JobState::kDone)
+              t = preview->program.duration_s;
             scene.ink = render::inkUpTo(preview->arm, preview->program, t);
             scene.q_rad = render::jointsAt(preview->program, t);
             if (status && status->position_deg.size() == preview->arm.joints.size()) {
               for (size_t j = 0; j < scene.q_rad.size(); ++j)
                 scene.q_rad[j] = status->position_deg[j] * std::numbers::pi / 180;
             }
-            const std::string state = status ? status->state : row->state;
-            return std::make_pair(scene, state == "running" || state == "paused");
+            const JobState state = status ? status->state : row->state;
+            return std::make_pair(scene, state == JobState::kRunning || state == JobState::kPaused);
           };
           auto first =
               std::make_shared<cv::Mat>(renderOrUnavailable(liveScene().first, camera, params));

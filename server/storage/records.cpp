@@ -9,6 +9,7 @@
 
 namespace shufa::server {
 using detail::Statement;
+using detail::storedState;
 
 namespace {
 
@@ -31,7 +32,7 @@ ModelRow readModel(const Statement& row) {
   ModelRow m;
   m.id = row.text(0);
   m.name = row.text(1);
-  m.state = row.text(2);
+  m.state = storedState(modelStateNamed(row.text(2)), "model " + m.id, row.text(2));
   m.progress = row.real(3);
   m.stage = row.text(4);
   m.params_json = row.text(5);
@@ -178,7 +179,7 @@ std::string Store::addModel(ModelRow model) {
             "store the model")
       .bindText(1, model.id)
       .bindText(2, model.name)
-      .bindText(3, model.state)
+      .bindText(3, std::string(nameOf(model.state)))
       .bindReal(4, model.progress)
       .bindText(5, model.stage)
       .bindText(6, model.params_json)
@@ -197,7 +198,7 @@ void Store::updateModel(const ModelRow& model) {
             "UPDATE models SET state = ?, progress = ?, stage = ?, report_json = ?, error = ?, "
             "finished_at = ? WHERE id = ?",
             action)
-      .bindText(1, model.state)
+      .bindText(1, std::string(nameOf(model.state)))
       .bindReal(2, model.progress)
       .bindText(3, model.stage)
       .bindText(4, model.report_json)

@@ -6,7 +6,10 @@
 #include <sqlite3.h>
 
 #include <filesystem>
+#include <optional>
 #include <string>
+
+#include "storage/store.hpp"
 
 namespace shufa::server::detail {
 
@@ -72,5 +75,14 @@ class Transaction {
   std::string action_;
   bool open_ = true;
 };
+
+/// A state read back from the database; StoreError when its text names none, so that a row
+/// written by something else is reported rather than taken for another state.
+template <typename State>
+State storedState(const std::optional<State>& state, const std::string& row,
+                  const std::string& text) {
+  if (!state) throw StoreError(row + " has an unknown state \"" + text + "\"");
+  return *state;
+}
 
 }  // namespace shufa::server::detail

@@ -12,6 +12,7 @@
 namespace shufa::server {
 namespace fs = std::filesystem;
 using detail::Statement;
+using detail::storedState;
 using detail::Transaction;
 
 namespace {
@@ -187,7 +188,7 @@ JobRow readJob(const Statement& row) {
   job.character_id = row.text(1);
   job.style = row.text(2);
   job.arm = row.text(3);
-  job.state = row.text(4);
+  job.state = storedState(jobStateNamed(row.text(4)), "job " + job.id, row.text(4));
   job.progress = row.real(5);
   job.error = row.text(6);
   job.last_acked_line = static_cast<long>(row.integer(7));
@@ -436,7 +437,6 @@ std::vector<LabelRow> Store::labelHistory(const std::string& character_id) const
 
 std::string Store::addJob(JobRow job) {
   const std::string action = "store the job";
-  if (job.state.empty()) throw StoreError("cannot " + action + ": the state is empty");
   job.id = detail::randomHex(kIdBytes);
   job.created_at = job.updated_at = detail::utcNow();
   std::lock_guard lock(mutex_);
@@ -451,7 +451,7 @@ std::string Store::addJob(JobRow job) {
       .bindTextOrNull(2, job.character_id)
       .bindText(3, job.style)
       .bindText(4, job.arm)
-      .bindText(5, job.state)
+      .bindText(5, std::string(nameOf(job.state)))
       .bindReal(6, job.progress)
       .bindText(7, job.error)
       .bindInteger(8, job.last_acked_line)
@@ -463,16 +463,15 @@ std::string Store::addJob(JobRow job) {
   return job.id;
 }
 
-void Store::updateJob(const std::string& id, const std::string& state, double progress,
+void Store::updateJob(const std::string& id, JobState state, double progress,
                       const std::string& error, long last_acked_line, const std::string& run_json) {
   const std::string action = "update the job";
-  if (state.empty()) throw StoreError("cannot " + action + ": the state is empty");
   std::lock_guard lock(mutex_);
   Statement(database(),
             "UPDATE jobs SET state = ?, progress = ?, error = ?, last_acked_line = ?, "
             "updated_at = ?, run_json = ? WHERE id = ?",
             action)
-      .bindText(1, state)
+      .bindText(1, std::string(nameOf(state)))
       .bindReal(2, progress)
       .bindText(3, error)
       .bindInteger(4, last_acked_line)

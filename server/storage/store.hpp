@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "storage/states.hpp"
+
 struct sqlite3;
 
 namespace shufa::server {
@@ -54,12 +56,12 @@ struct LabelRow {
   std::string at;       ///< ISO 8601 UTC, set by the store.
 };
 
-/// A robot writing job. The store does not restrict `state`; the server owns its values.
+/// A robot writing job.
 struct JobRow {
   std::string id;            ///< 16 lowercase hex characters, set by addJob.
   std::string character_id;  ///< Empty when none, or when the character was deleted.
   std::string style, arm;
-  std::string state = "planned";
+  JobState state = JobState::kPlanned;
   double progress = 0;
   std::string error;
   long last_acked_line = -1;
@@ -91,7 +93,7 @@ struct DatasetRow {
 struct ModelRow {
   std::string id;  ///< Set by addModel.
   std::string name;
-  std::string state = "queued";  ///< queued, training, done, failed, cancelled
+  ModelState state = ModelState::kQueued;
   double progress = 0;
   std::string stage, params_json, report_json, error;
   std::string created_at, finished_at;
@@ -150,13 +152,12 @@ class Store {
   std::vector<LabelRow> labelHistory(const std::string& character_id) const;
 
   /// Stores a job and returns its new id (id, created_at and updated_at of `job` are ignored).
-  /// Throws StoreError for an empty state or a character_id that names no character.
+  /// Throws StoreError for a character_id that names no character.
   std::string addJob(JobRow job);
   /// Sets a job's state, progress, error, last acknowledged line and run (and updated_at);
   /// throws StoreError for an unknown id. Each call is one fsync: throttle progress updates.
-  void updateJob(const std::string& id, const std::string& state, double progress,
-                 const std::string& error, long last_acked_line,
-                 const std::string& run_json = "{}");
+  void updateJob(const std::string& id, JobState state, double progress, const std::string& error,
+                 long last_acked_line, const std::string& run_json = "{}");
   /// The job, or nullopt when there is none.
   std::optional<JobRow> job(const std::string& id) const;
   /// Up to `limit` jobs, newest first.

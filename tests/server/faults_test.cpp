@@ -113,7 +113,7 @@ void expectStoppedConsistently(RunningServer& server, const fs::path& data_dir,
   Store store(data_dir);
   const auto row = store.job(job);
   ASSERT_TRUE(row);
-  EXPECT_EQ(row->state, "failed");
+  EXPECT_EQ(row->state, JobState::kFailed);
   EXPECT_EQ(row->error, status["error"]);
   EXPECT_EQ(row->last_acked_line, status["last_acked_line"]);
 
@@ -290,7 +290,7 @@ TEST_F(ServerTest, ControllerDroppingOrDyingMidJobFailsTheJobAndAnotherCanStart)
   const json status = waitForState(server, killed, {"done", "failed", "cancelled"});
   EXPECT_EQ(status["state"], "failed") << status;
   EXPECT_FALSE(status["error"].get<std::string>().empty());
-  EXPECT_EQ(Store(data_dir_).job(killed)->state, "failed");
+  EXPECT_EQ(Store(data_dir_).job(killed)->state, JobState::kFailed);
 
   // Dispatching to it now fails the job at once, with the reason; a new controller works.
   const std::string unreachable = planJob(server, character);
@@ -361,7 +361,7 @@ TEST_F(ServerTest, AJobThatEndsAtOnceIsNeverLeftRunning) {
   }
   Store store(data_dir_);
   for (const auto& job : jobs) {
-    EXPECT_EQ(store.job(job)->state, "failed") << job;
+    EXPECT_EQ(store.job(job)->state, JobState::kFailed) << job;
     EXPECT_FALSE(store.job(job)->error.empty()) << job;
   }
 }

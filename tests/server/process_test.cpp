@@ -327,7 +327,7 @@ TEST_F(ProcessTest, JobRunningAtTheKillIsFailedAfterRestart) {
     Store store(data());
     const auto left = store.job(job_id);
     ASSERT_TRUE(left);
-    EXPECT_EQ(left->state, "running");
+    EXPECT_EQ(left->state, JobState::kRunning);
   }
   ServerProcess second(data(), log(2), 0);
   auto client = second.client();
@@ -369,7 +369,7 @@ TEST_F(ProcessTest, TheLogCannotBeForgedThroughThePath) {
   auto client = server.client();
   auto forged = client->Get("/api/x%0aPOST%20/api/stop%20200%00");
   ASSERT_TRUE(forged);
-  EXPECT_EQ(forged->status, 400);  // a path holding NUL is refused
+  EXPECT_EQ(forged->status, 400);           // a path holding NUL is refused
   ASSERT_TRUE(client->Get("/api/health"));  // the line before it has been written by now
   EXPECT_EQ(server.terminate(), 0);
   std::istringstream lines(readFile(log(1)));

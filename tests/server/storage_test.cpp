@@ -147,7 +147,7 @@ TEST_F(StorageOpen, ReopenKeepsCharactersLabelsAndJobs) {
   EXPECT_EQ(job->character_id, character_id);
   EXPECT_EQ(job->style, "kai-mean");
   EXPECT_EQ(job->arm, "paper-4dof");
-  EXPECT_EQ(job->state, "planned");
+  EXPECT_EQ(job->state, JobState::kPlanned);
   EXPECT_EQ(job->last_acked_line, -1);
   EXPECT_EQ(job->plan_json, R"({"lines":3})");
 }
@@ -345,10 +345,10 @@ TEST_F(StorageJobs, UpdateAndListNewestFirst) {
   EXPECT_TRUE(isHexId(first));
   EXPECT_NE(first, second);
 
-  store.updateJob(first, "running", 0.25, "", 41);
+  store.updateJob(first, JobState::kRunning, 0.25, "", 41);
   const auto updated = store.job(first);
   ASSERT_TRUE(updated);
-  EXPECT_EQ(updated->state, "running");
+  EXPECT_EQ(updated->state, JobState::kRunning);
   EXPECT_DOUBLE_EQ(updated->progress, 0.25);
   EXPECT_EQ(updated->last_acked_line, 41);
   EXPECT_EQ(updated->style, "kai-bold");
@@ -362,7 +362,7 @@ TEST_F(StorageJobs, UpdateAndListNewestFirst) {
   EXPECT_EQ(listed[1].id, first);
   EXPECT_EQ(store.jobs(1).size(), 1u);
 
-  EXPECT_THROW(store.updateJob("0123456789abcdef", "done", 1, "", 0), StoreError);
+  EXPECT_THROW(store.updateJob("0123456789abcdef", JobState::kDone, 1, "", 0), StoreError);
   EXPECT_FALSE(store.job("0123456789abcdef"));
   job.character_id = "0123456789abcdef";
   EXPECT_THROW(store.addJob(job), StoreError);
@@ -375,19 +375,62 @@ TEST_F(StorageJobs, FailInterruptedJobsFailsRunningAndPausedOnly) {
     Store store(data_);
     for (const std::string state : {"planned", "running", "paused", "done", "failed"}) {
       JobRow job;
-      job.state = state;
+      job.state = *jobStateNamed(state);
       id_by_state[state] = store.addJob(job);
     }
   }
   Store store(data_);  // the "restart"
   EXPECT_EQ(store.failInterruptedJobs(), 2);
-  EXPECT_EQ(store.job(id_by_state["running"])->state, "failed");
+  EXPECT_EQ(store.job(id_by_state["running"])->state, JobState::kFailed);
   EXPECT_EQ(store.job(id_by_state["running"])->error, "the server stopped during the job");
-  EXPECT_EQ(store.job(id_by_state["paused"])->state, "failed");
-  EXPECT_EQ(store.job(id_by_state["planned"])->state, "planned");
-  EXPECT_EQ(store.job(id_by_state["done"])->state, "done");
+  EXPECT_EQ(store.job(id_by_state["paused"])->state, JobState::kFailed);
+  EXPECT_EQ(store.job(id_by_state["planned"])->state, JobState::kPlanned);
+  EXPECT_EQ(store.job(id_by_state["done"])->state, JobState::kDone);
   EXPECT_EQ(store.job(id_by_state["failed"])->error, "");
   EXPECT_EQ(store.failInterruptedJobs(), 0);
+}
+
+TEST_F(StorageJobs, StatesAreStoredByNameAndAStrangeNameIsAnError) {
+  for (const auto state : {JobState::kPlanned, JobState::kRunning, JobState::kPaused,
+                           JobState::kDone, JobState::kFailed, JobState::kCancelled}) {
+    EXPECT_EQ(jobStateNamed(nameOf(state)), state);
+  }
+  for (const auto state : {ModelState::kQueued, ModelState::kTraining, ModelState::kDone,
+                           ModelState::kFailed, ModelState::kCancelled}) {
+    EXPECT_EQ(modelStateNamed(nameOf(state)), state);
+  }
+  EXPECT_FALSE(jobStateNamed("Running"));
+  EXPECT_FALSE(modelStateNamed(""));
+  std::string id;
+  {
+    Store store(data_);
+    JobRow job;
+    job.state = JobState::kPaused;
+    id = store.addJob(job);
+  }
+  // What another program finds in the file: the state's name.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((data_ / "shufa.sqlite3").c_str(), &db), SQLITE_OK);
+  const auto stateInFile = [&] {
+    sqlite3_stmt* statement = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT state FROM jobs", -1, &statement, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_step(statement), SQLITE_ROW);
+    std::string text = reinterpret_cast<const char*>(sqlite3_column_text(statement, 0));
+    sqlite3_finalize(statement);
+    return text;
+  };
+  EXPECT_EQ(stateInFile(), "paused");
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE jobs SET state = 'napping'", nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  Store store(data_);
+  try {
+    store.job(id);
+    ADD_FAILURE() << "an unknown state was read as a state";
+  } catch (const StoreError& error) {
+    EXPECT_NE(std::string(error.what()).find("unknown state \"napping\""), std::string::npos)
+        << error.what();
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
