@@ -2,6 +2,7 @@
 // classifier training in the background with cross-validation, and the active model.
 #include <fstream>
 
+#include "core/vocabulary.hpp"
 #include "learn/dataset.hpp"
 #include "style/style.hpp"
 
@@ -26,6 +27,20 @@ void requireKnownTypes(const std::vector<learn::LabeledStroke>& strokes) {
       throw HttpError(
           400, "stroke " + std::to_string(i) + ": unknown stroke type \"" + strokes[i].type + "\"");
   }
+}
+
+/// The stroke vocabulary: the five classes with the cnchar stroke each stands for, and
+/// cnchar's types, most frequent first, each with its class (null for compound strokes).
+json taxonomyJson() {
+  json classes = json::array();
+  for (const auto& name : core::paperClasses())
+    classes.push_back({{"name", name}, {"primitive", core::primitiveOf(name)}});
+  json types = json::array();
+  for (const auto& name : core::strokeTypes()) {
+    const auto five = core::paperClassOf(name);
+    types.push_back({{"name", name}, {"class", five ? json(*five) : json()}});
+  }
+  return {{"classes", classes}, {"types", types}};
 }
 
 /// The stored row: the trainer writes every change there.
@@ -103,6 +118,9 @@ void App::Impl::addLearnRoutes() {
     return learn::datasetFromJson(json::parse(row->content_json), "data set " + id);
   };
 
+  guard(Method::kGet, "/api/taxonomy", [](const httplib::Request&, httplib::Response& response) {
+    sendJson(response, taxonomyJson());
+  });
   guard(Method::kGet, "/api/datasets",
         [this, teacherStrokes](const httplib::Request&, httplib::Response& response) {
           json list = json::array();

@@ -9,11 +9,19 @@ import { initLabel } from './js/label.js';
 import { initGestures } from './js/gestures.js';
 import { initTrain } from './js/train.js';
 import { initSettings } from './js/settings-page.js';
+import { loadTaxonomy } from './js/strokes.js';
 
 const HEALTH_MS = 10000;
 
 window.addEventListener('error', (ev) => showError(ev.message || 'unexpected error', 'The page hit a bug'));
 window.addEventListener('unhandledrejection', (ev) => showError(ev.reason || 'unexpected error', 'The page hit a bug'));
+
+// The pages build their label pickers from the stroke vocabulary: it comes first.
+try {
+  await loadTaxonomy(get);
+} catch (error) {
+  showError(error, 'The stroke names did not load: reload the page');
+}
 
 const pages = {
   decompose: { section: byTestId('page-decompose'), nav: byTestId('nav-decompose'), page: initDecompose(), title: 'Decompose' },

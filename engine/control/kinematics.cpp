@@ -159,6 +159,19 @@ double depthForWidth(const Pen& pen, double width_mm) {
   return std::clamp(depth, 0.0, pen.max_depth_mm);
 }
 
+double widthForDepth(const Pen& pen, double depth_mm) {
+  constexpr double kNoCurveWidthMm = 2;
+  const auto& curve = pen.width_to_depth_mm;
+  if (curve.empty()) return kNoCurveWidthMm;
+  if (depth_mm <= curve.front().second) return curve.front().first;
+  for (size_t i = 1; i < curve.size(); ++i) {
+    const auto& [w0, d0] = curve[i - 1];
+    const auto& [w1, d1] = curve[i];
+    if (depth_mm <= d1) return d1 > d0 ? w0 + (w1 - w0) * (depth_mm - d0) / (d1 - d0) : w1;
+  }
+  return curve.back().first;
+}
+
 std::vector<Eigen::Isometry3d> jointFrames(const Arm& arm, const std::vector<double>& q_rad) {
   if (q_rad.size() != arm.joints.size()) {
     throw ArmError("arm " + arm.name + " has " + std::to_string(arm.joints.size()) +

@@ -47,6 +47,9 @@ struct Arm {
 
 /// The depth that writes a line `width_mm` wide with this pen (its width_to_depth_mm curve).
 double depthForWidth(const Pen& pen, double width_mm);
+/// The width a pen pressed `depth_mm` in writes: the curve read backwards (it rises with
+/// width), clamped to its ends; without a curve, a 2 mm line.
+double widthForDepth(const Pen& pen, double depth_mm);
 
 /// Reads an arm file (assets/arms/*.json: joints[] with a_mm, alpha_deg, d_mm,
 /// theta_offset_deg, min_deg, max_deg, max_velocity_deg_s, max_acceleration_deg_s2,

@@ -8,21 +8,6 @@
 namespace shufa::render {
 namespace {
 
-/// The width a pen pressed `depth_mm` in writes: the arm's width-to-depth curve read
-/// backwards (it rises with width); without a curve, a fixed 2 mm line.
-double widthForDepth(const control::Pen& pen, double depth_mm) {
-  constexpr double kNoCurveWidthMm = 2;
-  const auto& curve = pen.width_to_depth_mm;
-  if (curve.empty()) return kNoCurveWidthMm;
-  if (depth_mm <= curve.front().second) return curve.front().first;
-  for (size_t i = 1; i < curve.size(); ++i) {
-    const auto& [w0, d0] = curve[i - 1];
-    const auto& [w1, d1] = curve[i];
-    if (depth_mm <= d1) return d1 > d0 ? w0 + (w1 - w0) * (depth_mm - d0) / (d1 - d0) : w1;
-  }
-  return curve.back().first;
-}
-
 bool touches(const control::Waypoint& w) { return w.pen_down; }
 
 }  // namespace
@@ -39,7 +24,7 @@ std::vector<InkStroke> inkUpTo(const control::Arm& arm, const control::JointProg
       open = true;
     }
     ink.back().points_mm.push_back(point);
-    ink.back().width_mm.push_back(widthForDepth(arm.pen, std::max(0.0, -height_mm)));
+    ink.back().width_mm.push_back(control::widthForDepth(arm.pen, std::max(0.0, -height_mm)));
   };
   for (size_t i = 0; i < w.size() && times[i] <= t_s; ++i) {
     if (!touches(w[i])) {

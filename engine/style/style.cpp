@@ -321,20 +321,32 @@ StyleStroke strokeFromPath(const std::vector<cv::Point2d>& path, double extent,
   return stroke;
 }
 
-std::optional<StyleStroke> strokeFor(const Style& style, const std::string& type) {
+namespace {
+
+/// The style's own stroke, else one composed of its parts; a part is found the same way (提
+/// in 撇折 is the rise flick when the style has no 提), `depth` bounding the recursion.
+std::optional<StyleStroke> strokeOrComposed(const Style& style, const std::string& type,
+                                            int depth) {
   if (auto own = ownStroke(style, type)) return own;
+  if (depth == 0) return std::nullopt;
   for (const std::string& half : halves(type)) {
     auto it = composition().find(half);
     if (it == composition().end()) continue;
     std::vector<StyleStroke> parts;
     for (const std::string& part : it->second) {
-      auto stroke = ownStroke(style, part);
+      auto stroke = strokeOrComposed(style, part, depth - 1);
       if (!stroke) break;
       parts.push_back(*stroke);
     }
     if (parts.size() == it->second.size()) return joined(parts, "composed: " + half);
   }
   return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<StyleStroke> strokeFor(const Style& style, const std::string& type) {
+  return strokeOrComposed(style, type, 2);
 }
 
 namespace {

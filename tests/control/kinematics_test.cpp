@@ -169,5 +169,20 @@ TEST(ControlKinematics, PenCurveInterpolatesAndClamps) {
   EXPECT_EQ(paperArm().pen.width_to_depth_mm.size(), 3u);
 }
 
+TEST(ControlKinematics, WidthForDepthReadsThePenCurveBackwards) {
+  Pen pen;
+  pen.width_to_depth_mm = {{1, 0.5}, {5, 2.5}, {9, 3}};
+  pen.max_depth_mm = 10;
+  EXPECT_DOUBLE_EQ(widthForDepth(pen, 1.5), 3);      // halfway along the first piece
+  EXPECT_DOUBLE_EQ(widthForDepth(pen, 2.75), 7);     // halfway along the second
+  EXPECT_DOUBLE_EQ(widthForDepth(pen, 0.1), 1);      // shallower than the curve: its narrowest
+  EXPECT_DOUBLE_EQ(widthForDepth(pen, 4), 9);        // deeper: its widest
+  for (double width = 1; width <= 9; width += 0.25)  // the two are inverses along the curve
+    EXPECT_NEAR(widthForDepth(pen, depthForWidth(pen, width)), width, 1e-12) << width;
+  Pen no_curve;
+  no_curve.width_to_depth_mm.clear();
+  EXPECT_DOUBLE_EQ(widthForDepth(no_curve, 1), 2);
+}
+
 }  // namespace
 }  // namespace shufa::control

@@ -2,6 +2,8 @@
 // two shipped styles.
 #include "style/style.hpp"
 
+#include "core/vocabulary.hpp"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -117,6 +119,17 @@ TEST(Style, FoldedStrokesComposeFromPrimitives) {
   ASSERT_TRUE(hook.has_value());
   EXPECT_LT(hook->points.back().x, 0);
   EXPECT_LT(hook->points.back().y, 0.5);
+}
+
+TEST(Style, EveryCncharTypeCanBeLabelledAndWrittenFromTheFivePrimitives) {
+  const Style s = fivePrimitives();
+  const auto& known = knownTypes();
+  for (const auto& type : core::strokeTypes()) {
+    EXPECT_NE(std::find(known.begin(), known.end(), type), known.end()) << type;
+    const auto stroke = strokeFor(s, type);
+    ASSERT_TRUE(stroke.has_value()) << type;
+    EXPECT_EQ(stroke->points.size(), 15u) << type;
+  }
 }
 
 TEST(Style, StrokeFromPathScalesAndStartsAtZero) {

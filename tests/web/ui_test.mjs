@@ -682,6 +682,10 @@ async function main() {
   await waitFor(async () => (await attr('labeling-mask', 'href')) === first.mask && (await attr('labeling-photo', 'href')) === first.image, 'its mask over its character image');
   check((await text('labeling-type')) === (first.type || 'unknown'), `the classifier's type is shown (${await text('labeling-type')})`);
   check(first.type, `the classifier gave it a type (${first.type}), so Undo has one to restore`);
+  const taxonomy = await getJson('/api/taxonomy');
+  const offered = await page.locator('[data-testid^="labeling-type-"]').evaluateAll((bs) => bs.map((b) => b.dataset.type));
+  check(JSON.stringify(offered) === JSON.stringify(taxonomy.types.map((t) => t.name)) && offered.includes('点2'),
+    `the type picker offers the server's ${taxonomy.types.length} types, 点2 among them (${offered.length} offered)`);
   await tid('labeling-current').click(); // not in a field
   const put2 = page.waitForResponse((r) => r.request().method() === 'PUT' && r.url().endsWith(`/api/characters/${first.character}/strokes/${first.index}/label`));
   await page.keyboard.press('2');

@@ -4,26 +4,10 @@
 import { s, clear } from './dom.js';
 import { colorOf, labelOfType } from './strokes.js';
 
-// The pen curve of an arm (GET /api/arms: pen.width_to_depth_mm, [[width, depth], ...] mm),
-// inverted to draw a depth as the width the brush leaves. Until the arms are known, the shipped
-// arm's curve (assets/arms/paper-4dof.json).
-const DEFAULT_PEN = [[0.5, 0.2], [3, 1.5], [12, 7]];
-function usablePen(curve) {
-  if (!Array.isArray(curve)) return null;
-  const pts = curve.filter((p) => Array.isArray(p) && Number.isFinite(+p[0]) && Number.isFinite(+p[1]))
-    .map((p) => [+p[0], +p[1]]).sort((a, b) => a[1] - b[1]);
-  return pts.length ? pts : null;
-}
-export function widthForDepth(d, curve = DEFAULT_PEN) {
-  const PEN = usablePen(curve) || DEFAULT_PEN;
-  if (!Number.isFinite(d) || d <= 0) return 0.4;
-  if (d <= PEN[0][1]) return PEN[0][0];
-  for (let i = 1; i < PEN.length; i++) {
-    const [w0, d0] = PEN[i - 1]; const [w1, d1] = PEN[i];
-    if (d <= d1) return d1 > d0 ? w0 + (w1 - w0) * (d - d0) / (d1 - d0) : w1;
-  }
-  return PEN[PEN.length - 1][0];
-}
+// The width the pen writes at each point is the server's (width_mm, by the arm's pen curve); a
+// job planned before widths were sent draws a thin even line.
+const UNKNOWN_WIDTH_MM = 0.8;
+const widthAt = (widths, j) => (Number.isFinite(widths[j]) ? widths[j] : UNKNOWN_WIDTH_MM);
 
 export class Board {
   constructor(host) {
@@ -32,10 +16,8 @@ export class Board {
     this.segments = []; this.total = 0;
   }
 
-  /** job: the API's job; layout: the layout it was planned with (or null); pen: the arm's
-   *  pen.width_to_depth_mm (or null: the shipped arm's). */
-  show(job, layout, pen = null) {
-    const width = (d) => widthForDepth(d, pen || DEFAULT_PEN);
+  /** job: the API's job; layout: the layout it was planned with (or null). */
+  show(job, layout) {
     clear(this.svg);
     this.segments = []; this.total = 0;
     const strokes = (job && job.board && Array.isArray(job.board.strokes)) ? job.board.strokes : [];
@@ -91,18 +73,18 @@ export class Board {
     const gInk = s('g', { class: 'ink' });
     const gNum = s('g', { class: 'numbers' });
     strokes.forEach((st, i) => {
-      const pts = st.points_mm || []; const dep = st.depth_mm || [];
+      const pts = st.points_mm || []; const wid = Array.isArray(st.width_mm) ? st.width_mm : [];
       const g = s('g', { class: 'board-stroke', 'data-testid': `board-stroke-${i}`, 'data-type': st.type || '' });
       g.append(s('title', {}, `Stroke ${i + 1}${st.type ? `: ${st.type}` : ''}`));
       for (let j = 1; j < pts.length; j++) {
-        const d = ((dep[j - 1] ?? dep[j] ?? 0) + (dep[j] ?? dep[j - 1] ?? 0)) / 2;
+        const w = (widthAt(wid, j - 1) + widthAt(wid, j)) / 2;
         const len = Math.hypot(pts[j][0] - pts[j - 1][0], pts[j][1] - pts[j - 1][1]);
-        const seg = s('line', { x1: pts[j - 1][0], y1: pts[j - 1][1], x2: pts[j][0], y2: pts[j][1], 'stroke-width': width(d).toFixed(3) });
+        const seg = s('line', { x1: pts[j - 1][0], y1: pts[j - 1][1], x2: pts[j][0], y2: pts[j][1], 'stroke-width': w.toFixed(3) });
         g.append(seg);
         this.total += len;
         this.segments.push({ el: seg, end: this.total });
       }
-      if (pts.length === 1) g.append(s('circle', { cx: pts[0][0], cy: pts[0][1], r: width(dep[0]) / 2 }));
+      if (pts.length === 1) g.append(s('circle', { cx: pts[0][0], cy: pts[0][1], r: widthAt(wid, 0) / 2 }));
       gInk.append(g);
       if (pts.length) {
         // The number sits just before the stroke's start, as in a copybook.

@@ -1,22 +1,43 @@
 // Stroke vocabulary: the paper's five labels, cnchar's taxonomy, colours, and what a stroke
 // shows (the teacher's label when there is one, else the classifier's).
 
-/** The five labels of the paper; key is the number key that sets it. */
-export const LABELS = [
-  { id: 'horizontal', name: 'horizontal', zh: '横', key: '1', color: '#0072b2' },
-  { id: 'vertical', name: 'vertical', zh: '竖', key: '2', color: '#d55e00' },
-  { id: 'left-falling', name: 'left-falling', zh: '撇', key: '3', color: '#009e73' },
-  { id: 'right-falling', name: 'right-falling', zh: '捺', key: '4', color: '#b0489a' },
-  { id: 'point', name: 'point', zh: '点', key: '5', color: '#e69f00' },
-];
+// The vocabulary itself is the engine's (GET /api/taxonomy, loaded once by loadTaxonomy
+// before the pages are built); only how each class looks and which key sets it live here.
+const LOOK = {
+  horizontal: { key: '1', color: '#0072b2' },
+  vertical: { key: '2', color: '#d55e00' },
+  'left-falling': { key: '3', color: '#009e73' },
+  'right-falling': { key: '4', color: '#b0489a' },
+  point: { key: '5', color: '#e69f00' },
+};
 export const UNKNOWN_COLOR = '#8a8a8a';
 
-/** cnchar's stroke names; "a|b" is one type with two names, sent as written. */
-export const TAXONOMY = ('点 横 竖 撇 捺 提 横折 横撇|横钩 横折钩 竖提 竖钩 竖弯钩 横折弯钩|横斜钩 撇点 撇折 '
-  + '竖折|竖弯 横折提 弯钩 斜钩 横折折撇 竖折折钩 横折折|横折弯 竖折撇|竖折折 横折折折钩 横撇弯钩 卧钩').split(' ');
+/** The five classes of the paper, {id, name, zh, key, color}, in the API's order. */
+export const LABELS = [];
+/** cnchar's stroke names, most frequent first; "a|b" is one type with two names, sent as written. */
+export const TAXONOMY = [];
+const LABEL_OF_TYPE = {};
+const BY_ID = {};
 
-const LABEL_OF_TYPE = { 横: 'horizontal', 竖: 'vertical', 撇: 'left-falling', 捺: 'right-falling', 点: 'point' };
-const BY_ID = Object.fromEntries(LABELS.map((l) => [l.id, l]));
+/** Fills LABELS and TAXONOMY from the server's taxonomy ({classes, types}). */
+export function setTaxonomy(taxonomy) {
+  const classes = (taxonomy && Array.isArray(taxonomy.classes)) ? taxonomy.classes : [];
+  const types = (taxonomy && Array.isArray(taxonomy.types)) ? taxonomy.types : [];
+  LABELS.splice(0, LABELS.length, ...classes.map((c, i) => ({
+    id: c.name, name: c.name, zh: c.primitive, key: (LOOK[c.name] || {}).key || String(i + 1), color: (LOOK[c.name] || {}).color || UNKNOWN_COLOR,
+  })));
+  TAXONOMY.splice(0, TAXONOMY.length, ...types.map((t) => t.name));
+  for (const k of Object.keys(LABEL_OF_TYPE)) delete LABEL_OF_TYPE[k];
+  for (const t of types) if (t.class) LABEL_OF_TYPE[t.name] = t.class;
+  for (const k of Object.keys(BY_ID)) delete BY_ID[k];
+  for (const l of LABELS) BY_ID[l.id] = l;
+}
+
+/** GET /api/taxonomy into LABELS and TAXONOMY; throws when the server does not answer. */
+export async function loadTaxonomy(get) {
+  setTaxonomy(await get('/api/taxonomy'));
+}
+
 
 export const labelInfo = (id) => BY_ID[id] || null;
 export const colorOf = (label) => (BY_ID[label] ? BY_ID[label].color : UNKNOWN_COLOR);

@@ -58,7 +58,6 @@ export function initWrite() {
   const preview = initPreview();
   let job = null;
   let catalogs = null;
-  let armsSeen = []; // the last GET /api/arms, for the pen curves
   let follower = null;
   let pollGen = 0;
   let busy = false;
@@ -83,15 +82,7 @@ export function initWrite() {
     fill(styleSelect, catalogs.styles, opts.style, (x) => x.name);
     fill(armSelect, catalogs.arms, opts.arm, (x) => `${x.name}${x.joints ? ` (${x.joints} joints)` : ''}`);
     describe();
-    if (arms.status === 'fulfilled') armsSeen = catalogs.arms;
     if (styles.status !== 'fulfilled' || arms.status !== 'fulfilled') catalogs = null; // retry next time
-    // The board draws widths with the job's arm's pen curve: redraw a job shown before the arms came.
-    if (job && job.board && armsSeen.length) { shownBoard = null; renderJob(); }
-  }
-  /** The pen curve (width -> depth) of the arm by that name, or null (the board's default). */
-  function penOf(name) {
-    const arm = armsSeen.find((x) => x.name === name) || (armsSeen.length === 1 ? armsSeen[0] : null);
-    return arm && arm.pen && Array.isArray(arm.pen.width_to_depth_mm) ? arm.pen.width_to_depth_mm : null;
   }
   function fill(select, items, want, text) {
     clear(select);
@@ -308,7 +299,7 @@ export function initWrite() {
     const b = job ? job.board : null;
     if (b !== shownBoard || !job) {
       shownBoard = b;
-      board.show(job, job ? layouts[job.id] || null : null, job ? penOf(job.arm) : null);
+      board.show(job, job ? layouts[job.id] || null : null);
     }
     preview.update(job);
     const st = job ? job.state : null;
