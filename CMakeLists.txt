@@ -9,6 +9,11 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 add_compile_options(-Wall -Wextra -Wpedantic)
+# CI builds with warnings as errors (tools/test.sh), GCC and Clang alike.
+option(SHUFA_WERROR "Treat compiler warnings as errors" OFF)
+if(SHUFA_WERROR)
+  add_compile_options(-Werror)
+endif()
 
 # The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (docs/reliability.md,
 # tools/test.sh): every target of the tree, gcc or clang. UB aborts instead of printing on.

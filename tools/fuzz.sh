@@ -17,7 +17,7 @@ jobs="$(nproc)"
 # stage's time in CI) is much cheaper than -O2 -g. Same flags in sanitize.sh and fuzz.sh:
 # they share the build.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Sanitize "-DCMAKE_CXX_FLAGS_SANITIZE=-O1 -gline-tables-only" \
-  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON >/dev/null
+  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON -DSHUFA_WERROR=ON >/dev/null
 cmake --build "$build" -j"$jobs" --target shufa_fuzzers
 
 # Leaks inside system libraries only (docs/reliability.md); never our code.

@@ -13,7 +13,7 @@ jobs="$(nproc)"
 # stage's time in CI) is much cheaper than -O2 -g. Same flags in sanitize.sh and fuzz.sh:
 # they share the build.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Sanitize "-DCMAKE_CXX_FLAGS_SANITIZE=-O1 -gline-tables-only" \
-  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON >/dev/null
+  -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON -DSHUFA_WERROR=ON >/dev/null
 if [[ -f build/data/stroke-classifier.model && ! -f "$build/data/stroke-classifier.model" ]]; then
   mkdir -p "$build/data"
   cp build/data/* "$build/data/"
