@@ -58,5 +58,18 @@ if(SHUFA_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
+# An installed tree: the programs in bin/, what they read in share/shufa/ (core/resources.hpp
+# finds it from bin/../share/shufa or the prefix). The corpus tools also need node_modules/
+# there, or $SHUFA_NODE_MODULES.
+include(GNUInstallDirs)
+install(TARGETS shufa-server shufa shufa-armsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY web DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa)
+install(DIRECTORY assets/arms assets/models assets/styles assets/samples
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa/assets)
+install(FILES ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+              ${CMAKE_BINARY_DIR}/data/stroke-classifier.json
+              ${CMAKE_BINARY_DIR}/data/stroke-dataset.json ${CMAKE_BINARY_DIR}/data/stroke-types.tsv
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa/data)
+
 enable_testing()
 add_subdirectory(tests)

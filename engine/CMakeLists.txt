@@ -32,7 +32,7 @@ shufa_module(style USES core)
 shufa_module(control USES core decompose learn style)
 shufa_module(render USES control)
 shufa_module(machine USES control dispatch)
-shufa_module(corpus)
+shufa_module(corpus USES core)
 shufa_module(eval USES core corpus decompose learn math order style)
 # Read by the EngineModuleIncludes test (tests/engine_modules.cmake).
 file(WRITE ${CMAKE_BINARY_DIR}/engine-modules.txt "${SHUFA_MODULE_GRAPH}")
@@ -54,18 +54,23 @@ find_library(GLES_LIBRARY GLESv2 REQUIRED)
 target_include_directories(shufa_render SYSTEM PRIVATE ${EGL_INCLUDE_DIR} ${GLES3_INCLUDE_DIR})
 target_link_libraries(shufa_render PRIVATE ${EGL_LIBRARY} ${GLES_LIBRARY})
 
-target_compile_definitions(shufa_corpus PRIVATE
-  SHUFA_DEFAULT_NODE_MODULES="${SHUFA_NODE_MODULES}"
-  SHUFA_DEFAULT_TYPES_TSV="${CMAKE_BINARY_DIR}/data/stroke-types.tsv"
-  SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}")
-target_compile_definitions(shufa_order PRIVATE
-  SHUFA_DEFAULT_ORDER_MODEL="${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz")
-target_compile_definitions(shufa_learn PRIVATE
-  SHUFA_DEFAULT_CLASSIFIER="${CMAKE_BINARY_DIR}/data/stroke-classifier.model")
-target_compile_definitions(shufa_style PRIVATE
-  SHUFA_DEFAULT_STYLES_DIR="${CMAKE_SOURCE_DIR}/assets/styles")
-target_compile_definitions(shufa_control PRIVATE
-  SHUFA_DEFAULT_ARM="${CMAKE_SOURCE_DIR}/assets/arms/paper-4dof.json")
+# Shipped files are found at run time (core/resources.hpp): only the install prefix and the
+# system font are compiled in. The build tree holds build/share/shufa as an installed tree
+# would, its entries links to the source's assets/ and web/, the build's data/ and the npm
+# packages.
+include(GNUInstallDirs)
+target_compile_definitions(shufa_core PRIVATE
+  SHUFA_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/shufa")
+target_compile_definitions(shufa_corpus PRIVATE SHUFA_DEFAULT_FONT="${SHUFA_KAI_FONT}")
+set(SHUFA_BUILD_SHARE ${CMAKE_BINARY_DIR}/share/shufa)
+file(MAKE_DIRECTORY ${SHUFA_BUILD_SHARE} ${CMAKE_BINARY_DIR}/data)
+foreach(link IN ITEMS "assets=${CMAKE_SOURCE_DIR}/assets" "web=${CMAKE_SOURCE_DIR}/web"
+                      "data=${CMAKE_BINARY_DIR}/data" "node_modules=${SHUFA_NODE_MODULES}")
+  string(REPLACE "=" ";" parts "${link}")
+  list(GET parts 0 name)
+  list(GET parts 1 target)
+  file(CREATE_LINK ${target} ${SHUFA_BUILD_SHARE}/${name} SYMBOLIC)
+endforeach()
 add_dependencies(shufa_corpus shufa_stroke_types)
 
 # cnchar-order keeps its table inside minified JavaScript: node exports it as TSV.

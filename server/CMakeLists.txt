@@ -20,8 +20,6 @@ target_include_directories(shufa_server_core SYSTEM PUBLIC ${HTTPLIB_INCLUDE_DIR
 target_link_libraries(shufa_server_core PUBLIC shufa_engine shufa_storage shufa_armsim
                                                ${HTTPLIB_LIBRARY})
 target_compile_definitions(shufa_server_core PRIVATE
-  SHUFA_WEB_DIR="${CMAKE_SOURCE_DIR}/web"
-  SHUFA_ARMS_DIR="${CMAKE_SOURCE_DIR}/assets/arms"
   SHUFA_VERSION="${PROJECT_VERSION}")
 
 add_executable(shufa-server main.cpp)

@@ -11,16 +11,11 @@
 
 #include "app_impl.hpp"
 #include "connection_threads.hpp"
+#include "core/resources.hpp"
 #include "learn/dataset.hpp"
 #include "storage/files.hpp"
 #include "style/style.hpp"
 
-#ifndef SHUFA_ARMS_DIR
-#define SHUFA_ARMS_DIR "assets/arms"
-#endif
-#ifndef SHUFA_WEB_DIR
-#define SHUFA_WEB_DIR "web"
-#endif
 #ifndef SHUFA_VERSION
 #define SHUFA_VERSION "0.1.0"
 #endif
@@ -105,7 +100,8 @@ App::Impl::Impl(ServerOptions given) : options(std::move(given)), store(options.
     guard(method, "/.*", [](const httplib::Request& request, httplib::Response&) {
       throw HttpError(404, "not found: " + request.path);
     });
-  const fs::path web = options.web_dir.empty() ? fs::path(SHUFA_WEB_DIR) : options.web_dir;
+  const fs::path web =
+      options.web_dir.empty() ? core::resourcePath("SHUFA_WEB_DIR", "web") : options.web_dir;
   if (fs::is_directory(web)) http.set_mount_point("/", web.string());
 }
 
@@ -143,10 +139,8 @@ void App::Impl::startController() {
   });
 }
 
-// The environment can move it: an installed image keeps its files away from the source tree.
 fs::path App::Impl::builtinArmsDir() {
-  if (const char* dir = std::getenv("SHUFA_ARMS_BUILTIN"); dir && *dir) return dir;
-  return SHUFA_ARMS_DIR;
+  return core::resourcePath("SHUFA_ARMS_BUILTIN", "assets/arms");
 }
 
 fs::path App::Impl::armFile(const std::string& name) const {

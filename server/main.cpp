@@ -27,13 +27,14 @@ constexpr const char* kUsage =
     "  --armsim-time-scale X    built-in simulator speed (wall s per simulated s; default 1)\n"
     "  --decompose-budget S     seconds one upload's decomposition may take (default 2);  \n"
     "                           past it the upload is refused with 422\n"
-    "  --web DIR                static files (default: the source tree's web/;\n"
-    "                           $SHUFA_WEB_DIR)\n"
+    "  --web DIR                static files (default: $SHUFA_WEB_DIR, else web/ of the\n"
+    "                           share/shufa folder beside the executable or of the\n"
+    "                           install prefix)\n"
     "  --public-host NAME       a Host name clients may use besides the loopback ones and\n"
     "                           the listen address (repeatable; $SHUFA_PUBLIC_HOSTS, comma\n"
     "                           separated); other Hosts get 421 (DNS rebinding)\n"
-    "  $SHUFA_ARMS_BUILTIN      the built-in arms folder (default: the source tree's\n"
-    "                           assets/arms/)\n";
+    "  $SHUFA_ARMS_BUILTIN      the built-in arms folder (default: assets/arms/ of the\n"
+    "                           share/shufa folder, as --web)\n";
 
 shufa::server::App* running_app = nullptr;
 
@@ -76,7 +77,6 @@ int main(int argc, char** argv) {
   shufa::server::ServerOptions options;
   if (const char* v = std::getenv("SHUFA_DATA"); v && *v) options.data_dir = v;
   if (const char* v = std::getenv("SHUFA_CONTROLLER"); v && *v) options.controller_url = v;
-  if (const char* v = std::getenv("SHUFA_WEB_DIR"); v && *v) options.web_dir = v;
   if (const char* v = std::getenv("SHUFA_PUBLIC_HOSTS"); v && *v) {
     std::string names = v;
     for (size_t start = 0; start <= names.size();) {

@@ -31,3 +31,8 @@ add_test(NAME EngineModuleIncludes
          COMMAND ${CMAKE_COMMAND} -DENGINE_DIR=${CMAKE_SOURCE_DIR}/engine
                  -DSERVER_DIR=${CMAKE_SOURCE_DIR}/server -DGRAPH=${CMAKE_BINARY_DIR}/engine-modules.txt
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/engine_modules.cmake)
+
+add_test(NAME NoSourcePathsCompiledIn
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/no_source_paths.sh ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_BINARY_DIR} $<TARGET_FILE:shufa-server> $<TARGET_FILE:shufa>
+                 $<TARGET_FILE:shufa-armsim>)

@@ -1,5 +1,7 @@
 #include "control/kinematics.hpp"
 
+#include "core/resources.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -69,8 +71,7 @@ Pen readPen(const nlohmann::json& json, const std::string& where) {
 }  // namespace
 
 std::string defaultArmPath() {
-  const char* given = std::getenv("SHUFA_ARM");
-  return given && *given ? given : SHUFA_DEFAULT_ARM;
+  return core::resourcePath("SHUFA_ARM", "assets/arms/paper-4dof.json").string();
 }
 
 Arm readArm(const std::string& path) {

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/resources.hpp"
 #include "core/vocabulary.hpp"
 
 namespace shufa::learn {
@@ -170,9 +171,7 @@ std::vector<LabeledStroke> fromLibsvmText(const std::string& text,
 }
 
 std::string defaultCorpusDatasetPath() {
-  if (const char* path = std::getenv("SHUFA_CORPUS_DATASET"); path && *path) return path;
-  return (std::filesystem::path(defaultClassifierPath()).parent_path() / "stroke-dataset.json")
-      .string();
+  return core::resourcePath("SHUFA_CORPUS_DATASET", "data/stroke-dataset.json").string();
 }
 
 CrossValidation crossValidate(const std::vector<LabeledStroke>& strokes, const SvmParams& params,

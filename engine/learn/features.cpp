@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "core/polyline.hpp"
+#include "core/resources.hpp"
 #include "learn/classify.hpp"
 
 namespace shufa::learn {
@@ -47,8 +48,7 @@ std::vector<Prediction> classifyStrokes(const decompose::DecompositionResult& re
 }
 
 std::string defaultClassifierPath() {
-  if (const char* path = std::getenv("SHUFA_CLASSIFIER_MODEL"); path && *path) return path;
-  return SHUFA_DEFAULT_CLASSIFIER;
+  return core::resourcePath("SHUFA_CLASSIFIER_MODEL", "data/stroke-classifier.model").string();
 }
 
 std::vector<LabeledStroke> withLabels(const std::vector<LabeledStroke>& strokes, LabelSet set) {

@@ -10,6 +10,7 @@
 
 #include "order/order.hpp"
 
+#include "core/resources.hpp"
 #include "math/parallel.hpp"
 
 namespace shufa::order {
@@ -342,8 +343,7 @@ void orderStrokes(decompose::DecompositionResult& result, const StrokeOrderModel
 }
 
 std::filesystem::path defaultModelPath() {
-  if (const char* path = std::getenv("SHUFA_ORDER_MODEL"); path && *path) return path;
-  return SHUFA_DEFAULT_ORDER_MODEL;
+  return core::resourcePath("SHUFA_ORDER_MODEL", "assets/models/stroke-order.yml.gz");
 }
 
 }  // namespace shufa::order

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "core/polyline.hpp"
+#include "core/resources.hpp"
 #include "core/vocabulary.hpp"
 
 namespace shufa::style {
@@ -131,8 +132,7 @@ const std::vector<std::string>& knownTypes() {
 }
 
 std::string builtinStylesDir() {
-  if (const char* dir = std::getenv("SHUFA_STYLES_BUILTIN"); dir && *dir) return dir;
-  return SHUFA_DEFAULT_STYLES_DIR;
+  return core::resourcePath("SHUFA_STYLES_BUILTIN", "assets/styles").string();
 }
 
 std::string userStylesDir(const std::string& given) {
