@@ -12,12 +12,21 @@ target_compile_definitions(shufa_tests PRIVATE
 add_dependencies(shufa_tests shufa shufa_default_classifier)
 add_dependencies(shufa_tests shufa-armsim shufa-server)
 include(GoogleTest)
-gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# Instrumented builds run several times slower: their tests get longer limits (a per-test
+# TIMEOUT overrides ctest --timeout).
+if(SHUFA_SANITIZE OR SHUFA_FUZZ)
+  set(SHUFA_TEST_TIMEOUT_S 900)
+  set(SHUFA_SCRIPT_TIMEOUT_S 720)
+else()
+  set(SHUFA_TEST_TIMEOUT_S 300)
+  set(SHUFA_SCRIPT_TIMEOUT_S 240)
+endif()
+gtest_discover_tests(shufa_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${SHUFA_TEST_TIMEOUT_S})
 
 # The web UI in a real browser (Debian's chromium via playwright-core from npm; tests/web).
 add_test(NAME WebUi COMMAND node ${CMAKE_SOURCE_DIR}/tests/web/ui_test.mjs
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-set_tests_properties(WebUi PROPERTIES TIMEOUT 240
+set_tests_properties(WebUi PROPERTIES TIMEOUT ${SHUFA_SCRIPT_TIMEOUT_S}
                      ENVIRONMENT "SHUFA_SERVER=$<TARGET_FILE:shufa-server>")
 
 # Every example of docs/api.md, run against a real server (tests/docs).
@@ -25,7 +34,7 @@ add_test(NAME ApiDocExamples
          COMMAND bash ${CMAKE_SOURCE_DIR}/tests/docs/api_examples.sh $<TARGET_FILE:shufa-server>
                  ${CMAKE_BINARY_DIR}
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-set_tests_properties(ApiDocExamples PROPERTIES TIMEOUT 240)
+set_tests_properties(ApiDocExamples PROPERTIES TIMEOUT ${SHUFA_SCRIPT_TIMEOUT_S})
 
 add_test(NAME EngineModuleIncludes
          COMMAND ${CMAKE_COMMAND} -DENGINE_DIR=${CMAKE_SOURCE_DIR}/engine

@@ -27,4 +27,4 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # The corpus benchmarks of tests/eval score hundreds of characters each: the same engine
 # code the other tests run, many times over (docs/reliability.md).
 exclude='^(DecomposeRegression|ClassifyFloor)\.'
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" --timeout 600 "$@"
+ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" "$@"

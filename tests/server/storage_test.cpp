@@ -436,31 +436,72 @@ TEST_F(StorageJobs, StatesAreStoredByNameAndAStrangeNameIsAnError) {
 // ---------------------------------------------------------------------------------------------
 // Failures
 
+/// Each probe's result, computed as an unprivileged user when this process is root: root
+/// writes through any file mode, so a read-only directory stops writes only once it is given
+/// up. The probes run in a child that becomes nobody (65534) and sends the results back.
+std::vector<std::string> unprivileged(const std::vector<std::function<std::string()>>& probes) {
+  if (::geteuid() != 0) {
+    std::vector<std::string> results;
+    for (const auto& probe : probes) results.push_back(probe());
+    return results;
+  }
+  int channel[2];
+  if (::pipe(channel) != 0) return {};
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(channel[0]);
+    const bool dropped = ::setgid(65534) == 0 && ::setuid(65534) == 0 && ::geteuid() != 0;
+    for (const auto& probe : probes) {
+      const std::string result = dropped ? probe() : "could not drop root";
+      if (::write(channel[1], result.c_str(), result.size() + 1) < 0) break;
+    }
+    ::_exit(0);
+  }
+  ::close(channel[1]);
+  std::string bytes;
+  char buffer[4096];
+  for (ssize_t n; (n = ::read(channel[0], buffer, sizeof buffer)) > 0;) bytes.append(buffer, n);
+  ::close(channel[0]);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  std::vector<std::string> results;
+  for (size_t start = 0; start < bytes.size();) {
+    const size_t end = bytes.find('\0', start);
+    results.push_back(bytes.substr(start, end - start));
+    start = end + 1;
+  }
+  return results;
+}
+
 TEST_F(StorageFailures, ReadOnlyDataDirectoryIsRefused) {
   { Store store(data_); }
   const fs::path fresh = root_ / "fresh";
   fs::create_directories(fresh);
-  ASSERT_EQ(::chmod(data_.c_str(), 0500), 0);
-  ASSERT_EQ(::chmod(fresh.c_str(), 0500), 0);
-  const int probe = ::open((fresh / "probe").c_str(), O_WRONLY | O_CREAT, 0600);
-  if (probe >= 0) {
-    ::close(probe);
-    GTEST_SKIP() << "running as root (or with CAP_DAC_OVERRIDE): chmod 0500 does not stop "
-                    "writes, so a read-only directory cannot be made here";
+  // Readable by all, writable by none (nobody included, when the probes run as nobody).
+  ASSERT_EQ(::chmod(root_.c_str(), 0755), 0);
+  ASSERT_EQ(::chmod(data_.c_str(), 0555), 0);
+  ASSERT_EQ(::chmod((data_ / "shufa.sqlite3").c_str(), 0644), 0);
+  ASSERT_EQ(::chmod(fresh.c_str(), 0555), 0);
+  const auto directories = unprivileged({
+      [&] { return errorOf([&] { Store store(data_); }); },
+      [&] { return errorOf([&] { Store store(fresh); }); },
+      [&] { return errorOf([&] { Store store(fresh / "below"); }); },
+  });
+  ASSERT_EQ(directories.size(), 3u);
+  for (size_t i = 0; i < 2; ++i) {
+    const fs::path& dir = i == 0 ? data_ : fresh;
+    EXPECT_NE(directories[i].find(dir.string()), std::string::npos) << directories[i];
+    EXPECT_NE(directories[i].find("not writable"), std::string::npos) << directories[i];
   }
-  for (const fs::path& dir : {data_, fresh}) {
-    const std::string message = errorOf([&] { Store store(dir); });
-    EXPECT_NE(message.find(dir.string()), std::string::npos) << message;
-    EXPECT_NE(message.find("not writable"), std::string::npos) << message;
-  }
-  EXPECT_NE(errorOf([&] { Store store(fresh / "below"); }), "");
+  EXPECT_NE(directories[2], "");
 
   // A writable directory holding a database file that is not writable.
-  ASSERT_EQ(::chmod(data_.c_str(), 0700), 0);
-  ASSERT_EQ(::chmod((data_ / "shufa.sqlite3").c_str(), 0400), 0);
-  const std::string message = errorOf([&] { Store store(data_); });
-  EXPECT_NE(message.find("shufa.sqlite3"), std::string::npos) << message;
-  EXPECT_NE(message.find("read-only"), std::string::npos) << message;
+  ASSERT_EQ(::chmod(data_.c_str(), 0777), 0);
+  ASSERT_EQ(::chmod((data_ / "shufa.sqlite3").c_str(), 0444), 0);
+  const auto file = unprivileged({[&] { return errorOf([&] { Store store(data_); }); }});
+  ASSERT_EQ(file.size(), 1u);
+  EXPECT_NE(file[0].find("shufa.sqlite3"), std::string::npos) << file[0];
+  EXPECT_NE(file[0].find("read-only"), std::string::npos) << file[0];
 }
 
 TEST_F(StorageFailures, AFileThatIsNotADatabaseIsRefusedByName) {
