@@ -45,3 +45,7 @@ add_test(NAME NoSourcePathsCompiledIn
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/no_source_paths.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR} $<TARGET_FILE:shufa-server> $<TARGET_FILE:shufa>
                  $<TARGET_FILE:shufa-armsim>)
+
+# Committed models match their recorded checksums (assets/models/README.md).
+add_test(NAME ModelChecksums COMMAND sha256sum --check --strict assets/models/SHA256SUMS
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})

@@ -167,9 +167,12 @@ class FdTransport : public Transport {
     char buffer[4096];
     const ssize_t got = ::read(fd_, buffer, sizeof buffer);
     if (got > 0) return std::string(buffer, static_cast<std::size_t>(got));
+    // A serial line that hangs up (the adapter unplugged, the pty's other side closed) reads
+    // end of file or EIO: the device is gone, not the controller's choice.
+    if (got == 0 && !is_socket_)
+      throw DispatchError("connection to " + url_ + " lost (device gone: hung up)");
     if (got == 0) throw DispatchError("connection to " + url_ + " closed by the controller");
     if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return {};
-    // A serial device that went away (unplugged, the pty's other side closed) reads EIO.
     if (errno == EIO) throw DispatchError("connection to " + url_ + " lost (device gone)");
     throw DispatchError("reading from " + url_ + " failed: " + systemError(errno));
   }

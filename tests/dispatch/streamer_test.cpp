@@ -6,7 +6,13 @@
 #include "armsim/simulator.hpp"
 #include "control/kinematics.hpp"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <pty.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -303,6 +309,97 @@ TEST(DispatchStream, AThrowingProgressCallbackStopsTheArm) {
   EXPECT_EQ(result.outcome, Outcome::Failed);
   EXPECT_NE(result.error.find("display gone"), std::string::npos) << result.error;
   EXPECT_LT(bench.sim.log().size(), 50u);
+}
+
+// A serial cable to the simulator: a pseudo-terminal whose other side is relayed to the
+// simulator's TCP port, as a USB-serial adapter is to a board. unplug() closes that side:
+// reads of the device then fail with EIO, as when the cable is pulled.
+class SerialCable {
+ public:
+  explicit SerialCable(int port) {
+    char name[256] = {};
+    if (::openpty(&master_, &slave_, name, nullptr, nullptr) != 0) return;
+    device_ = name;
+    socket_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<uint16_t>(port));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(socket_, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) return;
+    relay_ = std::thread([this] { relay(); });
+  }
+  ~SerialCable() { unplug(); }
+  bool ok() const { return relay_.joinable(); }
+  std::string url() const { return "serial://" + device_ + "?baud=115200"; }
+  void unplug() {
+    stop_ = true;
+    if (relay_.joinable()) relay_.join();
+    for (int* fd : {&master_, &socket_, &slave_}) {
+      if (*fd >= 0) ::close(*fd);
+      *fd = -1;
+    }
+  }
+
+ private:
+  static bool copy(int from, int to) {
+    char buffer[4096];
+    const ssize_t got = ::read(from, buffer, sizeof buffer);
+    if (got <= 0) return false;
+    for (ssize_t sent = 0; sent < got;) {
+      const ssize_t n = ::write(to, buffer + sent, static_cast<size_t>(got - sent));
+      if (n <= 0) return false;
+      sent += n;
+    }
+    return true;
+  }
+  void relay() {
+    pollfd fds[2] = {{master_, POLLIN, 0}, {socket_, POLLIN, 0}};
+    while (!stop_) {
+      if (::poll(fds, 2, 20) <= 0) continue;
+      if ((fds[0].revents & POLLIN) && !copy(master_, socket_)) return;
+      if ((fds[1].revents & POLLIN) && !copy(socket_, master_)) return;
+    }
+  }
+
+  int master_ = -1, slave_ = -1, socket_ = -1;
+  std::string device_;
+  std::atomic<bool> stop_ = false;
+  std::thread relay_;
+};
+
+TEST(DispatchSerial, AJobStreamsOverASerialLineAndAnUnpluggedCableFailsIt) {
+  armsim::Simulator sim(simOptions("grblhal", 128, 0.2, 4));
+  sim.start();
+  {
+    SerialCable cable(sim.port());
+    ASSERT_TRUE(cable.ok());
+    Streamer streamer(makeTransport(cable.url()));
+    const ControllerInfo info = streamer.connect();
+    EXPECT_EQ(info.rx_buffer_bytes, 128);
+    const auto whole = jointJob(60, 0.01);
+    const StreamResult done = streamer.stream(whole);
+    EXPECT_EQ(done.outcome, Outcome::Done) << done.error;
+    EXPECT_EQ(done.last_acked_line, static_cast<long>(whole.size()) - 1);
+    EXPECT_EQ(done.lines_sent, static_cast<long>(whole.size()));
+  }
+  // The simulator serves one client: the next cable waits until it has seen the last go.
+  std::this_thread::sleep_for(300ms);
+  SerialCable cable(sim.port());
+  ASSERT_TRUE(cable.ok());
+  Streamer streamer(makeTransport(cable.url()));
+  connectWhenFree(streamer);
+  const auto job = jointJob(400, 0.05);
+  Background run(streamer, job);
+  ASSERT_TRUE(run.waitForAcked(5));
+  cable.unplug();
+  const StreamResult result = run.result.get();
+  EXPECT_EQ(result.outcome, Outcome::Failed);
+  EXPECT_NE(result.error.find("device gone"), std::string::npos) << result.error;
+  EXPECT_GE(result.last_acked_line, 4);
+  EXPECT_LT(result.last_acked_line, static_cast<long>(job.size()) - 1);
+  EXPECT_LT(result.lines_sent, static_cast<long>(job.size()));
+  EXPECT_LE(bytesOf(job, result.last_acked_line + 1, result.lines_sent - 1), 127);
+  EXPECT_THROW(streamer.stream(job), DispatchError);  // not connected any more
 }
 
 TEST(DispatchStream, ADroppedConnectionFailsCleanly) {
