@@ -224,11 +224,14 @@ std::string motionLine(const Arm& arm, const std::vector<double>& q, double feed
 
 Preflight solveJoints(const Arm& arm, const Board& board, std::vector<Waypoint>& waypoints) {
   const Eigen::Vector3d approach = board.intoBoard();
+  // The first point is solved near where the arm rests (its home pose), so that an arm with
+  // joints to spare starts from the nearby solution rather than any one.
+  std::vector<double> seed = arm.home_rad;
   std::vector<double> previous;
   for (size_t i = 0; i < waypoints.size(); ++i) {
     Waypoint& w = waypoints[i];
     w.tip_mm = board.pointAt(w.board_mm, w.height_mm);
-    auto q = inverseKinematics(arm, w.tip_mm, approach, previous);
+    auto q = inverseKinematics(arm, w.tip_mm, approach, previous.empty() ? seed : previous);
     if (!q) return failure(waypoints, i, -1, "out of reach within the joint limits");
     if (!previous.empty()) {
       for (size_t j = 0; j < q->size(); ++j) {

@@ -1,5 +1,5 @@
 // Dispatch: streaming a G-code joint program to a GRBL 1.1 controller (grbl, grblHAL,
-// FluidNC) over TCP or a serial port. Joints J1-J4 are the axes X Y Z A, in degrees. Flow
+// FluidNC) over TCP or a serial port. Joints J1-J6 are the axes X Y Z A B C, in degrees. Flow
 // control is GRBL's character counting; a job stops at the first error, alarm, timeout or
 // lost connection and never resends a line (docs/dispatch.md). Times in seconds.
 #pragma once

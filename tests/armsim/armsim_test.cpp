@@ -104,6 +104,31 @@ TEST(ArmsimGreeting, BuildInfoReportsTheBuffers) {
             (std::vector<std::string>{"[VER:1.1h.20190830:]", "[OPT:V,15,128]", "ok"}));
 }
 
+TEST(ArmsimGreeting, ASixJointArmIsASixAxisGrblHal) {
+  SimulatorOptions options = optionsWith(0);
+  control::Joint wrist = options.arm.joints.back();
+  options.arm.joints.push_back(wrist);
+  options.arm.joints.push_back(wrist);
+  options.arm.home_rad.assign(6, 0);
+  auto simulator = started(options);
+  auto client = connected(*simulator);
+  EXPECT_EQ(client->command("$I"),
+            (std::vector<std::string>{"[VER:1.1f.20240101:]", "[OPT:VNML+,100,1024,6,0]",
+                                      "[AXS:6:XYZABC]", "[FIRMWARE:shufa-armsim]", "ok"}));
+  EXPECT_EQ(client->answer("G1 B10 C-5 F600"), "ok");
+  EXPECT_EQ(client->answer("G4 P0"), "ok");
+  EXPECT_EQ(simulator->position_deg(), (Joints{0, 0, 0, 0, 10, -5}));
+  const auto report = client->command("?");
+  ASSERT_FALSE(report.empty());
+  EXPECT_NE(report.front().find("MPos:0.000,0.000,0.000,0.000,10.000,-5.000"), std::string::npos)
+      << report.front();
+  EXPECT_EQ(client->answer("G1 B60 F600"), "ALARM:2");  // past joint 5's soft limit (45)
+  // A four-joint arm's grblHAL knows B as a word and reports it unused (error:36).
+  auto four = started(optionsWith(0));
+  auto four_client = connected(*four);
+  EXPECT_EQ(four_client->answer("G1 B10 F600"), "error:36");
+}
+
 TEST(ArmsimGreeting, SettingsAndModesComeFromTheArmAndTheParser) {
   auto simulator = started(optionsWith(0));
   auto client = connected(*simulator);
@@ -150,8 +175,8 @@ TEST(ArmsimGcode, InverseTimeBlocksLastSixtyOverF) {
   const double v = std::sqrt(5.0), a = std::min(360 * v / 2, 240 * v / 1);
   EXPECT_NEAR(moves[0].duration_s, 1 + v / (2 * a), 1e-9);
   EXPECT_NEAR(moves[1].duration_s, 1 + v / (2 * a), 1e-9);
-  EXPECT_EQ(moves[0].joints_deg, (std::array<double, 4>{2, 1, 0, 0}));
-  EXPECT_EQ(moves[1].joints_deg, (std::array<double, 4>{4, 0, 0, 0}));
+  EXPECT_EQ(moves[0].joints_deg, (armsim::Joints{2, 1, 0, 0}));
+  EXPECT_EQ(moves[1].joints_deg, (armsim::Joints{4, 0, 0, 0}));
 }
 
 TEST(ArmsimGcode, InverseTimeNeedsAFeedOnEveryMove) {
@@ -173,7 +198,7 @@ TEST(ArmsimGcode, AxisMaxRatesClampFastBlocks) {
   auto simulator = started(optionsWith(0));
   auto client = connected(*simulator);
   // Each block from rest to rest (G4 P0 waits): L/v at cruise plus v/a for the two ramps.
-  EXPECT_EQ(client->answer("G1 X90 F100000"), "ok");   // joint 1: 90 deg/s at most
+  EXPECT_EQ(client->answer("G1 X90 F100000"), "ok");  // joint 1: 90 deg/s at most
   EXPECT_EQ(client->answer("G4 P0"), "ok");
   EXPECT_EQ(client->answer("G0 Y60"), "ok");  // joint 2: 60 deg/s
   EXPECT_EQ(client->answer("G4 P0"), "ok");
@@ -187,7 +212,7 @@ TEST(ArmsimGcode, AxisMaxRatesClampFastBlocks) {
   EXPECT_NEAR(moves[1].duration_s, 60.0 / 60 + 60.0 / 240, 1e-9);
   EXPECT_NEAR(moves[2].duration_s, 30.0 / 10 + 10.0 / 240, 1e-9);
   EXPECT_NEAR(moves[3].duration_s, 40.0 / 120 + 120.0 / 480, 1e-9);
-  EXPECT_EQ(simulator->position_deg(), (std::array<double, 4>{90, 60, 30, 40}));
+  EXPECT_EQ(simulator->position_deg(), (armsim::Joints{90, 60, 30, 40}));
 }
 
 TEST(ArmsimGcode, AnswersErrorsAsGrblHal) {
@@ -453,7 +478,7 @@ TEST(ArmsimRealtime, FeedHoldFreezesAndResumeCompletes) {
   client->send("~");
   EXPECT_EQ(stateOf(client->status()), "Run");
   EXPECT_EQ(client->answer("G4 P0", 10), "ok");
-  EXPECT_EQ(simulator->position_deg(), (std::array<double, 4>{20, 0, 0, 0}));
+  EXPECT_EQ(simulator->position_deg(), (armsim::Joints{20, 0, 0, 0}));
   const auto moves = simulator->log();
   ASSERT_EQ(moves.size(), 1u);
   // Time in motion, the hold not counted: 20 deg at 5 deg/s, plus 5/360 s for the ramps.
@@ -525,7 +550,7 @@ SimulatorOptions poweredUp(double time_scale) {
 }
 
 // The arm file's degrees pass through radians: equal to within rounding.
-void expectJoints(const std::array<double, 4>& actual, const std::array<double, 4>& expected) {
+void expectJoints(const armsim::Joints& actual, const armsim::Joints& expected) {
   for (int j = 0; j < 4; ++j) EXPECT_NEAR(actual[j], expected[j], 1e-9) << "joint " << j + 1;
 }
 

@@ -45,13 +45,13 @@ std::string urlOf(const armsim::Simulator& simulator) {
   return "tcp://127.0.0.1:" + std::to_string(simulator.port());
 }
 
-double heightOf(const std::array<double, 4>& joints_deg) {
+double heightOf(const armsim::Joints& joints_deg) {
   const std::vector<double> q = {joints_deg[0] * kDeg, joints_deg[1] * kDeg, joints_deg[2] * kDeg,
                                  joints_deg[3] * kDeg};
   return control::tipOnBoard(shippedArm(), control::Board{}, q).height_mm;
 }
 
-bool nearPose(const std::array<double, 4>& joints_deg, const std::vector<double>& pose_rad) {
+bool nearPose(const armsim::Joints& joints_deg, const std::vector<double>& pose_rad) {
   for (int j = 0; j < 4; ++j)
     if (std::abs(joints_deg[j] - pose_rad[j] / kDeg) > 1e-3) return false;
   return true;

@@ -142,6 +142,79 @@ TEST(WriteCli, FirstMoveThroughTheBoardIsRefused) {
   EXPECT_TRUE(simulator.log().empty());
 }
 
+/// A 6-joint arm: the paper's shoulder and elbow, its wrist link split into three short
+/// links (joints 4-6 rotate about parallel axes, so the numeric inverse has two joints to
+/// spare), and a home pose that holds the pen off the board.
+fs::path sixJointArmFile() {
+  const fs::path path = fs::temp_directory_path() / "shufa-six-joint-arm.json";
+  std::ofstream(path) << R"({
+  "name": "six-joint", "description": "test arm: the paper's arm with a three-link wrist",
+  "joints": [
+    {"a_mm": 150, "alpha_deg": -90, "min_deg": -120, "max_deg": 120, "max_velocity_deg_s": 90, "max_acceleration_deg_s2": 360},
+    {"a_mm": 375, "alpha_deg": 0, "min_deg": -90, "max_deg": 90, "max_velocity_deg_s": 60, "max_acceleration_deg_s2": 240},
+    {"a_mm": 354, "alpha_deg": 0, "min_deg": -90, "max_deg": 90, "max_velocity_deg_s": 60, "max_acceleration_deg_s2": 240},
+    {"a_mm": 95, "alpha_deg": 0, "min_deg": -45, "max_deg": 45, "max_velocity_deg_s": 120, "max_acceleration_deg_s2": 480},
+    {"a_mm": 45, "alpha_deg": 0, "min_deg": -40, "max_deg": 40, "max_velocity_deg_s": 120, "max_acceleration_deg_s2": 480},
+    {"a_mm": 35, "alpha_deg": 0, "min_deg": -35, "max_deg": 35, "max_velocity_deg_s": 120, "max_acceleration_deg_s2": 480}
+  ],
+  "home_deg": [0, -60, 90, -20, -5, -5],
+  "pen": {"lift_mm": 15, "depth_mm": 1, "max_depth_mm": 8, "width_to_depth_mm": [[0.5, 0.2], [3, 1.5], [12, 7]]}
+})";
+  return path;
+}
+
+TEST(WriteCli, ASixJointArmIsPlannedCheckedAndWrittenEndToEnd) {
+  const fs::path arm_file = sixJointArmFile();
+  const control::Arm arm = control::readArm(arm_file.string());
+  ASSERT_EQ(arm.joints.size(), 6u);
+  const fs::path gcode = fs::temp_directory_path() / "shufa-six-joint.gcode";
+  const auto planned =
+      shufa("write " + kYong + " --arm " + arm_file.string() + " --gcode " + gcode.string());
+  ASSERT_EQ(planned.exit_code, 0) << planned.error;
+  const std::vector<std::string> lines = readLines(gcode);
+  std::vector<std::string> moves;
+  for (const auto& line : lines)
+    if (line.rfind("G1 ", 0) == 0) moves.push_back(line);
+  ASSERT_GT(moves.size(), 100u);
+  for (const auto& move : moves) {
+    for (const char* axis : {" X", " Y", " Z", " A", " B", " C"})
+      ASSERT_NE(move.find(axis), std::string::npos) << move;
+  }
+
+  // A controller of six axes writes it; every joint stays inside its limits.
+  armsim::SimulatorOptions options = fastSimulator();
+  options.arm = arm;
+  armsim::Simulator simulator(options);
+  simulator.start();
+  const auto run = shufa("write " + kYong + " --arm " + arm_file.string() +
+                         " --dispatch tcp://127.0.0.1:" + std::to_string(simulator.port()));
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  EXPECT_NE(run.output.find("done"), std::string::npos) << run.output;
+  const auto log = simulator.log();
+  ASSERT_EQ(log.size(), moves.size());
+  double wrist_travel_deg = 0;
+  for (size_t i = 0; i < log.size(); ++i) {
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_GE(log[i].joints_deg[j], arm.joints[j].min_rad * 180 / std::numbers::pi - 1e-9);
+      EXPECT_LE(log[i].joints_deg[j], arm.joints[j].max_rad * 180 / std::numbers::pi + 1e-9);
+    }
+    if (i > 0) wrist_travel_deg += std::abs(log[i].joints_deg[5] - log[i - 1].joints_deg[5]);
+  }
+  EXPECT_GT(wrist_travel_deg, 1) << "joint 6 never moved: the job drove four joints only";
+
+  // A controller of four axes cannot: refused before the first line, one line naming why.
+  armsim::Simulator four_axes(fastSimulator());
+  four_axes.start();
+  const auto refused = shufa("write " + kYong + " --arm " + arm_file.string() +
+                             " --dispatch tcp://127.0.0.1:" + std::to_string(four_axes.port()));
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_EQ(lineCount(refused.error), 1) << refused.error;
+  EXPECT_NE(refused.error.find("axes"), std::string::npos) << refused.error;
+  EXPECT_TRUE(four_axes.log().empty());
+  fs::remove(gcode);
+  fs::remove(arm_file);
+}
+
 TEST(WriteCli, ArmsimKilledMidJobFailsCleanly) {
   // The real shufa-armsim process, killed with SIGKILL while the job runs.
   const fs::path log = fs::temp_directory_path() / "shufa-write-killed.csv";

@@ -48,12 +48,12 @@ std::string urlOf(const armsim::Simulator& sim) {
   return "tcp://127.0.0.1:" + std::to_string(sim.port());
 }
 
-std::array<double, 4> jointsAt(int move) {
+armsim::Joints jointsAt(int move) {
   const double t = move * 0.013;
   return {60 * std::sin(t), 40 * std::sin(1.3 * t), -30 * std::cos(0.7 * t), 20 * std::sin(2 * t)};
 }
 
-std::string moveLine(const std::array<double, 4>& joints_deg, double block_s, int axes = 4) {
+std::string moveLine(const armsim::Joints& joints_deg, double block_s, int axes = 4) {
   char line[128];
   if (axes == 3)
     std::snprintf(line, sizeof line, "G1 X%.3f Y%.3f Z%.3f F%.1f", joints_deg[0], joints_deg[1],
@@ -78,7 +78,7 @@ int bytesOf(const std::vector<std::string>& lines, long from, long to) {
   return bytes;
 }
 
-bool sameJoints(const std::array<double, 4>& a, const std::array<double, 4>& b, int axes = 4) {
+bool sameJoints(const armsim::Joints& a, const armsim::Joints& b, int axes = 4) {
   for (int i = 0; i < axes; ++i)
     if (std::abs(a[i] - b[i]) > 1e-3) return false;
   return true;

@@ -25,7 +25,7 @@ using test_support::ServerTest;
 
 constexpr double kDeg = std::numbers::pi / 180;
 
-double heightOf(const std::array<double, 4>& joints_deg) {
+double heightOf(const armsim::Joints& joints_deg) {
   static const control::Arm arm = control::readArm(control::defaultArmPath());
   const std::vector<double> q = {joints_deg[0] * kDeg, joints_deg[1] * kDeg, joints_deg[2] * kDeg,
                                  joints_deg[3] * kDeg};

@@ -212,7 +212,7 @@ void Controller::handleLine(const std::string& line, bool overflow) {
 }
 
 void Controller::handleGcode(long number, const std::string& line) {
-  const ParseOutcome outcome = parseGcode(line, config_.flavor, modal_, parserPosition());
+  const ParseOutcome outcome = parseGcode(line, dialect(), modal_, parserPosition());
   if (outcome.error) {
     reply(outcome.error);
     return;
@@ -248,7 +248,7 @@ void Controller::startJog(long number, const std::string& words) {
     reply(status::kIdleError);
     return;
   }
-  const JogOutcome jog = parseJog(words, config_.flavor, modal_, parserPosition());
+  const JogOutcome jog = parseJog(words, dialect(), modal_, parserPosition());
   if (jog.error || !withinLimits(jog.target_deg)) {
     reply(jog.error ? jog.error : status::kTravelExceeded);
     return;
@@ -419,8 +419,8 @@ void Controller::reportBuildInfo() {
     return;
   }
   emit("[VER:1.1f.20240101:]");
-  emit("[OPT:VNML+," + buffers + ",4,0]");
-  emit("[AXS:4:XYZA]");
+  emit("[OPT:VNML+," + buffers + "," + std::to_string(axes()) + ",0]");
+  emit("[AXS:" + std::to_string(axes()) + ":" + std::string("XYZABC").substr(0, axes()) + "]");
   emit("[FIRMWARE:shufa-armsim]");
 }
 
@@ -579,8 +579,8 @@ void Controller::plan(const Joints& target_deg, double nominal_duration_s, long 
     block.unit[axis] /= block.length_deg;
     // GRBL's limit_value_by_axis_maximum: no axis beyond its own acceleration.
     if (block.unit[axis] != 0 && config_.max_accel_deg_s2[axis] > 0)
-      block.accel_deg_s2 = std::min(block.accel_deg_s2,
-                                    config_.max_accel_deg_s2[axis] / std::abs(block.unit[axis]));
+      block.accel_deg_s2 =
+          std::min(block.accel_deg_s2, config_.max_accel_deg_s2[axis] / std::abs(block.unit[axis]));
   }
   block.nominal_deg_s = nominal_duration_s > 0 ? block.length_deg / nominal_duration_s : kForever;
   block.max_entry_deg_s = planner_.empty() ? 0 : junctionSpeed(planner_.back(), block);
@@ -594,7 +594,7 @@ double Controller::junctionSpeed(const Block& before, const Block& after) const 
   double cos_theta = 0;
   for (int axis = 0; axis < kAxes; ++axis) cos_theta -= before.unit[axis] * after.unit[axis];
   const double slower = std::min(before.nominal_deg_s, after.nominal_deg_s);
-  if (cos_theta > 0.999999) return 0;       // a reversal: stop
+  if (cos_theta > 0.999999) return 0;        // a reversal: stop
   if (cos_theta < -0.999999) return slower;  // straight on
   const double sin_half = std::sqrt(0.5 * (1 - cos_theta));
   const double accel = std::min(before.accel_deg_s2, after.accel_deg_s2);
@@ -611,17 +611,16 @@ void Controller::replan() {
   double exit_deg_s = 0;
   for (size_t i = count; i-- > 1;) {
     Block& block = planner_[i];
-    block.entry_deg_s = std::min(block.max_entry_deg_s,
-                                 std::sqrt(exit_deg_s * exit_deg_s +
-                                           2 * block.accel_deg_s2 * block.length_deg));
+    block.entry_deg_s =
+        std::min(block.max_entry_deg_s,
+                 std::sqrt(exit_deg_s * exit_deg_s + 2 * block.accel_deg_s2 * block.length_deg));
     exit_deg_s = block.entry_deg_s;
   }
   for (size_t i = 1; i < count; ++i) {
     const Block& before = planner_[i - 1];
     planner_[i].entry_deg_s =
-        std::min(planner_[i].entry_deg_s,
-                 std::sqrt(before.entry_deg_s * before.entry_deg_s +
-                           2 * before.accel_deg_s2 * before.length_deg));
+        std::min(planner_[i].entry_deg_s, std::sqrt(before.entry_deg_s * before.entry_deg_s +
+                                                    2 * before.accel_deg_s2 * before.length_deg));
   }
   for (size_t i = 0; i < count; ++i) {
     Block& block = planner_[i];
@@ -681,8 +680,8 @@ Controller::Motion Controller::frontMotionAt(double elapsed_s) const {
   const double exit = planner_.size() > 1 ? planner_[1].entry_deg_s : 0;
   const double accel = block.accel_deg_s2, length = block.length_deg;
   if (block.duration_s <= 0) return {length, 0};
-  if (!std::isfinite(accel)) return {length * std::min(1.0, elapsed_s / block.duration_s),
-                                      length / block.duration_s};
+  if (!std::isfinite(accel))
+    return {length * std::min(1.0, elapsed_s / block.duration_s), length / block.duration_s};
   const double peak = std::min(block.nominal_deg_s,
                                std::sqrt((2 * accel * length + entry * entry + exit * exit) / 2));
   const double t1 = (peak - entry) / accel, t3 = (peak - exit) / accel;
@@ -725,8 +724,8 @@ double Controller::decelerationTime_s() const {
   const double speed_deg_s = frontMotionAt(block_elapsed_s_).speed_deg_s;
   for (int axis = 0; axis < kAxes; ++axis) {
     if (config_.max_accel_deg_s2[axis] <= 0) continue;
-    longest_s = std::max(longest_s, std::abs(block.unit[axis]) * speed_deg_s /
-                                        config_.max_accel_deg_s2[axis]);
+    longest_s = std::max(longest_s,
+                         std::abs(block.unit[axis]) * speed_deg_s / config_.max_accel_deg_s2[axis]);
   }
   return std::min(longest_s, kLongestDeceleration_s);
 }

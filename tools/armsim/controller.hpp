@@ -20,6 +20,7 @@ namespace shufa::armsim {
 
 struct ControllerConfig {
   Flavor flavor = Flavor::kGrblHal;
+  int axes = 4;                // grbl: 3; grblHAL: the arm's joints (4 to 6)
   int rx_buffer_bytes = 1024;  // the ring holds one byte less, as GRBL's does
   int planner_blocks = 100;
   double time_scale = 1;  // wall seconds per simulated second; 0: instantly
@@ -33,7 +34,7 @@ struct ControllerConfig {
   // Homing switches ($22=1): starts in Alarm until $H (or $X); $H moves to start_deg and sets
   // the machine position there, soft limits on.
   bool homing_switches = false;
-  double homing_rate_deg_min = 500;  // $25
+  double homing_rate_deg_min = 500;      // $25
   double junction_deviation_deg = 0.01;  // $11
 };
 
@@ -71,6 +72,9 @@ class Controller {
   /// leaves it: upper case, no spaces); injectedAt() is then its number, else -1.
   void injectErrorOn(const std::string& cleaned, int code) { injected_texts_[cleaned] = code; }
   long injectedAt() const { return injected_at_; }
+
+  /// How many axes it drives (grbl 3; grblHAL the arm's joints).
+  int axes() const { return config_.axes; }
 
  private:
   enum class Hold { kNone, kDecelerating, kHeld };
@@ -159,7 +163,7 @@ class Controller {
   bool homing() const { return pending_ && pending_->stage == PendingLine::Stage::kHoming; }
   bool outputFull() const;
   int rxCapacity() const { return config_.rx_buffer_bytes - 1; }
-  int axes() const { return axisCount(config_.flavor); }
+  Dialect dialect() const { return {config_.flavor, config_.axes}; }
   std::string banner() const;
   std::string stateName() const;
   std::string formatJoints(const Joints& joints_deg) const;

@@ -218,26 +218,18 @@ int applyMCommand(double value, BlockWords& block) {
   return claimGroup(block, group);
 }
 
-int axisIndex(char letter, Flavor flavor) {
-  switch (letter) {
-    case 'X':
-      return 0;
-    case 'Y':
-      return 1;
-    case 'Z':
-      return 2;
-    case 'A':
-      return flavor == Flavor::kGrblHal ? 3 : -1;
-    default:
-      return -1;
-  }
+int axisIndex(char letter, const Dialect& dialect) {
+  constexpr std::string_view kLetters = "XYZABC";
+  const size_t at = kLetters.find(letter);
+  return at != std::string_view::npos && static_cast<int>(at) < dialect.axes ? static_cast<int>(at)
+                                                                             : -1;
 }
 
 bool isArcOrCycleWord(char letter) {
   return letter == 'I' || letter == 'J' || letter == 'K' || letter == 'R';
 }
 
-int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
+int applyValueWord(const Word& word, const Dialect& dialect, BlockWords& block) {
   const unsigned bit = 1u << (word.letter - 'A');
   if (block.letters_seen & bit) return status::kWordRepeated;
   block.letters_seen |= bit;
@@ -245,7 +237,7 @@ int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
   const bool sign_matters =
       letter == 'F' || letter == 'N' || letter == 'P' || letter == 'S' || letter == 'T';
   if (sign_matters && word.value < 0) return status::kNegativeValue;
-  if (const int axis = axisIndex(letter, flavor); axis >= 0) {
+  if (const int axis = axisIndex(letter, dialect); axis >= 0) {
     block.axes[axis] = word.value;
   } else if (letter == 'F') {
     block.f = word.value;
@@ -259,7 +251,7 @@ int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
     block.jog_forbidden = true;
   } else if (letter == 'S' || letter == 'T') {  // spindle speed, tool: accepted, no effect
     block.jog_forbidden = true;
-  } else if (flavor == Flavor::kGrblHal || isArcOrCycleWord(letter)) {
+  } else if (dialect.flavor == Flavor::kGrblHal || isArcOrCycleWord(letter)) {
     // grblHAL knows every letter as a word and reports the unused ones (the transcript's
     // `G1 B10` -> error:36); grbl 1.1 knows only its own words.
     block.unused_words = true;
@@ -270,7 +262,7 @@ int applyValueWord(const Word& word, Flavor flavor, BlockWords& block) {
   return status::kOk;
 }
 
-int readBlock(std::string_view line, Flavor flavor, BlockWords& block) {
+int readBlock(std::string_view line, const Dialect& dialect, BlockWords& block) {
   std::vector<Word> words;
   if (const int error = readWords(line, words)) return error;
   for (const Word& word : words) {
@@ -280,7 +272,7 @@ int readBlock(std::string_view line, Flavor flavor, BlockWords& block) {
     } else if (word.letter == 'M') {
       error = applyMCommand(word.value, block);
     } else {
-      error = applyValueWord(word, flavor, block);
+      error = applyValueWord(word, dialect, block);
     }
     if (error) return error;
   }
@@ -345,11 +337,11 @@ ModalState nextModalState(const BlockWords& block, const ModalState& modal) {
 
 }  // namespace
 
-ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& modal,
+ParseOutcome parseGcode(std::string_view line, const Dialect& dialect, const ModalState& modal,
                         const ParserPosition& position) {
   ParseOutcome outcome;
   BlockWords block;
-  if ((outcome.error = readBlock(line, flavor, block))) return outcome;
+  if ((outcome.error = readBlock(line, dialect, block))) return outcome;
   ParsedLine& parsed = outcome.line;
   parsed.modal = nextModalState(block, modal);
   if (block.set_coordinates || block.set_g92 || block.reset_g92) {
@@ -386,11 +378,11 @@ ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& 
   return outcome;
 }
 
-JogOutcome parseJog(std::string_view words, Flavor flavor, const ModalState& modal,
+JogOutcome parseJog(std::string_view words, const Dialect& dialect, const ModalState& modal,
                     const ParserPosition& position) {
   JogOutcome outcome;
   BlockWords block;
-  if ((outcome.error = readBlock(words, flavor, block))) return outcome;
+  if ((outcome.error = readBlock(words, dialect, block))) return outcome;
   if (block.jog_forbidden || block.flow != ProgramFlow::kNone)
     outcome.error = status::kInvalidJogCommand;
   else if (!block.f || *block.f <= 0)

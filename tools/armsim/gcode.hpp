@@ -10,13 +10,18 @@
 
 namespace shufa::armsim {
 
-constexpr int kAxes = 4;
+/// The most axes a controller drives (grblHAL's X Y Z A B C); Joints beyond a controller's
+/// own axes stay 0.
+constexpr int kAxes = 6;
 using Joints = std::array<double, kAxes>;
 
 enum class Flavor { kGrbl, kGrblHal };
 
-/// How many axes a flavor drives: grbl 1.1 has X Y Z, grblHAL here X Y Z A.
-inline int axisCount(Flavor flavor) { return flavor == Flavor::kGrbl ? 3 : 4; }
+/// What the parser accepts: grbl 1.1 drives X Y Z; grblHAL X Y Z and, by its build, A, B, C.
+struct Dialect {
+  Flavor flavor = Flavor::kGrblHal;
+  int axes = 4;
+};
 
 // GRBL 1.1 status codes the simulator answers (error:N).
 namespace status {
@@ -87,7 +92,7 @@ struct ParseOutcome {
 
 /// A G-code block against the modal state and the parser position. Axis words are work
 /// coordinates (G53: machine coordinates); the target comes out in machine coordinates.
-ParseOutcome parseGcode(std::string_view line, Flavor flavor, const ModalState& modal,
+ParseOutcome parseGcode(std::string_view line, const Dialect& dialect, const ModalState& modal,
                         const ParserPosition& position);
 
 /// A jog: the words after `$J=` (G21 G90/G91 G53, axis words, F in degrees per minute
@@ -98,7 +103,7 @@ struct JogOutcome {
   Joints target_deg{};
   double feed_deg_min = 0;
 };
-JogOutcome parseJog(std::string_view words, Flavor flavor, const ModalState& modal,
+JogOutcome parseJog(std::string_view words, const Dialect& dialect, const ModalState& modal,
                     const ParserPosition& position);
 
 }  // namespace shufa::armsim

@@ -59,11 +59,12 @@ void checkOptions(const SimulatorOptions& options) {
 ControllerConfig configFor(const SimulatorOptions& options) {
   const control::Arm arm =
       options.arm.joints.empty() ? control::readArm(control::defaultArmPath()) : options.arm;
-  if (arm.joints.size() != kAxes)
+  if (arm.joints.size() < 4 || arm.joints.size() > kAxes)
     throw std::invalid_argument("arm '" + arm.name + "' has " + std::to_string(arm.joints.size()) +
-                                " joints; shufa-armsim drives 4 (X Y Z A)");
+                                " joints; shufa-armsim drives 4 to 6 (X Y Z A B C)");
   ControllerConfig config;
   config.flavor = flavorNamed(options.flavor);
+  config.axes = config.flavor == Flavor::kGrbl ? 3 : static_cast<int>(arm.joints.size());
   config.rx_buffer_bytes = options.rx_buffer_bytes;
   config.planner_blocks = options.planner_blocks;
   config.time_scale = options.time_scale;
@@ -170,8 +171,10 @@ void Simulator::Impl::record(long line, const Joints& end_deg, double duration_s
   moves.push_back({line, end_deg, duration_s});
   if (moves.size() > kMaxLoggedMoves) moves.pop_front();
   if (!log_file) return;
-  std::fprintf(log_file, "%ld,%.6f,%.6f,%.6f,%.6f,%.6f\n", line, end_deg[0], end_deg[1], end_deg[2],
-               end_deg[3], duration_s);
+  std::fprintf(log_file, "%ld", line);
+  for (int axis = 0; axis < controller.axes(); ++axis)
+    std::fprintf(log_file, ",%.6f", end_deg[axis]);
+  std::fprintf(log_file, ",%.6f\n", duration_s);
   std::fflush(log_file);
 }
 
@@ -181,7 +184,10 @@ void Simulator::Impl::openLog() {
   if (!log_file)
     throw std::runtime_error("cannot write the joint log " + options.log_path + ": " +
                              std::strerror(errno));
-  std::fputs("line,x_deg,y_deg,z_deg,a_deg,duration_s\n", log_file);
+  std::fputs("line", log_file);
+  for (int axis = 0; axis < controller.axes(); ++axis)
+    std::fprintf(log_file, ",%c_deg", "xyzabc"[axis]);
+  std::fputs(",duration_s\n", log_file);
   std::fflush(log_file);
 }
 
@@ -369,7 +375,7 @@ std::vector<LoggedMove> Simulator::log() const {
   return {impl_->moves.begin(), impl_->moves.end()};
 }
 
-std::array<double, 4> Simulator::position_deg() const {
+Joints Simulator::position_deg() const {
   std::lock_guard lock(impl_->mutex);
   impl_->controller.advanceToNow();
   return impl_->controller.true_position_deg();

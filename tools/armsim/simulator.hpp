@@ -1,5 +1,5 @@
-// shufa-armsim: a GRBL 1.1 controller for a 4-axis arm (joints 1-4 as axes X Y Z A, in
-// degrees), served over TCP to one client at a time. The default controller of the shufa
+// shufa-armsim: a GRBL 1.1 controller for an arm of 4 to 6 joints (joints 1-6 as axes X Y Z A B
+// C, in degrees), served over TCP to one client at a time. The default controller of the shufa
 // server and the peer of the dispatch tests. docs/armsim.md describes what it models.
 #pragma once
 
@@ -9,14 +9,15 @@
 #include <vector>
 
 #include "control/kinematics.hpp"
+#include "gcode.hpp"
 
 namespace shufa::armsim {
 
 struct SimulatorOptions {
   std::string host = "127.0.0.1";
   int port = 0;           // 0: any free port
-  control::Arm arm;       // soft limits (deg = rad*180/pi) and max rates per axis X Y Z A = joints
-                          // 1-4; empty: the arm file of control::defaultArmPath()
+  control::Arm arm;       // soft limits (deg = rad*180/pi) and max rates per axis X Y Z A B C =
+                          // joints 1-6; empty: the arm file of control::defaultArmPath()
   double time_scale = 1;  // wall seconds per simulated second: 1 real time, 0.1 ten times
                           // faster, 0 = instantly
   int rx_buffer_bytes = 1024;
@@ -39,13 +40,14 @@ struct SimulatorOptions {
 /// and simulated duration (time in motion, feed holds not counted).
 struct LoggedMove {
   long line = 0;
-  std::array<double, 4> joints_deg{};
+  Joints joints_deg{};  ///< The controller's axes; 0 beyond them.
   double duration_s = 0;
 };
 
 class Simulator {
  public:
-  /// Throws std::invalid_argument for options out of range or an arm without 4 joints.
+  /// Throws std::invalid_argument for options out of range or an arm of fewer than 4 or more
+  /// than 6 joints.
   explicit Simulator(SimulatorOptions options);
   ~Simulator();  // stops
   Simulator(const Simulator&) = delete;
@@ -57,8 +59,8 @@ class Simulator {
   int port() const;  // the bound port
   void stop();
 
-  std::vector<LoggedMove> log() const;         // thread-safe copy of the moves executed so far
-  std::array<double, 4> position_deg() const;  // where the joints physically are now
+  std::vector<LoggedMove> log() const;  // thread-safe copy of the moves executed so far
+  Joints position_deg() const;          // where the joints physically are now
 
   std::string received() const;           // tests: every byte clients sent (the last 4 MiB)
   void dropClient();                      // tests: close the current connection abruptly
