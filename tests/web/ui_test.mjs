@@ -24,9 +24,9 @@ const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
 const SAMPLE = path.join(ROOT, 'assets', 'samples', 'yong.png');
 const T = 30_000; // generous: CI machines are small and busy
 
-let server = null;
+const servers = [];
 let browser = null;
-let dataDir = null;
+const dataDirs = [];
 const serverLog = [];
 const started = Date.now();
 
@@ -53,25 +53,29 @@ function freePort() {
   });
 }
 
-async function startServer() {
+/** Starts a shufa-server on a free port with a fresh data directory; `env` adds to its
+ *  environment. Every server started is stopped at the end. */
+async function startServer(env = {}) {
   check(fs.existsSync(SERVER), `shufa-server exists (${SERVER})`);
-  dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'shufa-webui-'));
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'shufa-webui-'));
+  dataDirs.push(dir);
   const port = await freePort();
-  server = spawn(SERVER, ['--listen', `127.0.0.1:${port}`, '--data', dataDir, '--armsim-time-scale', '0.05',
-    '--web', path.join(ROOT, 'web')], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const proc = spawn(SERVER, ['--listen', `127.0.0.1:${port}`, '--data', dir, '--armsim-time-scale', '0.05',
+    '--web', path.join(ROOT, 'web')], { stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, ...env } });
+  servers.push(proc);
   let out = '';
   const listening = new Promise((resolve, reject) => {
-    server.stdout.on('data', (d) => { out += d; serverLog.push(String(d)); if (/listening on/.test(out)) resolve(); });
-    server.stderr.on('data', (d) => serverLog.push(String(d)));
-    server.on('exit', (code, sig) => reject(new CheckFailed(`shufa-server exited early (${code ?? sig})`)));
-    server.on('error', reject);
+    proc.stdout.on('data', (d) => { out += d; serverLog.push(String(d)); if (/listening on/.test(out)) resolve(); });
+    proc.stderr.on('data', (d) => serverLog.push(String(d)));
+    proc.on('exit', (code, sig) => reject(new CheckFailed(`shufa-server exited early (${code ?? sig})`)));
+    proc.on('error', reject);
   });
   const timer = new Promise((_, reject) => setTimeout(() => reject(new CheckFailed('shufa-server did not print "listening on" within 30 s')), T));
   await Promise.race([listening, timer]);
   const base = `http://127.0.0.1:${port}`;
-  log(`server up at ${base}, data ${dataDir}`);
-  const token = (await waitFor(() => fs.existsSync(path.join(dataDir, 'token')) && fs.readFileSync(path.join(dataDir, 'token'), 'utf8').trim(), 'DATA/token'));
-  return { base, token };
+  log(`server up at ${base}, data ${dir}`);
+  const token = (await waitFor(() => fs.existsSync(path.join(dir, 'token')) && fs.readFileSync(path.join(dir, 'token'), 'utf8').trim(), 'DATA/token'));
+  return { base, token, dir };
 }
 
 async function main() {
@@ -209,7 +213,7 @@ async function main() {
   const imgLoaded = (id) => tid(id).evaluate((i) => i.complete && i.naturalWidth > 0);
   await waitFor(() => tid('preview-body').isVisible(), 'the Preview panel for the planned job');
   if (!renderInfo.available) {
-    log(`NOTE: this server has no renderer (${renderInfo.error}): the 3D checks are skipped; the fallback below is checked with a mocked answer`);
+    log(`NOTE: this server has no renderer (${renderInfo.error}): the 3D checks are skipped`);
     await waitFor(() => tid('preview-notice').isVisible(), 'the no-3D notice');
     check((await text('preview-notice')).includes(renderInfo.error), `the notice gives the server's reason ("${await text('preview-notice')}")`);
   } else {
@@ -462,8 +466,26 @@ async function main() {
   check(cellsAgain.length === 1 && cellsAgain[0].startsWith('(0, 0) mm · 80 mm'), `reopened, the board draws the server's cell, not a guess ("${cellsAgain.join(' | ')}")`);
   noErrors('after reopening the job');
 
-  // ---- the Preview without a renderer: /api/render unavailable (mocked), then a frame answering 503
+  // ---- the Preview without a renderer: a second real server whose EGL finds no driver (as a
+  // machine without Mesa's EGL), then a frame of that server answering 503
   {
+    const noEgl = await startServer({ __EGL_VENDOR_LIBRARY_FILENAMES: '/nonexistent.json', __EGL_VENDOR_LIBRARY_DIRS: '/nonexistent' });
+    const render2 = await (await fetch(`${noEgl.base}/api/render`)).json();
+    check(render2.available === false && /EGL/.test(render2.error || ''), `GET /api/render on the server without EGL: unavailable (${render2.error})`);
+    const form = new FormData();
+    form.append('image', new Blob([fs.readFileSync(SAMPLE)], { type: 'image/png' }), 'yong.png');
+    const uploaded = await fetch(`${noEgl.base}/api/characters`, { method: 'POST', headers: { Authorization: `Bearer ${noEgl.token}` }, body: form });
+    check(uploaded.status === 201, `uploaded 永 there (${uploaded.status})`);
+    const planned2 = await fetch(`${noEgl.base}/api/jobs`, {
+      method: 'POST', headers: { Authorization: `Bearer ${noEgl.token}`, 'Content-Type': 'application/json' },
+      body: JSON.stringify({ character: (await uploaded.json()).id }),
+    });
+    check(planned2.status === 201, `planned a job there (${planned2.status})`);
+    const jobNoEgl = (await planned2.json()).id;
+    const frame503 = await fetch(`${noEgl.base}/api/jobs/${jobNoEgl}/frame?t=1`);
+    const frameBody = await frame503.json();
+    check(frame503.status === 503 && /EGL/.test(frameBody.error || ''), `a frame there answers 503 naming EGL (${frame503.status}: ${frameBody.error})`);
+
     const page2 = await context.newPage();
     page2.setDefaultTimeout(T);
     const errors2 = [];
@@ -471,21 +493,22 @@ async function main() {
     const asked3d = [];
     page2.on('request', (r) => { if (/\/api\/jobs\/[0-9a-f]{16}\/(frame|stream|live)$/.test(new URL(r.url()).pathname)) asked3d.push(r.url()); });
     const tid2 = (id) => page2.locator(`[data-testid="${id}"]`);
-    await page2.route('**/api/render', (route) => route.fulfill({ json: { available: false, error: 'no EGL here' } }));
-    await page2.goto(`${base}/#/write/${jobId1}`, { waitUntil: 'load' });
+    await page2.goto(`${noEgl.base}/#/write/${jobNoEgl}`, { waitUntil: 'load' });
     await waitFor(() => tid2('preview-notice').isVisible(), 'the no-3D notice on a page whose server has no renderer');
     const notice = (await tid2('preview-notice').textContent()).trim();
-    check(/no EGL here/.test(notice), `the notice gives the server's reason ("${notice}")`);
+    check(notice.includes(render2.error), `the notice gives the server's reason ("${notice}")`);
     check(!(await tid2('preview-view').isVisible()) && !(await tid2('preview-play').isVisible()), 'the 3D view and Play are hidden');
     await waitFor(async () => (await tid2('board-svg').locator('[data-testid^="board-stroke-"]').count()) === 5, 'the board on that page');
     check(await tid2('board-svg').isVisible(), 'the 2D board view remains as the preview');
     await waitFor(() => tid2('preview-ink').evaluate((i) => i.complete && i.naturalWidth === i.ownerDocument.querySelector('[data-testid="preview-paper-image"]').naturalWidth && i.naturalWidth > 0), 'the paper view without a renderer');
     check(true, 'the paper view still works');
     check(asked3d.length === 0, `no 3D frame or stream was asked for (${asked3d.join(', ') || 'none'})`);
-    await page2.unroute('**/api/render');
-    await page2.route((u) => u.pathname.endsWith('/frame'), (route) => route.fulfill({ status: 503, json: { error: 'no 3D preview on this server: EGL went away' } }));
+    // A renderer that goes away after /api/render said it was there: the page believes the
+    // answer (the one thing altered here), asks the real server for a frame, gets its 503.
+    await page2.route('**/api/render', (route) => route.fulfill({ json: { available: true, renderer: 'gone soon' } }));
     await page2.reload({ waitUntil: 'load' });
-    await waitFor(async () => /EGL went away/.test(await tid2('preview-notice').textContent()) && !(await tid2('preview-view').isVisible()), 'the notice after a frame answered 503');
+    await waitFor(async () => (await tid2('preview-notice').isVisible()) && /EGL/.test(await tid2('preview-notice').textContent()) && !(await tid2('preview-view').isVisible()), 'the notice after a frame answered 503');
+    check(asked3d.some((u) => /\/frame/.test(u)), `the page asked the real server for a frame (${asked3d.length} asked)`);
     check(true, `a frame answering 503 hides the 3D view too ("${(await tid2('preview-notice').textContent()).trim()}")`);
     check(errors2.length === 0, `no page errors there${errors2.length ? `: ${errors2.join(' | ')}` : ''}`);
     await page2.close();
@@ -849,12 +872,13 @@ try {
   if (serverLog.length) console.error(`--- shufa-server output ---\n${serverLog.join('').slice(-4000)}`);
 } finally {
   if (browser) await browser.close().catch(() => {});
-  if (server && server.exitCode === null) {
+  for (const server of servers) {
+    if (server.exitCode !== null) continue;
     const gone = new Promise((r) => server.once('exit', r));
     server.kill('SIGTERM');
     const t = setTimeout(() => server.kill('SIGKILL'), 5000);
     await gone; clearTimeout(t);
   }
-  if (dataDir) fs.rmSync(dataDir, { recursive: true, force: true });
+  for (const dir of dataDirs) fs.rmSync(dir, { recursive: true, force: true });
 }
 process.exit(failed ? 1 : 0);
