@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "decompose/decompose.hpp"
+#include "decompose/params.hpp"
 #include "pipeline/read_page.hpp"
 #include "pipeline/result_json.hpp"
 #include "style/style.hpp"
@@ -143,6 +144,7 @@ void App::Impl::addCharacterRoutes() {
         pipeline::pageJson(page, predictions, [](const std::string& name) { return name; });
     document["method"] = decompose::methodName(params.method);
     document["order"] = "model";
+    document["params"] = decompose::changedParamsJson(params);
     document["model"] = model_id;
     // The classifier's features, kept so that teacher labels become training data.
     if (!features.empty()) {

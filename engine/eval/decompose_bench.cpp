@@ -14,6 +14,7 @@
 #include <tuple>
 
 #include "decompose/bridge_trees.hpp"
+#include "decompose/params.hpp"
 #include "eval/degrade.hpp"
 #include "eval/eval.hpp"
 
@@ -136,8 +137,7 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
 
   // The outline decomposition decides domain membership for every input set, so it runs
   // even when only the font is benchmarked. A failed decomposition is not in the domain.
-  const int fold =
-      options.order_model ? core::foldOf(character, options.order_model->folds()) : -1;
+  const int fold = options.order_model ? core::foldOf(character, options.order_model->folds()) : -1;
   // The bridge check learnt from these characters: each is judged by the trees of the fold
   // that never saw it.
   decompose::DecomposeParams params = options.params;
@@ -209,30 +209,6 @@ void validate(const DecomposeBenchOptions& options, const DecomposeBenchStages& 
   if (!stages.render || !stages.decompose) {
     throw std::invalid_argument("benchmark stages missing");
   }
-}
-
-nlohmann::json paramsJson(const decompose::DecomposeParams& p) {
-  // Keep in step with DecomposeParams so a report says what it measured.
-  return {
-      {"working_size_px", p.working_size_px},
-      {"margin_px", p.margin_px},
-      {"max_input_megapixels", p.max_input_megapixels},
-      {"min_component_area_px", p.min_component_area_px},
-      {"harris_block_size", p.harris_block_size},
-      {"harris_aperture", p.harris_aperture},
-      {"harris_k", p.harris_k},
-      {"harris_quality", p.harris_quality},
-      {"harris_min_separation", p.harris_min_separation},
-      {"tangent_iota_px", p.tangent_iota_px},
-      {"tangent_delta_px", p.tangent_delta_px},
-      {"adjacent_radius_px", p.adjacent_radius_px},
-      {"slope_neighbour_px", p.slope_neighbour_px},
-      {"min_stroke_area_px", p.min_stroke_area_px},
-      {"skeleton_rho_threshold", p.skeleton_rho_threshold},
-      {"points_per_stroke", p.points_per_stroke},
-      {"bridge_min_probability", p.bridge_min_probability},
-      {"bridge_model_fold", p.bridge_model_fold},
-  };
 }
 
 const char* problemName(Problem problem) {
@@ -398,7 +374,7 @@ nlohmann::json runDecomposeBench(const std::vector<std::string>& characters,
       {"threads", workers},
       {"min_iou", options.min_iou},
       {"render_size_px", options.render_size_px},
-      {"params", paramsJson(options.params)},
+      {"params", decompose::paramsJson(options.params)},
       {"order", options.order_model ? "model, fold that never saw the character" : "reading rule"},
       {"wall_seconds", wall_seconds},
       {"domain",

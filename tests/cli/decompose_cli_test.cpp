@@ -219,6 +219,30 @@ TEST_F(DecomposeCli, OrderByRuleOrModelFile) {
   EXPECT_NE(run.error.find("no-such-model"), std::string::npos) << run.error;
 }
 
+TEST_F(DecomposeCli, ParametersAreSetByNameAndRecorded) {
+  const fs::path plus = writePlus("plus.png");
+  const auto read = [](const fs::path& dir) {
+    std::ifstream in(dir / "result.json");
+    return nlohmann::json::parse(in);
+  };
+  const fs::path plain = dir_ / "plain", tuned = dir_ / "tuned";
+  ASSERT_EQ(shufa("decompose " + plus.string() + " --out " + plain.string()).exit_code, 0);
+  EXPECT_EQ(read(plain)["params"], nlohmann::json::object());
+  // A margin of 40 px changes the working frame, so the strokes move within it.
+  const CliRun run = shufa("decompose " + plus.string() + " --out " + tuned.string() +
+                           " --param margin_px=40 --param rejoin_crossed=0");
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  EXPECT_EQ(read(tuned)["params"], (nlohmann::json{{"margin_px", 40}, {"rejoin_crossed", false}}));
+  EXPECT_NE(read(tuned)["stages"], read(plain)["stages"]);
+  expectCleanFailure(
+      shufa("decompose " + plus.string() + " --out " + tuned.string() + " --param no_such_knob=1"));
+  expectCleanFailure(
+      shufa("decompose " + plus.string() + " --out " + tuned.string() + " --param margin_px=x"));
+  const CliRun help = shufa("decompose --help");
+  EXPECT_NE(help.output.find("harris_k=0.04"), std::string::npos) << help.output;
+  EXPECT_NE(help.output.find("direction_thickness_ratio=1.43"), std::string::npos) << help.output;
+}
+
 TEST_F(DecomposeCli, BadInputsFailWithOneLine) {
   const fs::path out = dir_ / "out";
   expectCleanFailure(

@@ -12,9 +12,10 @@
 
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
+#include "decompose/params.hpp"
+#include "order/order.hpp"
 #include "pipeline/read_page.hpp"
 #include "pipeline/result_json.hpp"
-#include "order/order.hpp"
 
 namespace shufa::cli {
 namespace {
@@ -26,6 +27,7 @@ using namespace shufa::decompose;
 constexpr const char* kUsage =
     "usage: shufa decompose IMAGE --out DIR [--method bridges|paper] [--order model|reading]\n"
     "                       [--order-model FILE] [--classifier FILE] [--no-labels]\n"
+    "                       [--param NAME=VALUE]...\n"
     "  Splits the character in IMAGE (PNG, JPEG, BMP, TIFF, WebP) into strokes and writes\n"
     "  DIR/result.json, DIR/stroke_NNN.png (masks in the input's size), DIR/binary.png and\n"
     "  DIR/overlay.png. Coordinates are input pixels. --method paper runs the paper's\n"
@@ -36,7 +38,24 @@ constexpr const char* kUsage =
     "  reading order); the top-level strokes are the first character's.\n"
     "  Each stroke is named by the stroke classifier (type: cnchar's name, label: the\n"
     "  paper's five classes or null, confidence: its probability): the one the build\n"
-    "  trained unless --classifier FILE; --no-labels leaves them null.\n";
+    "  trained unless --classifier FILE; --no-labels leaves them null.\n"
+    "  --param NAME=VALUE sets a decomposition parameter (repeatable; result.json's\n"
+    "  \"params\" records those that differ from the defaults). The parameters:\n";
+
+/// The parameters --param takes, with their defaults, wrapped to the usage's width.
+std::string parameterList() {
+  std::string text = " ", line;
+  const json defaults = paramsJson(DecomposeParams{});
+  for (const auto& [name, value] : defaults.items()) {
+    const std::string entry = " " + name + "=" + value.dump();
+    if (line.size() + entry.size() > 86) {
+      text += line + "\n ";
+      line.clear();
+    }
+    line += entry;
+  }
+  return text + line + "\n";
+}
 
 std::string fileName(const std::string& name) { return name; }
 
@@ -63,11 +82,14 @@ int runDecompose(int argc, char** argv) {
   fs::path order_model_path = order::defaultModelPath();
   std::string classifier_path = learn::defaultClassifierPath();
   bool classifier_given = false, labels = true;
+  std::vector<std::string> assignments;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") {
-      std::cout << kUsage;
+      std::cout << kUsage << parameterList();
       return 0;
+    } else if (arg == "--param" && i + 1 < argc) {
+      assignments.push_back(argv[++i]);
     } else if ((arg == "--out" || arg == "--method" || arg == "--order") && i + 1 < argc) {
       (arg == "--out" ? out_dir : arg == "--method" ? method : order_by) = argv[++i];
     } else if (arg == "--order-model" && i + 1 < argc) {
@@ -98,6 +120,7 @@ int runDecompose(int argc, char** argv) {
   DecomposeParams params;
   try {
     params.method = parseMethod(method);
+    for (const auto& assignment : assignments) setParamAssignment(params, assignment);
   } catch (const DecomposeError& error) {
     std::cerr << "shufa decompose: " << error.what() << "\n";
     return 2;
@@ -133,6 +156,7 @@ int runDecompose(int argc, char** argv) {
     json document = pipeline::pageJson(page, predictions, fileName);
     document["method"] = method;
     document["order"] = order_by;
+    document["params"] = changedParamsJson(params);
     writeJsonAtomically(fs::path(out_dir) / "result.json", document);
     std::cout << "shufa decompose: " << page.characters.size() << " character(s), "
               << result.strokes.size() << " strokes in the first; wrote "
