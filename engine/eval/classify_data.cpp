@@ -1,6 +1,5 @@
 #include "eval/classify_data.hpp"
 
-#include "decompose/steps.hpp"
 #include "eval/eval.hpp"
 #include "math/parallel.hpp"
 

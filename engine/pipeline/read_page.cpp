@@ -1,6 +1,5 @@
 #include "pipeline/read_page.hpp"
 
-#include "decompose/steps.hpp"
 
 namespace shufa::pipeline {
 
