@@ -44,17 +44,6 @@ std::string imageExtension(const std::string& bytes) {
   return ".img";
 }
 
-std::vector<unsigned char> pngBytes(const cv::Mat& image, const std::vector<int>& flags = {}) {
-  std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", image, bytes, flags)) throw std::runtime_error("cannot encode a PNG");
-  return bytes;
-}
-
-/// A 0/255 mask as a one-bit PNG: an eighth of the bytes to deflate, decoded as 0/255.
-std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
-  return pngBytes(mask, {cv::IMWRITE_PNG_BILEVEL, 1});
-}
-
 json teacherJson(const LabelRow& label) {
   const auto five = core::paperClassOf(label.type);
   return {{"type", label.type},
@@ -121,37 +110,12 @@ void App::Impl::addCharacterRoutes() {
     } catch (const decompose::DecomposeError& error) {
       throw HttpError(400, error.what());
     }
-    pipeline::PageReading reading =
+    const pipeline::PageReading reading =
         pipeline::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
-    decompose::PageDecomposition& page = reading.page;
-    const auto& predictions = reading.predictions;
-    std::map<std::string, std::vector<unsigned char>> files;
-    std::vector<std::vector<std::vector<double>>> features;
-    for (size_t c = 0; c < page.characters.size(); ++c) {
-      decompose::checkDeadline(params, "encoding the strokes");
-      const auto& character = page.characters[c];
-      features.emplace_back();
-      for (size_t s = 0; s < character.strokes.size(); ++s) {
-        files[pipeline::maskFileName(pipeline::characterPrefix(c), s)] =
-            maskPngBytes(character.strokes[s].mask_input);
-        features.back().push_back(learn::strokeFeatures(character.strokes[s]));
-      }
-    }
-    decompose::checkDeadline(params, "drawing the overlay");
-    files["binary.png"] = maskPngBytes(page.page.ink);
-    files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
-    json document =
-        pipeline::pageJson(page, predictions, [](const std::string& name) { return name; });
-    document["method"] = decompose::methodName(params.method);
-    document["order"] = "model";
-    document["params"] = decompose::changedParamsJson(params);
-    document["model"] = model_id;
-    // The classifier's features, kept so that teacher labels become training data.
-    if (!features.empty()) {
-      for (size_t s = 0; s < document["strokes"].size() && s < features[0].size(); ++s)
-        document["strokes"][s]["features"] = features[0][s];
-    }
-    const std::string id = store.addCharacter(data, imageExtension(bytes), document.dump(), files);
+    const pipeline::EncodedReading encoded =
+        pipeline::encodeReading(image, reading, params, model_id);
+    const std::string id =
+        store.addCharacter(data, imageExtension(bytes), encoded.document.dump(), encoded.files);
     return characterJson(id);
   };
   guard(Method::kPost, "/api/characters",
