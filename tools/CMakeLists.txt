@@ -1,6 +1,7 @@
 file(GLOB SHUFA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shufa/*.cpp)
 add_executable(shufa ${SHUFA_CLI_SOURCES})
-target_link_libraries(shufa PRIVATE shufa_engine shufa_eval)
+# shufa_storage: `shufa bench pipeline` stores as the server does (a real SQLite data dir).
+target_link_libraries(shufa PRIVATE shufa_engine shufa_eval shufa_storage)
 
 # The default stroke classifier, trained from the corpus once per build tree (about 2 minutes
 # on 2 cores; decomposed strokes only: medians too would take 8).

@@ -24,7 +24,5 @@ cmake --build "$build" -j"$jobs" --target shufa_tests
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
 export LSAN_OPTIONS="suppressions=$PWD/tools/sanitizer/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-# The corpus benchmarks of tests/eval score hundreds of characters each: the same engine
-# code the other tests run, many times over (docs/reliability.md).
-exclude='^(DecomposeRegression|ClassifyFloor)\.'
-ctest --test-dir "$build" --output-on-failure -j"$jobs" -E "$exclude" "$@"
+# Every test, the accuracy floors of tests/eval included: a clang build must hold them too.
+ctest --test-dir "$build" --output-on-failure -j"$jobs" "$@"

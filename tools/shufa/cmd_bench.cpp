@@ -21,7 +21,8 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: shufa bench decompose [--top N] [--input SETS] [--threads N]\n"
-    "       (shufa bench classify --help for the classifier's benchmark)\n"
+    "       (shufa bench classify --help, shufa bench pipeline --help: the classifier's\n"
+    "       benchmark and the upload path's)\n"
     "                             [--json FILE|-] [--method bridges|paper|both]\n"
     "                             [--order model|reading] [--order-model FILE]\n"
     "                             [--page-px N] [--glyph-px N]\n"
@@ -90,7 +91,7 @@ BenchArgs parseArgs(int argc, char** argv) {
   }
   if (words.empty()) throw UsageError{"missing benchmark name (try 'shufa bench --help')"};
   if (words[0] != "decompose") {
-    throw UsageError{"unknown benchmark '" + words[0] + "' (decompose or classify)"};
+    throw UsageError{"unknown benchmark '" + words[0] + "' (decompose, classify or pipeline)"};
   }
   for (size_t i = 1; i < words.size(); ++i) {
     const std::string& option = words[i];
@@ -190,6 +191,7 @@ void printTable(const nlohmann::json& report) {
 
 int runBench(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "classify") return runBenchClassify(argc - 1, argv + 1);
+  if (argc > 1 && std::string(argv[1]) == "pipeline") return runBenchPipeline(argc - 1, argv + 1);
   BenchArgs args;
   try {
     args = parseArgs(argc, argv);

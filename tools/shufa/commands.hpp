@@ -15,6 +15,7 @@ int runTrainClassifier(const std::vector<std::string>& words);  ///< words[0] ==
 int runTrainBridges(const std::vector<std::string>& words);     ///< words[0] == "bridges"
 int runClassify(int argc, char** argv);
 int runBenchClassify(int argc, char** argv);  ///< argv[0] == "classify"
+int runBenchPipeline(int argc, char** argv);  ///< argv[0] == "pipeline"
 int runStyle(int argc, char** argv);          ///< shufa style build|show
 int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE
 int runWrite(int argc, char** argv);    ///< shufa write IMAGE [--dispatch URL | --gcode FILE]
