@@ -11,9 +11,10 @@
 #include <mutex>
 #include <sstream>
 
-#include "learn/classify.hpp"
-#include "math/parallel.hpp"
 #include "core/vocabulary.hpp"
+#include "learn/classify.hpp"
+#include "learn/rbf_predictor.hpp"
+#include "math/parallel.hpp"
 
 namespace shufa::learn {
 namespace {
@@ -86,6 +87,7 @@ struct StrokeClassifier::Model {
   svm_model* svm = nullptr;
   // A trained model points into its problem's rows; a loaded one owns its vectors.
   std::unique_ptr<Problem> problem;
+  std::optional<detail::RbfPredictor> fast;  ///< Set when the model is ready.
   ~Model() {
     if (svm) svm_free_and_destroy_model(&svm);
   }
@@ -93,7 +95,9 @@ struct StrokeClassifier::Model {
 
 StrokeClassifier::StrokeClassifier(std::unique_ptr<Model> model, std::vector<std::string> classes,
                                    LabelSet set)
-    : model_(std::move(model)), classes_(std::move(classes)), set_(set) {}
+    : model_(std::move(model)), classes_(std::move(classes)), set_(set) {
+  model_->fast.emplace(*model_->svm, 2 * (features_.points - 1));
+}
 StrokeClassifier::StrokeClassifier(StrokeClassifier&&) noexcept = default;
 StrokeClassifier& StrokeClassifier::operator=(StrokeClassifier&&) noexcept = default;
 StrokeClassifier::~StrokeClassifier() = default;
@@ -320,31 +324,67 @@ StrokeClassifier StrokeClassifier::load(const std::string& path) {
   model->svm = readSvm(r, static_cast<int>(count), 2 * (features.points - 1));
   StrokeClassifier classifier(std::move(model), classes, parseLabelSet(set_name));
   classifier.features_ = features;
+  classifier.model_->fast.emplace(*classifier.model_->svm, 2 * (features.points - 1));
   return classifier;
 }
 
+namespace {
+
+Prediction fromProbabilities(const std::vector<std::string>& classes,
+                             const std::vector<int>& labels, const std::vector<double>& probability,
+                             int label) {
+  Prediction prediction;
+  for (size_t i = 0; i < labels.size(); ++i)
+    prediction.probabilities.emplace_back(classes[labels[i]], probability[i]);
+  std::sort(prediction.probabilities.begin(), prediction.probabilities.end(),
+            [](const auto& a, const auto& b) { return a.second > b.second; });
+  prediction.type = classes[label];
+  for (const auto& [type, p] : prediction.probabilities) {
+    if (type == prediction.type) prediction.confidence = p;
+  }
+  return prediction;
+}
+
+}  // namespace
+
 Prediction StrokeClassifier::predict(const std::vector<double>& features) const {
+  return predictAll({features}).front();
+}
+
+std::vector<Prediction> StrokeClassifier::predictAll(
+    const std::vector<std::vector<double>>& strokes) const {
+  const detail::RbfPredictor& fast = *model_->fast;
+  const size_t dimensions = static_cast<size_t>(2 * (features_.points - 1));
+  bool usable = fast.usable();
+  for (const auto& features : strokes) usable = usable && features.size() == dimensions;
+  std::vector<Prediction> predictions;
+  if (!usable) {
+    for (const auto& features : strokes) predictions.push_back(predictByLibsvm(features));
+    return predictions;
+  }
+  std::vector<int> labels(model_->svm->nr_class);
+  svm_get_labels(model_->svm, labels.data());
+  std::vector<std::vector<double>> probabilities;
+  const std::vector<int> best = fast.predictProbability(strokes, probabilities);
+  for (size_t s = 0; s < strokes.size(); ++s)
+    predictions.push_back(fromProbabilities(classes_, labels, probabilities[s], best[s]));
+  return predictions;
+}
+
+Prediction StrokeClassifier::predictByLibsvm(const std::vector<double>& features) const {
   const std::vector<svm_node> nodes = toNodes(features);
   const int n = model_->svm->nr_class;
   std::vector<int> labels(n);
   svm_get_labels(model_->svm, labels.data());
-  Prediction prediction;
   if (svm_check_probability_model(model_->svm)) {
     std::vector<double> probability(n);
     const double label = svm_predict_probability(model_->svm, nodes.data(), probability.data());
-    for (int i = 0; i < n; ++i)
-      prediction.probabilities.emplace_back(classes_[labels[i]], probability[i]);
-    std::sort(prediction.probabilities.begin(), prediction.probabilities.end(),
-              [](const auto& a, const auto& b) { return a.second > b.second; });
-    prediction.type = classes_[static_cast<int>(label)];
-    for (const auto& [type, p] : prediction.probabilities) {
-      if (type == prediction.type) prediction.confidence = p;
-    }
-  } else {
-    prediction.type = classes_[static_cast<int>(svm_predict(model_->svm, nodes.data()))];
-    prediction.confidence = 1;
-    prediction.probabilities = {{prediction.type, 1.0}};
+    return fromProbabilities(classes_, labels, probability, static_cast<int>(label));
   }
+  Prediction prediction;
+  prediction.type = classes_[static_cast<int>(svm_predict(model_->svm, nodes.data()))];
+  prediction.confidence = 1;
+  prediction.probabilities = {{prediction.type, 1.0}};
   return prediction;
 }
 

@@ -87,7 +87,13 @@ class StrokeClassifier {
   StrokeClassifier& operator=(StrokeClassifier&&) noexcept;
   ~StrokeClassifier();
 
+  /// The type of a stroke with every class's probability: libsvm's svm_predict_probability,
+  /// computed with the kernel against all support vectors at once (learn/rbf_predictor.hpp).
   Prediction predict(const std::vector<double>& features) const;
+  /// predict() of each stroke, the strokes sharing the work on the support vectors.
+  std::vector<Prediction> predictAll(const std::vector<std::vector<double>>& strokes) const;
+  /// The same by libsvm itself, node by node: the reference predict() is tested against.
+  Prediction predictByLibsvm(const std::vector<double>& features) const;
   const std::vector<std::string>& classes() const { return classes_; }
   LabelSet labelSet() const { return set_; }
   const FeatureParams& featureParams() const { return features_; }

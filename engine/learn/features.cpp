@@ -40,11 +40,10 @@ std::vector<double> strokeFeatures(const decompose::Stroke& stroke, const Featur
 
 std::vector<Prediction> classifyStrokes(const decompose::DecompositionResult& result,
                                         const StrokeClassifier& classifier) {
-  std::vector<Prediction> predictions;
-  for (const auto& stroke : result.strokes) {
-    predictions.push_back(classifier.predict(strokeFeatures(stroke, classifier.featureParams())));
-  }
-  return predictions;
+  std::vector<std::vector<double>> features;
+  for (const auto& stroke : result.strokes)
+    features.push_back(strokeFeatures(stroke, classifier.featureParams()));
+  return features.empty() ? std::vector<Prediction>{} : classifier.predictAll(features);
 }
 
 std::string defaultClassifierPath() {
