@@ -154,10 +154,9 @@ void App::Impl::addCharacterRoutes() {
         [this](const httplib::Request& request, httplib::Response& response) {
           const std::string id = request.matches[1], name = request.matches[2];
           if (!store.character(id)) throw HttpError(404, "no character " + id);
-          const fs::path path = store.characterDir(id) / name;
-          if (!fs::is_regular_file(path))
-            throw HttpError(404, "no file " + name + " for character " + id);
-          response.set_content(readFileBytes(path), "image/png");
+          const auto bytes = store.characterFile(id, name);
+          if (!bytes) throw HttpError(404, "no file " + name + " for character " + id);
+          response.set_content(std::string(bytes->begin(), bytes->end()), "image/png");
         });
   guard(Method::kPut, std::string("/api/characters/") + kIdPattern + "/strokes/([0-9]{1,4})/label",
         [this](const httplib::Request& request, httplib::Response& response) {

@@ -85,6 +85,15 @@ Statement& Statement::bindReal(int index, double value) {
   return *this;
 }
 
+Statement& Statement::bindBlob(int index, const std::vector<unsigned char>& bytes) {
+  // An empty blob is a zero-length blob, not NULL: sqlite3_bind_blob with a null pointer binds
+  // NULL.
+  static const unsigned char kNothing = 0;
+  check(sqlite3_bind_blob(statement_, index, bytes.empty() ? &kNothing : bytes.data(),
+                          static_cast<int>(bytes.size()), SQLITE_TRANSIENT));
+  return *this;
+}
+
 bool Statement::step() {
   const int code = sqlite3_step(statement_);
   if (code == SQLITE_ROW) return true;
@@ -107,6 +116,12 @@ std::string Statement::text(int column) const {
 long long Statement::integer(int column) const { return sqlite3_column_int64(statement_, column); }
 
 double Statement::real(int column) const { return sqlite3_column_double(statement_, column); }
+
+std::vector<unsigned char> Statement::blob(int column) const {
+  const auto* bytes = static_cast<const unsigned char*>(sqlite3_column_blob(statement_, column));
+  const int size = sqlite3_column_bytes(statement_, column);
+  return bytes ? std::vector<unsigned char>(bytes, bytes + size) : std::vector<unsigned char>{};
+}
 
 void Statement::check(int code) const {
   if (code != SQLITE_OK) throwSqliteError(db_, code, action_);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "storage/store.hpp"
 
@@ -41,6 +42,7 @@ class Statement {
   Statement& bindTextOrNull(int index, const std::string& value);
   Statement& bindInteger(int index, long long value);
   Statement& bindReal(int index, double value);
+  Statement& bindBlob(int index, const std::vector<unsigned char>& bytes);
 
   /// Steps once: true when a row is ready, false when the statement is done.
   bool step();
@@ -51,6 +53,7 @@ class Statement {
   std::string text(int column) const;
   long long integer(int column) const;
   double real(int column) const;
+  std::vector<unsigned char> blob(int column) const;
 
  private:
   void check(int code) const;

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <cctype>
+#include <fstream>
 #include <iterator>
 #include <system_error>
 
@@ -108,6 +109,17 @@ CREATE TABLE settings (
     // stroke the last acknowledged line reached, lines sent (JSON, as the API shows it).
     R"sql(
 ALTER TABLE jobs ADD COLUMN run_json TEXT NOT NULL DEFAULT '{}';
+)sql",
+    // A character's derived files (stroke masks, binary, overlay) in the row's own transaction:
+    // one sync per upload instead of one per file. Characters stored before keep theirs on
+    // disk, where characterFile() still finds them.
+    R"sql(
+CREATE TABLE character_files (
+  character_id TEXT NOT NULL REFERENCES characters(id) ON DELETE CASCADE,
+  name TEXT NOT NULL,
+  bytes BLOB NOT NULL,
+  PRIMARY KEY (character_id, name)
+);
 )sql",
 };
 
@@ -320,14 +332,13 @@ std::string Store::addCharacter(const std::vector<unsigned char>& image_bytes,
 
   auto [id, dir] = makeCharacterDir();
   try {
-    // Files first and outside the lock (fsyncs are slow); the row, committed last, is what
-    // makes the character exist, so a crash in between leaves only an unreachable directory.
+    // The image first and outside the lock (fsyncs are slow); the row and the derived files,
+    // committed last in one transaction, are what makes the character exist, so a crash in
+    // between leaves only an unreachable directory.
     detail::writeFileDurably(dir / image_name, image_bytes.data(), image_bytes.size());
-    for (const auto& [name, bytes] : files)
-      detail::writeFileDurably(dir / name, bytes.data(), bytes.size());
     detail::syncDirectory(dir);
     detail::syncDirectory(charactersRoot());
-    insertCharacterRow(id, image_name, result_json);
+    insertCharacterRow(id, image_name, result_json, files);
   } catch (...) {
     removeQuietly(dir);
     throw;
@@ -336,16 +347,49 @@ std::string Store::addCharacter(const std::vector<unsigned char>& image_bytes,
 }
 
 void Store::insertCharacterRow(const std::string& id, const std::string& image_name,
-                               const std::string& result_json) {
+                               const std::string& result_json,
+                               const std::map<std::string, std::vector<unsigned char>>& files) {
+  const std::string action = "store the character";
   std::lock_guard lock(mutex_);
+  Transaction transaction(database(), action);
   Statement(database(),
             "INSERT INTO characters (id, created_at, image_name, result_json) VALUES (?, ?, ?, ?)",
-            "store the character")
+            action)
       .bindText(1, id)
       .bindText(2, detail::utcNow())
       .bindText(3, image_name)
       .bindText(4, result_json)
       .run();
+  for (const auto& [name, bytes] : files) {
+    Statement(database(),
+              "INSERT INTO character_files (character_id, name, bytes) VALUES (?, ?, ?)", action)
+        .bindText(1, id)
+        .bindText(2, name)
+        .bindBlob(3, bytes)
+        .run();
+  }
+  transaction.commit();
+}
+
+std::optional<std::vector<unsigned char>> Store::characterFile(const std::string& id,
+                                                               const std::string& name) const {
+  if (!detail::isLowercaseHex(id, 2 * kIdBytes) || !isPlainFileName(name)) return std::nullopt;
+  {
+    std::lock_guard lock(mutex_);
+    Statement statement(database(),
+                        "SELECT bytes FROM character_files WHERE character_id = ? AND name = ?",
+                        "read a character's file");
+    statement.bindText(1, id).bindText(2, name);
+    if (statement.step()) return statement.blob(0);
+  }
+  const fs::path path = characterDir(id) / name;
+  std::error_code error;
+  if (!fs::is_regular_file(path, error)) return std::nullopt;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) throw StoreError(path.string() + ": cannot be read");
+  return bytes;
 }
 
 std::optional<CharacterRow> Store::character(const std::string& id) const {

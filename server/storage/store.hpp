@@ -125,15 +125,20 @@ class Store {
   /// call made it, so that the server prints it once.
   std::string token(bool* created = nullptr);
 
-  /// Stores a character: the image as characterDir(id)/("input" + extension), extension being
-  /// empty or a dot and 1-8 letters or digits, and each of `files` (plain names of letters,
-  /// digits, '.', '_', '-', not starting with '.', not the image's), each durably, then the row.
-  /// Returns the new id. All or nothing: on failure no row exists and the directory is removed.
+  /// Stores a character: the image durably as characterDir(id)/("input" + extension),
+  /// extension being empty or a dot and 1-8 letters or digits, then the row and each of
+  /// `files` (plain names of letters, digits, '.', '_', '-', not starting with '.', not the
+  /// image's) in one transaction. Returns the new id. All or nothing: on failure no row
+  /// exists and the directory is removed.
   std::string addCharacter(const std::vector<unsigned char>& image_bytes,
                            const std::string& extension, const std::string& result_json,
                            const std::map<std::string, std::vector<unsigned char>>& files);
   /// The character, or nullopt when there is none (an id that is not 16 hex included).
   std::optional<CharacterRow> character(const std::string& id) const;
+  /// One of a character's files by name, as addCharacter stored it (or, for a character
+  /// stored by a version that kept them there, from its directory); nullopt when it has none.
+  std::optional<std::vector<unsigned char>> characterFile(const std::string& id,
+                                                          const std::string& name) const;
   /// Up to `limit` characters, newest first, skipping `offset`; negative numbers count as 0.
   std::vector<CharacterRow> characters(int limit, int offset) const;
   /// data_dir/characters/<id>; throws StoreError unless id is 16 lowercase hex characters, so
@@ -205,7 +210,8 @@ class Store {
   std::filesystem::path charactersRoot() const;
   std::pair<std::string, std::filesystem::path> makeCharacterDir() const;
   void insertCharacterRow(const std::string& id, const std::string& image_name,
-                          const std::string& result_json);
+                          const std::string& result_json,
+                          const std::map<std::string, std::vector<unsigned char>>& files);
   void requireCharacter(const std::string& id, const std::string& action) const;
   std::vector<LabelRow> queryLabels(const char* sql, const std::string& character_id) const;
 

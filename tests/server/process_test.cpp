@@ -419,7 +419,8 @@ TEST_F(ProcessTest, TheTokenIsNotPrintedToAFileAndTheDataIsPrivate) {
           << entry.path();
     }
   }
-  EXPECT_GT(files, 5);  // the database, the token, the character's image and masks
+  EXPECT_GE(files,
+            3);  // the database, the token, the character's image (masks are in the database)
 }
 
 }  // namespace

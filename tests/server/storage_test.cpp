@@ -198,9 +198,12 @@ TEST_F(StorageCharacters, FilesReadBackByteIdenticalWithTheRow) {
   const fs::path dir = store.characterDir(id);
   EXPECT_EQ(dir, store.dataDir() / "characters" / id);
   EXPECT_EQ(readBytes(dir / "input.png"), image);
-  EXPECT_EQ(readBytes(dir / "overlay.png"), overlay);
-  EXPECT_EQ(readBytes(dir / "stroke_000.png"), stroke);
-  EXPECT_EQ(entriesIn(dir), 3u);  // no temporaries left behind
+  EXPECT_EQ(entriesIn(dir), 1u);  // no temporaries left behind; the rest is in the database
+  EXPECT_EQ(store.characterFile(id, "overlay.png"), overlay);
+  EXPECT_EQ(store.characterFile(id, "stroke_000.png"), stroke);  // empty, and still there
+  EXPECT_FALSE(store.characterFile(id, "stroke_001.png"));
+  EXPECT_FALSE(store.characterFile(id, "../token"));
+  EXPECT_FALSE(store.characterFile("0123456789abcdef", "overlay.png"));
 
   const auto row = store.character(id);
   ASSERT_TRUE(row);
@@ -208,6 +211,39 @@ TEST_F(StorageCharacters, FilesReadBackByteIdenticalWithTheRow) {
   EXPECT_EQ(row->image_name, "input.png");
   EXPECT_EQ(row->result_json, json);
   EXPECT_TRUE(isIsoUtc(row->created_at)) << row->created_at;
+}
+
+TEST_F(StorageCharacters, FilesOfCharactersStoredOnDiskStillRead) {
+  std::string id;
+  {
+    Store store(data_);
+    id = store.addCharacter({1, 2, 3}, ".png", "{}", {});
+  }
+  // As a version that kept the derived files beside the image left them.
+  std::ofstream(data_ / "characters" / id / "overlay.png", std::ios::binary) << "old overlay";
+  Store store(data_);
+  const auto overlay = store.characterFile(id, "overlay.png");
+  ASSERT_TRUE(overlay);
+  EXPECT_EQ(std::string(overlay->begin(), overlay->end()), "old overlay");
+  EXPECT_TRUE(store.deleteCharacter(id));
+  EXPECT_FALSE(store.characterFile(id, "overlay.png"));
+}
+
+TEST_F(StorageCharacters, DeletingACharacterDeletesItsStoredFiles) {
+  Store store(data_);
+  const std::string id = store.addCharacter({1}, ".png", "{}", {{"overlay.png", {9, 9}}});
+  ASSERT_TRUE(store.characterFile(id, "overlay.png"));
+  EXPECT_TRUE(store.deleteCharacter(id));
+  EXPECT_FALSE(store.characterFile(id, "overlay.png"));
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((data_ / "shufa.sqlite3").c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* statement = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT COUNT(*) FROM character_files", -1, &statement, nullptr),
+            SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(statement), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(statement, 0), 0);  // the rows went with it (ON DELETE CASCADE)
+  sqlite3_finalize(statement);
+  sqlite3_close(db);
 }
 
 TEST_F(StorageCharacters, IdsAre16HexAndUnique) {
