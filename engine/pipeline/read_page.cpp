@@ -23,9 +23,11 @@ std::vector<unsigned char> pngBytes(const cv::Mat& image, const std::vector<int>
   return bytes;
 }
 
-/// A 0/255 mask as a one-bit PNG: an eighth of the bytes to deflate, decoded as 0/255.
+/// A 0/255 mask as a one-bit PNG, deflated fast as runs: an eighth of the bytes to deflate,
+/// about a third of the default's size, decoded as 0/255.
 std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
-  return pngBytes(mask, {cv::IMWRITE_PNG_BILEVEL, 1});
+  return pngBytes(mask, {cv::IMWRITE_PNG_BILEVEL, 1, cv::IMWRITE_PNG_COMPRESSION, 1,
+                         cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
 }
 
 }  // namespace
