@@ -19,9 +19,9 @@
 
 #include "control/input.hpp"
 #include "corpus/corpus.hpp"
-#include "pipeline/read_page.hpp"
 #include "math/parallel.hpp"
 #include "order/order.hpp"
+#include "pipeline/read_page.hpp"
 #include "render/render.hpp"
 #include "style/style.hpp"
 

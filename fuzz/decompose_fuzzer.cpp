@@ -9,9 +9,9 @@
 
 #include "decompose/decompose.hpp"
 #include "learn/classify.hpp"
+#include "order/order.hpp"
 #include "pipeline/read_page.hpp"
 #include "pipeline/result_json.hpp"
-#include "order/order.hpp"
 
 using namespace shufa;
 
@@ -33,7 +33,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > 256 * 1024) return 0;
   decompose::DecomposeParams params;
-  params.max_input_megapixels = 256.0 * 256.0 / 1e6;
+  params.page.max_input_megapixels = 256.0 * 256.0 / 1e6;
   const std::vector<unsigned char> bytes(data, data + size);
   cv::Mat image;
   try {

@@ -349,11 +349,11 @@ std::vector<cv::Mat> splitBranchesInBox(const cv::Mat& mask, const DecomposePara
 
   SkeletonGraph graph;
   if (!graphOf(skeleton, graph)) return {mask};
-  dropSmallLoops(graph, params.branch_merge_widths * width_px);
+  dropSmallLoops(graph, params.branches.branch_merge_widths * width_px);
   spliceLineNodes(graph);
-  pruneSpurs(graph, params.branch_spur_widths * width_px);
+  pruneSpurs(graph, params.branches.branch_spur_widths * width_px);
   spliceLineNodes(graph);
-  mergeCloseJunctions(graph, params.branch_merge_widths * width_px);
+  mergeCloseJunctions(graph, params.branches.branch_merge_widths * width_px);
   spliceLineNodes(graph);
   const int node_count = static_cast<int>(graph.nodes.size());
   bool branches = false;
@@ -374,10 +374,10 @@ std::vector<cv::Mat> splitBranchesInBox(const cv::Mat& mask, const DecomposePara
     std::vector<cv::Point2d> directions;
     for (int e : incident)
       directions.push_back(
-          leaving(graph, graph.edges[e], node, params.branch_reach_widths * width_px));
+          leaving(graph, graph.edges[e], node, params.branches.branch_reach_widths * width_px));
     std::vector<bool> used(incident.size(), false);
     while (true) {
-      double best = params.branch_max_bend_rad;
+      double best = params.branches.branch_max_bend_rad;
       int a = -1, b = -1;
       for (size_t i = 0; i < incident.size(); ++i)
         for (size_t j = i + 1; j < incident.size(); ++j) {

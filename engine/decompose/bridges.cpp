@@ -68,8 +68,8 @@ std::vector<std::array<int, 3>> findYJunctions(const std::vector<int>& match,
   std::vector<std::array<int, 3>> junctions;
   std::vector<bool> taken(n, false);
   auto acceptable = [&](int a, int b) {
-    return std::max(score[a][b], score[b][a]) > params.bridge_min_score &&
-           cv::norm(geometry[a].point - geometry[b].point) <= params.y_junction_max_side_px;
+    return std::max(score[a][b], score[b][a]) > params.bridges.bridge_min_score &&
+           cv::norm(geometry[a].point - geometry[b].point) <= params.bridges.y_junction_max_side_px;
   };
   for (int lone = 0; lone < n; ++lone) {
     if (isBridged(match, lone)) continue;
@@ -93,7 +93,7 @@ std::vector<std::array<int, 3>> findYJunctions(const std::vector<int>& match,
 std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& contours,
                                                 const DecomposeParams& params) {
   std::vector<CornerCandidate> corners;
-  const int k = params.corner_baseline_px;
+  const int k = params.bridges.corner_baseline_px;
   for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
     const Contour& contour = contours[c];
     const int n = static_cast<int>(contour.points.size());
@@ -104,7 +104,7 @@ std::vector<CornerCandidate> findConcaveCorners(const std::vector<Contour>& cont
       turn[i] = signedTurn(g.incoming, g.outgoing);
     }
     for (int i = 0; i < n; ++i) {
-      if (turn[i] > -params.corner_min_turn_rad) continue;
+      if (turn[i] > -params.bridges.corner_min_turn_rad) continue;
       // The sharpest point of the turn; on a plateau the first.
       bool is_peak = true;
       for (int d = 1; d <= k && is_peak; ++d) {
@@ -151,7 +151,8 @@ BridgeFeatures pairFeatures(int i, int j, const BridgeScoring& s,
   auto reading = [&](int a, int b) {
     const cv::Point2d bridge = geometry[b].point - geometry[a].point;
     const double sides = signedTurn(geometry[a].incoming, geometry[b].outgoing);
-    const bool closing = std::abs(sides) > std::numbers::pi - params.bridge_closing_tolerance_rad;
+    const bool closing =
+        std::abs(sides) > std::numbers::pi - params.bridges.bridge_closing_tolerance_rad;
     const double across = signedTurn(geometry[a].incoming, bridge) - std::numbers::pi / 2;
     const double back = signedTurn(bridge, geometry[b].outgoing) - std::numbers::pi / 2;
     f[k++] = static_cast<float>(squaredTurn(geometry[a].incoming, bridge));
@@ -222,17 +223,17 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
   const int n = static_cast<int>(corners.size());
   BridgeScoring s;
   for (const auto& at : corners)
-    s.geometry.push_back(geometryOf(at, contours, params.direction_baseline_px));
+    s.geometry.push_back(geometryOf(at, contours, params.bridges.direction_baseline_px));
   const auto& geometry = s.geometry;
 
   // A corner the contour barely turns at (a fold's shoulder, a stroke's swelling) is seldom
   // where strokes meet: each of its bridges pays for how far it falls short of a sharp one.
   std::vector<double> weakness(n, 0), sharpness(n, 0);
   for (int i = 0; i < n; ++i) {
-    const CornerGeometry g = geometryOf(corners[i], contours, params.corner_baseline_px);
+    const CornerGeometry g = geometryOf(corners[i], contours, params.bridges.corner_baseline_px);
     sharpness[i] = std::abs(signedTurn(g.incoming, g.outgoing));
-    weakness[i] = params.bridge_weak_corner_penalty *
-                  std::max(0.0, params.bridge_weak_turn_rad - sharpness[i]);
+    weakness[i] = params.bridges.bridge_weak_corner_penalty *
+                  std::max(0.0, params.bridges.bridge_weak_turn_rad - sharpness[i]);
   }
   // directed[i][j]: a bridge i -> j that carries on straight from the edge arriving at i and
   // lands in line with the edge leaving j, short, and through ink.
@@ -243,21 +244,22 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
       if (i == j) continue;
       const cv::Point2d bridge = geometry[j].point - geometry[i].point;
       const double length = cv::norm(bridge);
-      if (length < 1 || length > params.bridge_max_distance_px) continue;
-      if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridge_min_ink)
+      if (length < 1 || length > params.bridges.bridge_max_distance_px) continue;
+      if (inkFraction(geometry[i].point, geometry[j].point, binary) < params.bridges.bridge_min_ink)
         continue;
-      const double cost = length / params.bridge_distance_scale_px + weakness[i] + weakness[j];
+      const double cost =
+          length / params.bridges.bridge_distance_scale_px + weakness[i] + weakness[j];
       directed[i][j] = -(squaredTurn(geometry[i].incoming, bridge) +
                          squaredTurn(bridge, geometry[j].outgoing) + cost);
       // Or the bridge closes a stroke that ends here: the edge arriving at i and the one
       // leaving j are the stroke's two sides, and the bridge turns square across its end
       // (the 撇 of 木 leaving under the 横).
       if (std::abs(signedTurn(geometry[i].incoming, geometry[j].outgoing)) >
-          std::numbers::pi - params.bridge_closing_tolerance_rad) {
+          std::numbers::pi - params.bridges.bridge_closing_tolerance_rad) {
         const double across = signedTurn(geometry[i].incoming, bridge) - std::numbers::pi / 2;
         const double back = signedTurn(bridge, geometry[j].outgoing) - std::numbers::pi / 2;
-        directed[i][j] = std::max(
-            directed[i][j], -(params.bridge_closing_cost + across * across + back * back + cost));
+        directed[i][j] = std::max(directed[i][j], -(params.bridges.bridge_closing_cost +
+                                                    across * across + back * back + cost));
       }
     }
   }
@@ -265,9 +267,10 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
   s.score.assign(n, std::vector<double>(2 * n, kImpossible));
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
-      s.score[i][j] = std::max(directed[i][j], directed[j][i] - params.bridge_reversal_penalty);
+      s.score[i][j] =
+          std::max(directed[i][j], directed[j][i] - params.bridges.bridge_reversal_penalty);
     }
-    s.score[i][n + i] = params.bridge_min_score;  // no bridge from this corner
+    s.score[i][n + i] = params.bridges.bridge_min_score;  // no bridge from this corner
   }
   if (!with_candidates) return s;
   // Only pairs the formula would take over leaving both corners alone can be chosen. Corners
@@ -275,7 +278,7 @@ BridgeScoring scoreBridges(const std::vector<ContourIndex>& corners,
   const double stroke_width_px = meanStrokeWidth(binary, contours);
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
-      if (std::max(s.score[i][j], s.score[j][i]) <= params.bridge_min_score) continue;
+      if (std::max(s.score[i][j], s.score[j][i]) <= params.bridges.bridge_min_score) continue;
       BridgeCandidate candidate;
       candidate.first = i;
       candidate.second = j;
@@ -305,20 +308,20 @@ LinkTable matchBridges(const std::vector<ContourIndex>& corners,
   LinkTable table;
   table.partners.assign(n, {});
   if (n < 2) return table;
-  const bool checked = params.bridge_min_probability > 0;
+  const bool checked = params.bridges.bridge_min_probability > 0;
   BridgeScoring scoring = scoreBridges(corners, contours, binary, params, checked);
   const auto& geometry = scoring.geometry;
   auto& score = scoring.score;
   // The learned check vetoes the pairs it doubts (trained on ground-truth strokes).
-  if (checked && params.bridge_model_fold >= shippedBridgeTrees().folds()) {
-    throw DecomposeError("bridge_model_fold " + std::to_string(params.bridge_model_fold) +
+  if (checked && params.bridges.bridge_model_fold >= shippedBridgeTrees().folds()) {
+    throw DecomposeError("bridge_model_fold " + std::to_string(params.bridges.bridge_model_fold) +
                          ": the bridge check has " + std::to_string(shippedBridgeTrees().folds()) +
                          " folds");
   }
   if (checked) {
     for (const auto& candidate : scoring.candidates) {
-      if (bridgeProbability(candidate.features, params.bridge_model_fold) <
-          params.bridge_min_probability) {
+      if (bridgeProbability(candidate.features, params.bridges.bridge_model_fold) <
+          params.bridges.bridge_min_probability) {
         score[candidate.first][candidate.second] = kImpossible;
         score[candidate.second][candidate.first] = kImpossible;
       }
@@ -443,11 +446,11 @@ void cutJoins(std::vector<ContourIndex>& corners, LinkTable& table,
   const size_t original = corners.size();
   for (size_t k = 0; k < original; ++k) {
     if (!table.partners[k].empty()) continue;
-    const CornerGeometry g = geometryOf(corners[k], contours, params.direction_baseline_px);
+    const CornerGeometry g = geometryOf(corners[k], contours, params.bridges.direction_baseline_px);
     // The two arms of ink meeting at the corner run back along the incoming edge and on
     // along the outgoing one.
-    const Axis arm_in = axisOf(-g.incoming, params.join_axis_tolerance_rad);
-    const Axis arm_out = axisOf(g.outgoing, params.join_axis_tolerance_rad);
+    const Axis arm_in = axisOf(-g.incoming, params.bridges.join_axis_tolerance_rad);
+    const Axis arm_out = axisOf(g.outgoing, params.bridges.join_axis_tolerance_rad);
     if (arm_in == kSlanted || arm_out == kSlanted || (arm_in + arm_out) % 2 == 0) continue;
     const bool has_right = arm_in == kRight || arm_out == kRight;
     const bool has_down = arm_in == kDown || arm_out == kDown;
@@ -457,14 +460,15 @@ void cutJoins(std::vector<ContourIndex>& corners, LinkTable& table,
     bool join = (has_right && has_down) || (on_hole && !has_down);
     // An enclosure's └ stands upright; 女's folded 撇点 on its hole leans.
     if (join && on_hole && has_right) {
-      join = axisOf(-g.incoming, params.join_enclosure_tolerance_rad) != kSlanted &&
-             axisOf(g.outgoing, params.join_enclosure_tolerance_rad) != kSlanted;
+      join = axisOf(-g.incoming, params.bridges.join_enclosure_tolerance_rad) != kSlanted &&
+             axisOf(g.outgoing, params.bridges.join_enclosure_tolerance_rad) != kSlanted;
     }
     if (!join) continue;
     std::optional<ContourIndex> best;
     double best_length = 1e9;
     for (cv::Point2d direction : {g.incoming, -g.outgoing}) {
-      const auto exit = rayExit(g.point, direction, contours, binary, params.join_max_cut_px);
+      const auto exit =
+          rayExit(g.point, direction, contours, binary, params.bridges.join_max_cut_px);
       if (!exit) continue;
       const double length = cv::norm(cv::Point2d(contourPoint(contours, *exit)) - g.point);
       if (length < best_length) {

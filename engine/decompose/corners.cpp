@@ -42,8 +42,8 @@ cv::Mat harrisResponse(const cv::Mat& binary, const DecomposeParams& params) {
   // The pixel staircase of a slanted edge is not a corner: smooth it away first.
   cv::GaussianBlur(smooth, smooth, cv::Size(5, 5), 1.0);
   cv::Mat response;
-  cv::cornerHarris(smooth, response, params.harris_block_size, params.harris_aperture,
-                   params.harris_k);
+  cv::cornerHarris(smooth, response, params.paper.harris_block_size, params.paper.harris_aperture,
+                   params.paper.harris_k);
   return response;
 }
 
@@ -52,10 +52,10 @@ std::vector<CornerCandidate> findCornerCandidates(const std::vector<Contour>& co
                                                   const DecomposeParams& params) {
   double strongest = 0;
   cv::minMaxLoc(response, nullptr, &strongest);
-  const double floor = params.harris_quality * strongest;
+  const double floor = params.paper.harris_quality * strongest;
   std::vector<CornerCandidate> candidates;
   if (strongest <= 0) return candidates;
-  const int window = std::max(1, params.harris_min_separation);
+  const int window = std::max(1, params.paper.harris_min_separation);
   for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
     const auto& points = contours[c].points;
     const int n = static_cast<int>(points.size());
@@ -88,14 +88,14 @@ void applyTangentTest(std::vector<CornerCandidate>& candidates,
   cv::Mat interior;
   cv::erode(binary, interior, cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)));
   for (auto& candidate : candidates) {
-    const int iota = params.tangent_iota_px;
+    const int iota = params.paper.tangent_iota_px;
     const cv::Point2d p = candidate.position;
     const cv::Point2d previous(contourPoint(contours, candidate.at, -iota));
     const cv::Point2d following(contourPoint(contours, candidate.at, iota));
     // Each tangent is continued past the corner: into the crossing stroke at a real
     // cross-corner, out into the paper at a stroke's end.
-    candidate.tangent_end_previous = p + params.tangent_delta_px * unit(p - previous);
-    candidate.tangent_end_following = p + params.tangent_delta_px * unit(p - following);
+    candidate.tangent_end_previous = p + params.paper.tangent_delta_px * unit(p - previous);
+    candidate.tangent_end_following = p + params.paper.tangent_delta_px * unit(p - following);
     candidate.is_cross_corner = strictlyInside(interior, candidate.tangent_end_previous) &&
                                 strictlyInside(interior, candidate.tangent_end_following);
   }

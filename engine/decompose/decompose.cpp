@@ -58,7 +58,7 @@ namespace {
 
 void checkInput(const cv::Mat& image, const DecomposeParams& params) {
   if (image.empty()) throw DecomposeError("empty image");
-  if (image.total() / 1e6 > params.max_input_megapixels) {
+  if (image.total() / 1e6 > params.page.max_input_megapixels) {
     throw DecomposeError("image has " + std::to_string(image.total()) + " pixels, above the limit");
   }
 }
@@ -68,7 +68,7 @@ void checkInput(const cv::Mat& image, const DecomposeParams& params) {
 std::vector<StrokePiece> strokePieces(std::vector<std::vector<cv::Point>> outlines,
                                       const cv::Mat& binary, const DecomposeParams& params) {
   std::vector<StrokePiece> pieces;
-  const bool split = params.method == Method::kBridges && params.split_branches;
+  const bool split = params.method == Method::kBridges && params.branches.split_branches;
   for (auto& contour : outlines) {
     cv::Mat mask = fillStroke(contour, binary);
     const std::vector<cv::Mat> parts =
@@ -102,10 +102,10 @@ void absorbSmallPieces(std::vector<StrokePiece>& pieces, double stroke_width_px,
     const double area = cv::countNonZero(blob);
     const cv::RotatedRect box = cv::minAreaRect(pieces[b].outline);
     const double span_px = std::max(box.size.width, box.size.height);
-    const bool crossing = area <= params.crossing_blob_max_area_widths2 * square_px &&
-                          span_px <= params.crossing_blob_max_span_widths * stroke_width_px;
-    const bool tip = area <= params.tip_max_area_widths2 * square_px &&
-                     span_px <= params.tip_max_span_widths * stroke_width_px;
+    const bool crossing = area <= params.bridges.crossing_blob_max_area_widths2 * square_px &&
+                          span_px <= params.bridges.crossing_blob_max_span_widths * stroke_width_px;
+    const bool tip = area <= params.bridges.tip_max_area_widths2 * square_px &&
+                     span_px <= params.bridges.tip_max_span_widths * stroke_width_px;
     std::vector<size_t> touching;
     if (crossing || tip) {
       cv::Mat grown;
@@ -115,7 +115,7 @@ void absorbSmallPieces(std::vector<StrokePiece>& pieces, double stroke_width_px,
       }
     }
     const int count = static_cast<int>(touching.size());
-    if (!(crossing && count >= params.crossing_blob_min_touching) && !(tip && count == 1)) {
+    if (!(crossing && count >= params.bridges.crossing_blob_min_touching) && !(tip && count == 1)) {
       ++b;
       continue;
     }
@@ -146,7 +146,7 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
     result.candidates = findConcaveCorners(result.contours, params);
     result.cross_corners = numberCrossCorners(result.candidates);
     table = matchBridges(result.cross_corners, result.contours, frame.binary, params);
-    if (params.cut_joins) {
+    if (params.bridges.cut_joins) {
       cutJoins(result.cross_corners, table, result.contours, frame.binary, params);
     }
   } else {
@@ -163,17 +163,19 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
                              frame.binary, params);
   if (params.method == Method::kBridges) {
     const double stroke_width_px = meanStrokeWidth(frame.binary, result.contours);
-    if (params.rejoin_crossed) rejoinCrossedStrokes(pieces, frame.binary, stroke_width_px, params);
+    if (params.bridges.rejoin_crossed)
+      rejoinCrossedStrokes(pieces, frame.binary, stroke_width_px, params);
     absorbSmallPieces(pieces, stroke_width_px, params);
   }
   for (auto& piece : pieces) {
     checkDeadline(params, "tracing the strokes");
     Stroke stroke;
     stroke.mask_working = piece.mask;
-    if (cv::countNonZero(stroke.mask_working) < params.min_stroke_area_px) continue;
+    if (cv::countNonZero(stroke.mask_working) < params.paper.min_stroke_area_px) continue;
     stroke.contour_working = std::move(piece.outline);
     stroke.mask_input = maskInInputFrame(stroke.contour_working, result);
-    stroke.skeleton_working = scanSkeleton(stroke.mask_working, params.skeleton_rho_threshold);
+    stroke.skeleton_working =
+        scanSkeleton(stroke.mask_working, params.paper.skeleton_rho_threshold);
     stroke.skeleton_input = toInputFrame(stroke.skeleton_working, result.transform);
     stroke.width_input = widthProfile(stroke.mask_input, stroke.skeleton_input);
     if (runsBackwards(stroke.skeleton_input, stroke.width_input, params)) {
@@ -182,7 +184,7 @@ DecompositionResult decomposeInk(const cv::Mat& grey, cv::Mat binary_input, doub
       std::reverse(stroke.width_input.begin(), stroke.width_input.end());
     }
     stroke.points_input =
-        core::resampleEquidistant(stroke.skeleton_input, params.points_per_stroke);
+        core::resampleEquidistant(stroke.skeleton_input, params.paper.points_per_stroke);
     stroke.representation = toDeltaRepresentation(stroke.points_input);
     result.strokes.push_back(std::move(stroke));
   }
@@ -206,11 +208,12 @@ auto reportingOpenCvErrors(Work work) {
 /// binarization otherwise (its characters found only when asked for).
 Page inkOf(const cv::Mat& image, const DecomposeParams& params, bool find_characters) {
   checkInput(image, params);
-  if (params.method == Method::kBridges && params.clean_photo) return preparePage(image, params);
+  if (params.method == Method::kBridges && params.page.clean_photo)
+    return preparePage(image, params);
   Page page;
   page.ink_grey = toGrey(image);
   page.threshold = inkThreshold(page.ink_grey);
-  page.ink = binarize(page.ink_grey, page.threshold, params.min_component_area_px);
+  page.ink = binarize(page.ink_grey, page.threshold, params.page.min_component_area_px);
   if (find_characters) page.characters = findCharacters(page.ink, params);
   return page;
 }
@@ -230,13 +233,13 @@ PageDecomposition decomposePageImage(const cv::Mat& image, const DecomposeParams
   if (page.characters.empty()) throw DecomposeError("blank image: no ink found");
   // Every stroke mask is as large as the photo: bound what a page may ask for up front.
   const double mask_megapixels = static_cast<double>(page.characters.size()) *
-                                 params.page_strokes_per_character * image.total() / 1e6;
-  if (mask_megapixels > params.max_page_mask_megapixels) {
+                                 params.page.page_strokes_per_character * image.total() / 1e6;
+  if (mask_megapixels > params.page.max_page_mask_megapixels) {
     throw DecomposeError("image holds " + std::to_string(page.characters.size()) +
                          " characters; at this size their masks would need about " +
                          std::to_string(static_cast<long>(mask_megapixels)) +
                          " megapixels (limit " +
-                         std::to_string(static_cast<long>(params.max_page_mask_megapixels)) +
+                         std::to_string(static_cast<long>(params.page.max_page_mask_megapixels)) +
                          "): crop or scale the image down");
   }
   std::string first_error;

@@ -20,9 +20,8 @@ enum class Method { kPaper, kBridges };
 const char* methodName(Method method);
 Method parseMethod(const std::string& name);
 
-/// Parameters of the paper's method; defaults are the paper's values where it gives one.
-struct DecomposeParams {
-  Method method = Method::kBridges;
+/// Cleaning a page before either method, and the limits on its size (preparePage, decomposePage).
+struct PageParams {
   int working_size_px = 160;         ///< II-C-1: the working frame is 160 x 160.
   int margin_px = 8;                 ///< Blank border kept around the ink in the working frame.
   double max_input_megapixels = 50;  ///< Larger inputs are refused.
@@ -34,24 +33,45 @@ struct DecomposeParams {
   double prepare_max_megapixels = 4;
   double prepare_stroke_width_px = 48;
   double prepare_min_stroke_width_px = 12;
-  /// Work stops with DecomposeError once this time has passed (a server's budget per image).
-  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
-  int page_strokes_per_character = 12;  ///< Stroke count assumed for that estimate.
-  int min_component_area_px = 6;        ///< Ink specks smaller than this are noise.
-  int harris_block_size = 3;            ///< cv::cornerHarris neighbourhood.
-  int harris_aperture = 3;              ///< Sobel aperture for Harris.
-  double harris_k = 0.04;               ///< Harris free parameter.
-  double harris_quality = 0.01;         ///< Response threshold relative to the strongest corner.
-  int harris_min_separation = 6;        ///< Contour points between two candidates, at least.
-  int tangent_iota_px = 5;              ///< II-C-2 a): neighbour distance along the contour.
-  double tangent_delta_px = 5;          ///< II-C-2 b): tangent segment length.
-  double adjacent_radius_px = 25;       ///< II-C-3 step 3: adjacent cross-corner threshold.
-  int slope_neighbour_px = 5;           ///< II-C-3 step 5: previous/following point distance.
-  int min_stroke_area_px = 12;          ///< Stroke contours enclosing less ink are slivers.
-  double skeleton_rho_threshold = 1;    ///< II-C-4: rho <= this scans left to right (see docs).
-  int points_per_stroke = 15;           ///< II-D: 15 equidistant points.
+  int page_strokes_per_character = 12;    ///< Stroke count assumed for that estimate.
+  int min_component_area_px = 6;          ///< Ink specks smaller than this are noise.
+  bool clean_photo = true;                ///< Even lighting, drop grids and specks first.
+  double background_kernel_ratio = 0.25;  ///< First paper estimate: closing this share of a side,
+  double background_kernel_strokes = 3;   ///< then this many stroke widths.
+  double edge_smoothing_strokes = 0.06;   ///< Gaussian sigma against ragged edges ...
+  double noisy_paper_level = 3;           ///< ... when the paper's grey level varies this much.
+  double deblur_min_sigma_px = 0.5;       ///< Edges blurred by at least this Gaussian sigma are ...
+  double deblur_sigma_ratio = 3;          ///< ... sharpened by unsharp masking at this many sigmas
+  double deblur_amount = 3;               ///< ... and this gain (rounded corners would not be cut).
+  double speck_width_ratio = 0.35;        ///< Ink blobs smaller than (ratio x stroke)^2 go.
+  double grid_max_width_ratio = 0.5;      ///< Grid lines are thinner than this many strokes.
+  double grid_min_length_strokes = 6;     ///< ... and longer than this many stroke widths.
+  double grid_min_stroke_width_px = 4;    ///< Thinner strokes cannot be told from lines.
+  double thin_piece_strokes = 0.4;        ///< Ink never this thick (x stroke) is a line.
+  double grid_remnant_width_ratio = 0.7;  ///< After a grid: blobs below (ratio x stroke)^2 go.
+  double character_max_span_ratio = 1.6;  ///< A character spans at most this many sizes.
+  double character_min_ink_ratio = 0.05;  ///< Smaller ink groups than this share are marks.
+};
 
-  // The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
+/// The steps of the paper's II-C that both methods share: binarising, Harris corners, tangents,
+/// pairing, skeleton, 15 points.
+struct PaperParams {
+  int harris_block_size = 3;          ///< cv::cornerHarris neighbourhood.
+  int harris_aperture = 3;            ///< Sobel aperture for Harris.
+  double harris_k = 0.04;             ///< Harris free parameter.
+  double harris_quality = 0.01;       ///< Response threshold relative to the strongest corner.
+  int harris_min_separation = 6;      ///< Contour points between two candidates, at least.
+  int tangent_iota_px = 5;            ///< II-C-2 a): neighbour distance along the contour.
+  double tangent_delta_px = 5;        ///< II-C-2 b): tangent segment length.
+  double adjacent_radius_px = 25;     ///< II-C-3 step 3: adjacent cross-corner threshold.
+  int slope_neighbour_px = 5;         ///< II-C-3 step 5: previous/following point distance.
+  int min_stroke_area_px = 12;        ///< Stroke contours enclosing less ink are slivers.
+  double skeleton_rho_threshold = 1;  ///< II-C-4: rho <= this scans left to right (see docs).
+  int points_per_stroke = 15;         ///< II-D: 15 equidistant points.
+};
+
+/// The bridge method (docs/algorithms.md); tuned on Jun Da ranks 1-3,500 only.
+struct BridgeParams {
   int corner_baseline_px = 4;             ///< Contour points either side for the turn.
   double corner_min_turn_rad = 0.6;       ///< A concave corner turns at least this much.
   int direction_baseline_px = 6;          ///< Contour points for edge directions.
@@ -72,11 +92,6 @@ struct DecomposeParams {
   /// A lone corner this close to both corners of a bridge makes a Y junction with them.
   double y_junction_max_side_px = 8;
   bool cut_joins = true;                      ///< Cut L joins at lone corners (cutJoins).
-  bool split_branches = true;                 ///< Split strokes whose skeleton branches.
-  double branch_spur_widths = 2;              ///< Free skeleton branches shorter are blunt ends.
-  double branch_merge_widths = 1.5;           ///< Junctions closer are one crossing.
-  double branch_reach_widths = 3.5;           ///< Branch directions are taken this far out.
-  double branch_max_bend_rad = 0.8;           ///< Branches bending more do not continue.
   double join_axis_tolerance_rad = 0.75;      ///< Arms of a join run this close to the axes ...
   double join_enclosure_tolerance_rad = 0.5;  ///< ... and of a └ on a hole this close.
   double join_max_cut_px = 30;                ///< Longer cuts are not made.
@@ -92,29 +107,34 @@ struct DecomposeParams {
   double rejoin_end_max_turn_rad = 0.3;      ///< ... or at their skeleton ends ...
   double rejoin_min_crossed = 0.5;           ///< ... across this share of another stroke's own ink.
   double rejoin_reach_widths = 3;            ///< A piece's direction is taken over this much of it.
+};
 
-  // Photographs (docs/algorithms.md); bridge method only. Tuned on ranks 1-3,500 only.
-  bool clean_photo = true;                ///< Even lighting, drop grids and specks first.
-  double background_kernel_ratio = 0.25;  ///< First paper estimate: closing this share of a side,
-  double background_kernel_strokes = 3;   ///< then this many stroke widths.
-  double edge_smoothing_strokes = 0.06;   ///< Gaussian sigma against ragged edges ...
-  double noisy_paper_level = 3;           ///< ... when the paper's grey level varies this much.
-  double deblur_min_sigma_px = 0.5;       ///< Edges blurred by at least this Gaussian sigma are ...
-  double deblur_sigma_ratio = 3;          ///< ... sharpened by unsharp masking at this many sigmas
-  double deblur_amount = 3;               ///< ... and this gain (rounded corners would not be cut).
-  double speck_width_ratio = 0.35;        ///< Ink blobs smaller than (ratio x stroke)^2 go.
-  double grid_max_width_ratio = 0.5;      ///< Grid lines are thinner than this many strokes.
-  double grid_min_length_strokes = 6;     ///< ... and longer than this many stroke widths.
-  double grid_min_stroke_width_px = 4;    ///< Thinner strokes cannot be told from lines.
-  double thin_piece_strokes = 0.4;        ///< Ink never this thick (x stroke) is a line.
-  double grid_remnant_width_ratio = 0.7;  ///< After a grid: blobs below (ratio x stroke)^2 go.
-  double character_max_span_ratio = 1.6;  ///< A character spans at most this many sizes.
-  double character_min_ink_ratio = 0.05;  ///< Smaller ink groups than this share are marks.
+/// Splitting strokes whose skeleton branches (bridge method).
+struct BranchParams {
+  bool split_branches = true;        ///< Split strokes whose skeleton branches.
+  double branch_spur_widths = 2;     ///< Free skeleton branches shorter are blunt ends.
+  double branch_merge_widths = 1.5;  ///< Junctions closer are one crossing.
+  double branch_reach_widths = 3.5;  ///< Branch directions are taken this far out.
+  double branch_max_bend_rad = 0.8;  ///< Branches bending more do not continue.
+};
 
-  // Writing direction of each skeleton (docs/algorithms.md); tuned on ranks 1-3,500 only.
+/// Writing direction of each skeleton (docs/algorithms.md); tuned on ranks 1-3,500 only.
+struct DirectionParams {
   double direction_rise_ratio = 0.2;        ///< Rising: far end higher by this share of the run.
   double direction_thickness_ratio = 1.43;  ///< A rising stroke starts at its scan end unless
-                                            ///< the other end is this much thicker.
+};
+
+/// Every parameter of a decomposition, by stage; the defaults are the paper's where it gives
+/// one (docs/algorithms.md). decompose/params.hpp names each field.
+struct DecomposeParams {
+  Method method = Method::kBridges;
+  /// Work stops with DecomposeError once this time has passed (a server's budget per image).
+  std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max();
+  PageParams page;
+  PaperParams paper;
+  BridgeParams bridges;
+  BranchParams branches;
+  DirectionParams direction;
 };
 
 /// Input could not be decomposed (not an image, too large, blank); message says why.

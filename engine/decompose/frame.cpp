@@ -87,16 +87,16 @@ WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, do
                             const DecomposeParams& params) {
   const cv::Rect ink = math::maskBox(binary_input);
   if (ink.area() == 0) throw DecomposeError("blank image: no ink found");
-  const int inner_px = params.working_size_px - 2 * params.margin_px;
+  const int inner_px = params.page.working_size_px - 2 * params.page.margin_px;
   if (inner_px < 8) throw DecomposeError("working frame too small for its margin");
 
   // working = (input - ink centre) * scale + frame centre, on pixel centres.
   const double scale = inner_px / static_cast<double>(std::max(ink.width, ink.height));
   const cv::Point2d ink_centre(ink.x + (ink.width - 1) / 2.0, ink.y + (ink.height - 1) / 2.0);
-  const double frame_centre = (params.working_size_px - 1) / 2.0;
+  const double frame_centre = (params.page.working_size_px - 1) / 2.0;
 
   // Crop a little beyond the ink first so that smoothing a large photo stays cheap.
-  const int pad = static_cast<int>(std::ceil(params.margin_px / scale)) + 2;
+  const int pad = static_cast<int>(std::ceil(params.page.margin_px / scale)) + 2;
   const cv::Rect crop = math::grownWithin(ink, pad, grey.size());
   cv::Mat source = grey(crop).clone();
   if (scale < 1) {
@@ -110,9 +110,9 @@ WorkingFrame toWorkingFrame(const cv::Mat& grey, const cv::Mat& binary_input, do
 
   WorkingFrame frame;
   cv::warpAffine(source, frame.grey, to_working,
-                 cv::Size(params.working_size_px, params.working_size_px), cv::INTER_LINEAR,
-                 cv::BORDER_CONSTANT, cv::Scalar(255));
-  frame.binary = binarize(frame.grey, threshold, params.min_component_area_px);
+                 cv::Size(params.page.working_size_px, params.page.working_size_px),
+                 cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(255));
+  frame.binary = binarize(frame.grey, threshold, params.page.min_component_area_px);
   frame.transform.scale = 1.0 / scale;
   frame.transform.offset = ink_centre - cv::Point2d(frame_centre, frame_centre) / scale;
   return frame;

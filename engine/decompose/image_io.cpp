@@ -82,11 +82,11 @@ void checkComplete(const std::vector<unsigned char>& b) {
 
 void checkPixelCount(cv::Size2d size, const DecomposeParams& params) {
   const double megapixels = size.width * size.height / 1e6;
-  if (megapixels > params.max_input_megapixels) {
+  if (megapixels > params.page.max_input_megapixels) {
     std::ostringstream message;
     message << "image is " << static_cast<long long>(size.width) << " x "
             << static_cast<long long>(size.height) << " (" << megapixels
-            << " megapixels); the limit is " << params.max_input_megapixels << " megapixels";
+            << " megapixels); the limit is " << params.page.max_input_megapixels << " megapixels";
     throw DecomposeError(message.str());
   }
 }

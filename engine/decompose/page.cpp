@@ -115,7 +115,7 @@ struct GridLines {
 /// the angles a 田字格 or 米字格 uses.
 GridLines findGridLines(const cv::Mat& binary, double stroke_width_px,
                         const DecomposeParams& params) {
-  const int opening = odd(stroke_width_px * params.grid_max_width_ratio);
+  const int opening = odd(stroke_width_px * params.page.grid_max_width_ratio);
   cv::Mat thick, thin;
   // Beyond the border is paper: a line along the edge is thin too.
   cv::morphologyEx(binary, thick, cv::MORPH_OPEN,
@@ -129,7 +129,7 @@ GridLines findGridLines(const cv::Mat& binary, double stroke_width_px,
   if (shrink < 1) {
     thin_small = resizedBy(thin, shrink, cv::INTER_AREA) > 0;
   }
-  const double min_length = params.grid_min_length_strokes * stroke_width_px * shrink;
+  const double min_length = params.page.grid_min_length_strokes * stroke_width_px * shrink;
   std::vector<cv::Vec4i> lines;
   cv::HoughLinesP(thin_small, lines, 1, CV_PI / 360, std::max(10, static_cast<int>(min_length / 2)),
                   min_length, 1.5 * stroke_width_px * shrink);
@@ -283,7 +283,7 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
   std::vector<cv::Rect> characters;
   const double size = characterSize(ink);
   if (size == 0) return characters;
-  const double max_span = params.character_max_span_ratio * size;
+  const double max_span = params.page.character_max_span_ratio * size;
   cv::Mat rows;
   const cv::Mat ones = (ink != 0) / 255;  // any nonzero mask, 0/1 or 0/255
   cv::reduce(ones, rows, 1, cv::REDUCE_SUM, CV_32S);
@@ -291,7 +291,8 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
     cv::Mat columns;
     cv::reduce(ones.rowRange(top, bottom), columns, 0, cv::REDUCE_SUM, CV_32S);
     // A row is one character high, and characters are about as wide as they are high.
-    const double row_span = params.character_max_span_ratio * std::max<double>(size, bottom - top);
+    const double row_span =
+        params.page.character_max_span_ratio * std::max<double>(size, bottom - top);
     for (const auto& [left, right] : joinRuns(occupiedRuns(columns), row_span)) {
       const cv::Rect cell(left, top, right - left, bottom - top);
       const cv::Rect box = math::maskBox(ink(cell)) + cell.tl();
@@ -307,7 +308,8 @@ std::vector<cv::Rect> findCharacters(const cv::Mat& ink, const DecomposeParams& 
   }
   std::vector<cv::Rect> kept;
   for (size_t i = 0; i < characters.size(); ++i) {
-    if (ink_of[i] >= params.character_min_ink_ratio * largest_ink) kept.push_back(characters[i]);
+    if (ink_of[i] >= params.page.character_min_ink_ratio * largest_ink)
+      kept.push_back(characters[i]);
   }
   return kept;
 }
@@ -324,10 +326,11 @@ Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
   const bool black_and_white = isBlackAndWhite(grey);
   // First a paper estimate far wider than any stroke, to measure strokes; then one just
   // wide enough, which follows shadows more closely.
-  cv::Mat even = black_and_white
-                     ? grey
-                     : evenLighting(grey, paperBrightness(
-                                              grey, params.background_kernel_ratio * shorter_side));
+  cv::Mat even =
+      black_and_white
+          ? grey
+          : evenLighting(grey,
+                         paperBrightness(grey, params.page.background_kernel_ratio * shorter_side));
   auto inkOf = [&page](const cv::Mat& grey_image) {
     page.threshold = inkThreshold(grey_image);
     cv::Mat binary;
@@ -340,15 +343,15 @@ Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
   // Strokes wider than an eighth of the image are not strokes; bounded, every window
   // below stays small.
   page.stroke_width_px = std::min(typicalStrokeWidth(ink), shorter_side / 8);
-  const double fitted_kernel_px = params.background_kernel_strokes * page.stroke_width_px;
+  const double fitted_kernel_px = params.page.background_kernel_strokes * page.stroke_width_px;
   if (!black_and_white && fitted_kernel_px > 0 &&
-      fitted_kernel_px < params.background_kernel_ratio * shorter_side) {
+      fitted_kernel_px < params.page.background_kernel_ratio * shorter_side) {
     even = evenLighting(grey, paperBrightness(grey, fitted_kernel_px));
     ink_outdated = true;
   }
   checkDeadline(params, "evening the lighting");
   // Grid lines become paper before any smoothing can fuse them with the strokes they touch.
-  if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
+  if (page.stroke_width_px >= params.page.grid_min_stroke_width_px) {
     if (ink_outdated) ink = inkOf(even);
     ink_outdated = false;
     GridLines lines = findGridLines(ink, page.stroke_width_px, params);
@@ -364,9 +367,9 @@ Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
   checkDeadline(params, "removing grid lines");
   // Noise and JPEG blocks make ragged edges, and every notch would look like a corner; a
   // clean image keeps its exact edges.
-  const double smoothing_px = params.edge_smoothing_strokes * page.stroke_width_px;
+  const double smoothing_px = params.page.edge_smoothing_strokes * page.stroke_width_px;
   if (smoothing_px >= 0.5 &&
-      paperNoise(even, page.threshold, page.stroke_width_px) >= params.noisy_paper_level) {
+      paperNoise(even, page.threshold, page.stroke_width_px) >= params.page.noisy_paper_level) {
     cv::GaussianBlur(even, even, cv::Size(), smoothing_px, smoothing_px);
     ink_outdated = true;
   }
@@ -375,23 +378,23 @@ Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
   // measured blur brings them back.
   cv::Mat binary = ink_outdated ? inkOf(even) : ink;
   page.edge_blur_px = edgeBlurPx(even, binary);
-  if (page.edge_blur_px >= params.deblur_min_sigma_px) {
+  if (page.edge_blur_px >= params.page.deblur_min_sigma_px) {
     // Only near the ink does sharpening change what is ink: the paper beyond 3 sigmas is
     // left alone (a 1000 px photo's filter is some 50 px wide).
-    const double sigma_px = params.deblur_sigma_ratio * page.edge_blur_px;
+    const double sigma_px = params.page.deblur_sigma_ratio * page.edge_blur_px;
     const int reach = static_cast<int>(std::ceil(3 * sigma_px)) + 1;
     cv::Mat region = even(math::grownWithin(math::maskBox(binary), reach, even.size()));
-    sharpen(region, sigma_px, params.deblur_amount);
+    sharpen(region, sigma_px, params.page.deblur_amount);
     binary = inkOf(even);
   }
   checkDeadline(params, "smoothing and sharpening");
   const double speck_side =
-      (page.grid_lines > 0 ? params.grid_remnant_width_ratio : params.speck_width_ratio) *
+      (page.grid_lines > 0 ? params.page.grid_remnant_width_ratio : params.page.speck_width_ratio) *
       page.stroke_width_px;
-  dropSpecks(binary, std::max(params.min_component_area_px,
+  dropSpecks(binary, std::max(params.page.min_component_area_px,
                               static_cast<int>(std::lround(speck_side * speck_side))));
-  if (page.stroke_width_px >= params.grid_min_stroke_width_px) {
-    dropThinPieces(binary, params.thin_piece_strokes * page.stroke_width_px);
+  if (page.stroke_width_px >= params.page.grid_min_stroke_width_px) {
+    dropThinPieces(binary, params.page.thin_piece_strokes * page.stroke_width_px);
   }
   checkDeadline(params, "dropping specks");
   page.characters = findCharacters(binary, params);
@@ -411,7 +414,7 @@ Page prepareAtOwnScale(const cv::Mat& image, const DecomposeParams& params) {
 /// The scale a large page is cleaned at (DecomposeParams::prepare_max_megapixels), its
 /// strokes measured on a copy of about a megapixel. 1 for pages within the limit.
 double preparationScale(const cv::Mat& image, const DecomposeParams& params) {
-  if (image.total() <= params.prepare_max_megapixels * 1e6) return 1;
+  if (image.total() <= params.page.prepare_max_megapixels * 1e6) return 1;
   const double preview_scale = std::sqrt(1e6 / static_cast<double>(image.total()));
   const cv::Mat preview =
       resizedBy(brightestChannel(toEightBit(image)), preview_scale, cv::INTER_AREA);
@@ -420,9 +423,9 @@ double preparationScale(const cv::Mat& image, const DecomposeParams& params) {
   const double stroke_width_px =
       std::min(typicalStrokeWidth(ink), std::min(preview.cols, preview.rows) / 8.0) / preview_scale;
   if (stroke_width_px <= 0) return 1;
-  const double to_size = std::sqrt(params.prepare_max_megapixels * 1e6 / image.total());
-  const double to_thinnest = params.prepare_min_stroke_width_px / stroke_width_px;
-  const double to_widest = params.prepare_stroke_width_px / stroke_width_px;
+  const double to_size = std::sqrt(params.page.prepare_max_megapixels * 1e6 / image.total());
+  const double to_thinnest = params.page.prepare_min_stroke_width_px / stroke_width_px;
+  const double to_widest = params.page.prepare_stroke_width_px / stroke_width_px;
   return std::min({1.0, to_widest, std::max(to_size, to_thinnest)});
 }
 

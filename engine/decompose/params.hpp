@@ -12,14 +12,18 @@
 
 namespace shufa::decompose {
 
-/// One field of DecomposeParams: its name in code, JSON and on the command line.
+/// One field of DecomposeParams: its name in code (within its stage's struct), JSON and on
+/// the command line, and the reference to it.
 struct ParamField {
   const char* name;
-  std::variant<int DecomposeParams::*, double DecomposeParams::*, bool DecomposeParams::*> field;
+  std::variant<int& (*)(DecomposeParams&), double& (*)(DecomposeParams&),
+               bool& (*)(DecomposeParams&)>
+      field;
 };
 
-/// Every int, double and bool field of DecomposeParams, in declaration order (the method
-/// and the deadline are not numbers: "method" is set by name, the deadline by the caller).
+/// Every int, double and bool field of DecomposeParams' stages, in declaration order (the
+/// method and the deadline are not numbers: "method" is set by name, the deadline by the
+/// caller). Names are unique across the stages.
 const std::vector<ParamField>& paramFields();
 
 /// Sets the field `name` ("method": "paper" or "bridges"). Throws DecomposeError for an

@@ -102,7 +102,7 @@ std::vector<RunOn> contactRunOns(const std::vector<StrokePiece>& pieces, double 
         touching.push_back(a);
         contacts.push_back(centre);
         into.push_back(runningInto(pieces[a].mask, boxes[a], centre, width_px,
-                                   params.rejoin_reach_widths * width_px));
+                                   params.bridges.rejoin_reach_widths * width_px));
       }
     }
     for (size_t i = 0; i < touching.size(); ++i) {
@@ -132,10 +132,11 @@ std::vector<RunOn> endRunOns(const std::vector<StrokePiece>& pieces, double widt
     int piece;
     cv::Point2d at, into;
   };
-  const double reach_px = 0.5 * (1 + params.rejoin_reach_widths) * width_px;
+  const double reach_px = 0.5 * (1 + params.bridges.rejoin_reach_widths) * width_px;
   std::vector<End> ends;
   for (size_t k = 0; k < pieces.size(); ++k) {
-    std::vector<cv::Point2d> line = scanSkeleton(pieces[k].mask, params.skeleton_rho_threshold);
+    std::vector<cv::Point2d> line =
+        scanSkeleton(pieces[k].mask, params.paper.skeleton_rho_threshold);
     if (line.size() < 2) continue;
     for (int side = 0; side < 2; ++side) {
       if (side == 1) std::reverse(line.begin(), line.end());
@@ -162,7 +163,7 @@ std::optional<double> runOnTurn(const RunOn& run, const std::vector<StrokePiece>
                                 const cv::Mat& binary, double width_px, double max_turn_rad,
                                 const DecomposeParams& params) {
   const cv::Point2d gap = run.at_b - run.at_a;
-  if (cv::norm(gap) > params.rejoin_max_gap_widths * width_px) return std::nullopt;
+  if (cv::norm(gap) > params.bridges.rejoin_max_gap_widths * width_px) return std::nullopt;
   const bool small_a = run.into_a == cv::Point2d(0, 0), small_b = run.into_b == cv::Point2d(0, 0);
   if (small_a && small_b) return std::nullopt;
   const double turn_a = small_a ? 0 : angleBetween(run.into_a, gap);
@@ -171,13 +172,13 @@ std::optional<double> runOnTurn(const RunOn& run, const std::vector<StrokePiece>
       small_a || small_b ? std::max(turn_a, turn_b) : angleBetween(run.into_a, -run.into_b);
   if (std::max({turn_a, turn_b, bend}) > max_turn_rad) return std::nullopt;
   // Through ink, and across a stroke that is neither of the two.
-  if (shareOn(binary, run.at_a, run.at_b) < params.bridge_min_ink) return std::nullopt;
+  if (shareOn(binary, run.at_a, run.at_b) < params.bridges.bridge_min_ink) return std::nullopt;
   cv::Mat others = cv::Mat::zeros(binary.size(), CV_8U);
   for (size_t k = 0; k < pieces.size(); ++k) {
     if (static_cast<int>(k) != run.a && static_cast<int>(k) != run.b) others |= pieces[k].mask;
   }
   others &= ~(pieces[run.a].mask | pieces[run.b].mask);
-  if (shareOn(others, run.at_a, run.at_b) < params.rejoin_min_crossed) return std::nullopt;
+  if (shareOn(others, run.at_a, run.at_b) < params.bridges.rejoin_min_crossed) return std::nullopt;
   return turn_a + turn_b + bend;
 }
 
@@ -222,7 +223,7 @@ void joinRunOns(std::vector<StrokePiece>& pieces, const std::vector<RunOn>& runs
     }
     // A joined stroke can now show the junction its pieces hid: 禾's lower 竖 and 撇 leave
     // the crossing together, and only with the 竖 above does the skeleton branch.
-    if (params.split_branches) {
+    if (params.branches.split_branches) {
       const std::vector<cv::Mat> parts = splitBranches(pieces[k].mask, params);
       if (parts.size() > 1) {
         for (const cv::Mat& part : parts) {
@@ -244,10 +245,10 @@ void rejoinCrossedStrokes(std::vector<StrokePiece>& pieces, const cv::Mat& binar
                           double stroke_width_px, const DecomposeParams& params) {
   if (stroke_width_px <= 0 || pieces.size() < 3) return;
   joinRunOns(pieces, contactRunOns(pieces, stroke_width_px, params), binary, stroke_width_px,
-             params.rejoin_contact_max_turn_rad, params);
+             params.bridges.rejoin_contact_max_turn_rad, params);
   if (pieces.size() < 3) return;
   joinRunOns(pieces, endRunOns(pieces, stroke_width_px, params), binary, stroke_width_px,
-             params.rejoin_end_max_turn_rad, params);
+             params.bridges.rejoin_end_max_turn_rad, params);
 }
 
 }  // namespace shufa::decompose

@@ -110,7 +110,7 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
   LinkTable table;
   table.partners.assign(count, {});
   std::vector<bool> remaining(count, true);
-  const double radius2 = params.adjacent_radius_px * params.adjacent_radius_px;
+  const double radius2 = params.paper.adjacent_radius_px * params.paper.adjacent_radius_px;
 
   for (int j = 0; j < count; ++j) {
     while (remaining[j]) {
@@ -151,7 +151,7 @@ LinkTable linkCrossCorners(const std::vector<ContourIndex>& cross_corners,
         // of it, under the constraint that no two corners link to the same one (Table I:
         // every corner is some corner's connectable point exactly once).
         const std::vector<int> partner =
-            straightAheadDerangement(chi, cross_corners, contours, params.slope_neighbour_px);
+            straightAheadDerangement(chi, cross_corners, contours, params.paper.slope_neighbour_px);
         for (size_t i = 0; i < chi.size(); ++i) addLink(table, chi[i], partner[i], "slope");
         for (int k : chi) remaining[k] = false;
       }

@@ -111,8 +111,8 @@ bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<d
   const cv::Point2d run = skeleton.back() - skeleton.front();
   // A column scan runs left to right, a row scan top to bottom; the chord tells which.
   const bool rising = std::abs(run.x) >= std::abs(run.y)
-                          ? run.y < -params.direction_rise_ratio * std::abs(run.x)
-                          : run.x < -params.direction_rise_ratio * std::abs(run.y);
+                          ? run.y < -params.direction.direction_rise_ratio * std::abs(run.x)
+                          : run.x < -params.direction.direction_rise_ratio * std::abs(run.y);
   if (!rising) return false;
   const size_t end_points = std::max<size_t>(1, widths.size() / 4);
   double first_width = 0, last_width = 0;
@@ -120,7 +120,7 @@ bool runsBackwards(const std::vector<cv::Point2d>& skeleton, const std::vector<d
     first_width += widths[i];
     last_width += widths[widths.size() - 1 - i];
   }
-  return last_width > params.direction_thickness_ratio * first_width;
+  return last_width > params.direction.direction_thickness_ratio * first_width;
 }
 
 std::vector<cv::Point2d> toDeltaRepresentation(const std::vector<cv::Point2d>& points) {

@@ -141,8 +141,9 @@ CharacterOutcome evaluateCharacter(const std::string& character, const Decompose
   // The bridge check learnt from these characters: each is judged by the trees of the fold
   // that never saw it.
   decompose::DecomposeParams params = options.params;
-  if (params.bridge_model_fold < 0) {
-    params.bridge_model_fold = core::foldOf(character, decompose::shippedBridgeTrees().folds());
+  if (params.bridges.bridge_model_fold < 0) {
+    params.bridges.bridge_model_fold =
+        core::foldOf(character, decompose::shippedBridgeTrees().folds());
   }
   const InputOutcome outline = runInput(truth.outline_image, truth.stroke_masks, fold, params,
                                         stages, options, &outcome.in_domain);

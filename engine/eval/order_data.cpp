@@ -19,7 +19,8 @@ std::vector<order::StrokeShape> truthShapes(const corpus::GroundTruth& truth,
                                             const decompose::DecomposeParams& params) {
   std::vector<order::StrokeShape> shapes;
   for (const cv::Mat& mask : truth.stroke_masks) {
-    order::StrokeShape shape{mask, decompose::scanSkeleton(mask, params.skeleton_rho_threshold)};
+    order::StrokeShape shape{mask,
+                             decompose::scanSkeleton(mask, params.paper.skeleton_rho_threshold)};
     const std::vector<double> widths = decompose::widthProfile(mask, shape.skeleton);
     if (decompose::runsBackwards(shape.skeleton, widths, params)) {
       std::reverse(shape.skeleton.begin(), shape.skeleton.end());

@@ -101,9 +101,9 @@ TEST(BridgeTrees, DecomposeRefusesAFoldTheCheckLacks) {
   cv::rectangle(image, cv::Rect(20, 74, 120, 12), cv::Scalar(0), cv::FILLED);
   cv::rectangle(image, cv::Rect(74, 20, 12, 120), cv::Scalar(0), cv::FILLED);
   DecomposeParams params;
-  params.bridge_model_fold = shippedBridgeTrees().folds();
+  params.bridges.bridge_model_fold = shippedBridgeTrees().folds();
   EXPECT_THROW(decompose(image, params), DecomposeError);
-  params.bridge_model_fold = 0;
+  params.bridges.bridge_model_fold = 0;
   EXPECT_EQ(decompose(image, params).strokes.size(), 2u);
 }
 

@@ -40,7 +40,7 @@ TEST(PreparePage, RemovesRedAndGreyGridsUnderTheInk) {
     const auto page = eval::degradePage(truth, {"grid"}, seed);
     EXPECT_GT(inkIoU(page), 0.93);
     DecomposeParams keep_everything;
-    keep_everything.grid_min_stroke_width_px = 1e9;  // grid line removal off
+    keep_everything.page.grid_min_stroke_width_px = 1e9;  // grid line removal off
     // The grey grid is ink to a threshold: without line removal the IoU is far lower.
     if (seed == 2) {
       EXPECT_LT(inkIoU(page, keep_everything), 0.85);
@@ -112,7 +112,7 @@ TEST(PreparePage, ReadsHowBlurredTheEdgesAre) {
   cv::line(sharp, {70, 90}, {230, 200}, cv::Scalar(0), 20, cv::LINE_AA);
   const DecomposeParams params;
   // Anti-aliased but sharp: left as it is.
-  EXPECT_LT(preparePage(sharp, params).edge_blur_px, params.deblur_min_sigma_px);
+  EXPECT_LT(preparePage(sharp, params).edge_blur_px, params.page.deblur_min_sigma_px);
   for (double sigma_px : {1.0, 2.0, 3.0}) {
     SCOPED_TRACE(sigma_px);
     cv::Mat blurred;
@@ -135,7 +135,7 @@ TEST(DecomposePage, GoldenBlurredPhotos) {
     SCOPED_TRACE(std::string(character) + " seed " + std::to_string(seed));
     const corpus::GroundTruth truth = sharedCorpus().render(character, 300);
     const auto page = eval::degradePage(truth, {"blur"}, seed);
-    EXPECT_GE(preparePage(page.image).edge_blur_px, DecomposeParams{}.deblur_min_sigma_px);
+    EXPECT_GE(preparePage(page.image).edge_blur_px, DecomposeParams{}.page.deblur_min_sigma_px);
     std::vector<cv::Mat> masks;
     for (const auto& stroke : decompose(page.image).strokes) masks.push_back(stroke.mask_input);
     EXPECT_TRUE(eval::scoreCharacter(masks, page.stroke_masks).exact());
@@ -212,14 +212,14 @@ TEST(DecomposePage, RefusesPagesWhoseMasksWouldNotFit) {
   std::vector<cv::Mat> left, right;
   const cv::Mat image = twoCharacters("十", "人", &left, &right);
   DecomposeParams small_budget;
-  small_budget.max_page_mask_megapixels = 2 * 12 * image.total() / 1e6 - 0.1;
+  small_budget.page.max_page_mask_megapixels = 2 * 12 * image.total() / 1e6 - 0.1;
   try {
     decomposePage(image, small_budget);
     ADD_FAILURE() << "a page over its mask budget was decomposed";
   } catch (const DecomposeError& error) {
     EXPECT_NE(std::string(error.what()).find("crop"), std::string::npos) << error.what();
   }
-  small_budget.max_page_mask_megapixels += 0.2;
+  small_budget.page.max_page_mask_megapixels += 0.2;
   EXPECT_EQ(decomposePage(image, small_budget).characters.size(), 2u);
 }
 
@@ -232,7 +232,7 @@ TEST(DecomposePage, ALargePageIsCleanedSmallerAndMappedBack) {
   cv::Mat image;
   cv::resize(small, image, cv::Size(), kZoom, kZoom, cv::INTER_LINEAR);
   const DecomposeParams params;
-  ASSERT_GT(image.total(), params.prepare_max_megapixels * 1e6);
+  ASSERT_GT(image.total(), params.page.prepare_max_megapixels * 1e6);
   auto zoomed = [&](std::vector<cv::Mat> masks) {
     for (cv::Mat& mask : masks) cv::resize(mask, mask, image.size(), 0, 0, cv::INTER_NEAREST);
     return masks;

@@ -11,21 +11,28 @@
 namespace shufa::decompose {
 namespace {
 
-/// The int, double and bool fields of DecomposeParams as the header declares them.
+/// The int, double and bool fields of DecomposeParams' stages as the header declares them.
 std::vector<std::string> declaredFields() {
   std::ifstream in(std::string(SHUFA_SOURCE_DIR) + "/engine/decompose/decompose.hpp");
   std::stringstream text;
   text << in.rdbuf();
   const std::string header = text.str();
-  const size_t start = header.find("struct DecomposeParams {");
-  const size_t end = header.find("\n};", start);
-  EXPECT_NE(start, std::string::npos);
-  const std::string body = header.substr(start, end - start);
-  const std::regex field(R"(\n\s+(int|double|bool)\s+(\w+)\s*=)");
   std::vector<std::string> names;
-  for (auto it = std::sregex_iterator(body.begin(), body.end(), field);
-       it != std::sregex_iterator(); ++it)
-    names.push_back((*it)[2]);
+  for (const char* stage :
+       {"PageParams", "PaperParams", "BridgeParams", "BranchParams", "DirectionParams"}) {
+    const size_t start = header.find(std::string("struct ") + stage + " {");
+    EXPECT_NE(start, std::string::npos) << stage;
+    const size_t end = header.find("\n};", start);
+    const std::string body = header.substr(start, end - start);
+    const std::regex field(R"(\n\s+(int|double|bool)\s+(\w+)\s*=)");
+    for (auto it = std::sregex_iterator(body.begin(), body.end(), field);
+         it != std::sregex_iterator(); ++it)
+      names.push_back((*it)[2]);
+  }
+  // DecomposeParams itself holds the stages, the method and the deadline, and no number.
+  const size_t top = header.find("struct DecomposeParams {");
+  const std::string body = header.substr(top, header.find("\n};", top) - top);
+  EXPECT_FALSE(std::regex_search(body, std::regex(R"(\n\s+(int|double|bool)\s+\w+\s*=)")));
   return names;
 }
 
@@ -43,9 +50,9 @@ TEST(DecomposeParamsByName, SetsEachKindAndRefusesWhatIsNot) {
   setParam(params, "bridge_min_probability", "0.65");
   setParam(params, "rejoin_crossed", "0");
   setParamAssignment(params, "method=paper");
-  EXPECT_EQ(params.margin_px, 12);
-  EXPECT_DOUBLE_EQ(params.bridge_min_probability, 0.65);
-  EXPECT_FALSE(params.rejoin_crossed);
+  EXPECT_EQ(params.page.margin_px, 12);
+  EXPECT_DOUBLE_EQ(params.bridges.bridge_min_probability, 0.65);
+  EXPECT_FALSE(params.bridges.rejoin_crossed);
   EXPECT_EQ(params.method, Method::kPaper);
   EXPECT_THROW(setParam(params, "margin", "3"), DecomposeError);
   EXPECT_THROW(setParam(params, "margin_px", "3.5"), DecomposeError);
@@ -54,7 +61,7 @@ TEST(DecomposeParamsByName, SetsEachKindAndRefusesWhatIsNot) {
   EXPECT_THROW(setParam(params, "rejoin_crossed", "2"), DecomposeError);
   EXPECT_THROW(setParam(params, "method", "fast"), DecomposeError);
   EXPECT_THROW(setParamAssignment(params, "margin_px"), DecomposeError);
-  EXPECT_EQ(params.margin_px, 12);  // a refused value leaves the field as it was
+  EXPECT_EQ(params.page.margin_px, 12);  // a refused value leaves the field as it was
 }
 
 TEST(DecomposeParamsByName, ReportsEveryFieldAndWhatChanged) {

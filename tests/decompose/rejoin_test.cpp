@@ -106,7 +106,7 @@ TEST(RejoinCrossedStrokes, NoStrokeWidthLeavesThePieces) {
   rejoinCrossedStrokes(pieces, inkOf(pieces), 0, DecomposeParams{});
   EXPECT_EQ(pieces.size(), 3u);
   DecomposeParams no_reach;
-  no_reach.rejoin_max_gap_widths = 0.5;  // the pieces stand 12 px apart at their contacts
+  no_reach.bridges.rejoin_max_gap_widths = 0.5;  // the pieces stand 12 px apart at their contacts
   rejoinCrossedStrokes(pieces, inkOf(pieces), kWidthPx, no_reach);
   EXPECT_EQ(pieces.size(), 3u);
 }

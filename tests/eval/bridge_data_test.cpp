@@ -38,7 +38,7 @@ TEST(BridgeData, HeldOutCheckAgreesWithTheGroundTruth) {
   for (const auto& example : examples) {
     separating += example.label == 1;
     const bool pass = decompose::shippedBridgeTrees().predict(
-                          example.features.data(), example.fold) >= params.bridge_min_probability;
+                          example.features.data(), example.fold) >= params.bridges.bridge_min_probability;
     agree += pass == (example.label == 1);
   }
   // Measured 90.4% on these 6,852 candidates at the shipped 0.8 (87.2% at 0.25); the

@@ -106,9 +106,10 @@ int runTrainBridges(const std::vector<std::string>& words) {
     std::cerr << "shufa train: cannot write " << out << "\n";
     return 1;
   }
-  std::printf(
-      "%s\n",
-      heldOutReport(examples, trees, decompose_params.bridge_min_probability).dump(2).c_str());
+  std::printf("%s\n",
+              heldOutReport(examples, trees, decompose_params.bridges.bridge_min_probability)
+                  .dump(2)
+                  .c_str());
   return 0;
 }
 

@@ -2,8 +2,8 @@
 
 #include "control/input.hpp"
 #include "decompose/decompose.hpp"
-#include "pipeline/read_page.hpp"
 #include "order/order.hpp"
+#include "pipeline/read_page.hpp"
 
 namespace shufa::cli {
 
@@ -15,7 +15,8 @@ std::vector<control::CharacterInput> charactersFromImage(const std::string& imag
   if (input_size) *input_size = image.size();
   const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
   const auto classifier = learn::StrokeClassifier::load(classifier_path);
-  const pipeline::PageReading reading = pipeline::readPage(image, params, {&order_model, &classifier});
+  const pipeline::PageReading reading =
+      pipeline::readPage(image, params, {&order_model, &classifier});
   return control::charactersOf(reading.page, reading.predictions);
 }
 
