@@ -36,11 +36,12 @@ TEST(FastPrediction, MatchesLibsvmOnEveryCorpusStroke) {
     const Prediction reference = classifier.predictByLibsvm(stroke.features);
     ASSERT_EQ(fast.type, reference.type) << compared;
     ASSERT_EQ(fast.probabilities.size(), reference.probabilities.size());
-    for (const auto& [type, p] : reference.probabilities) {
+    for (const auto& entry : reference.probabilities) {
+      const std::string& type = entry.first;
       const auto found = std::find_if(fast.probabilities.begin(), fast.probabilities.end(),
-                                      [&](const auto& entry) { return entry.first == type; });
+                                      [&](const auto& other) { return other.first == type; });
       ASSERT_NE(found, fast.probabilities.end()) << type;
-      worst = std::max(worst, std::abs(found->second - p));
+      worst = std::max(worst, std::abs(found->second - entry.second));
     }
     ++compared;
   }
