@@ -1,5 +1,5 @@
 #!/usr/bin/env node
-// Load benchmark for shufa-server (issues 6 and 8): C concurrent clients for D seconds, each
+// Load benchmark for shufa-server: C concurrent clients for D seconds, each
 // sending one request after another, with per-request latency and the server's memory (RSS)
 // sampled every second. Node's own modules only.
 //
