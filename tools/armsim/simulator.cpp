@@ -71,7 +71,7 @@ ControllerConfig configFor(const SimulatorOptions& options) {
   config.power_on_homed = options.power_on == "home";
   config.homing_switches = options.homing;
   const bool firmware_defaults = options.settings == "defaults";
-  for (int axis = 0; axis < kAxes; ++axis) {
+  for (int axis = 0; axis < static_cast<int>(arm.joints.size()); ++axis) {
     const control::Joint& joint = arm.joints[axis];
     config.min_deg[axis] = degrees(joint.min_rad);
     config.max_deg[axis] = degrees(joint.max_rad);
