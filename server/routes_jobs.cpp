@@ -98,14 +98,12 @@ json planJob(App::Impl& impl, const json& body) {
   for (const auto& stroke : plan.strokes) {
     json points = json::array();
     for (const auto& p : stroke.points_mm) points.push_back({p.x, p.y});
-    std::vector<double> widths;
-    for (double depth : stroke.depth_mm) widths.push_back(control::widthForDepth(arm.pen, depth));
     strokes.push_back({{"character", stroke.character},
                        {"stroke", stroke.stroke},
                        {"type", stroke.type},
                        {"points_mm", points},
                        {"depth_mm", stroke.depth_mm},
-                       {"width_mm", widths}});
+                       {"width_mm", stroke.width_mm}});
   }
   json preflight = {{"ok", plan.preflight.ok}, {"message", plan.preflight.message}};
   if (!plan.preflight.ok) {

@@ -107,6 +107,7 @@ struct BoardStroke {
   std::string type;
   std::vector<cv::Point2d> points_mm;
   std::vector<double> depth_mm;
+  std::vector<double> width_mm;  ///< The line the pen writes at each point at its depth.
 };
 
 /// Eq. 6-7 for one stroke: the style's 15 points (character units, relative to the start)

@@ -243,7 +243,7 @@ std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& charact
       const StrokeInput& input = characters[c].strokes[s];
       const std::string name = strokeName(static_cast<int>(c), static_cast<int>(s));
       if (input.skeleton_px.empty()) throw PlanError(name + " has no skeleton");
-      BoardStroke out{static_cast<int>(c), static_cast<int>(s), input.type, {}, {}};
+      BoardStroke out{static_cast<int>(c), static_cast<int>(s), input.type, {}, {}, {}};
       std::vector<double> style_width;
       if (input.type.empty()) {
         for (const auto& p : input.skeleton_px) out.points_mm.push_back(cell.toBoard(p));
@@ -269,6 +269,7 @@ std::vector<BoardStroke> boardStrokes(const std::vector<CharacterInput>& charact
         out.depth_mm.push_back(depthForWidth(pen, width));
       }
       if (out.depth_mm.empty()) out.depth_mm.assign(out.points_mm.size(), pen.depth_mm);
+      for (double depth : out.depth_mm) out.width_mm.push_back(widthForDepth(pen, depth));
       strokes.push_back(std::move(out));
     }
   }

@@ -3,7 +3,6 @@
 #include <sys/stat.h>
 
 #include <cctype>
-#include <fstream>
 #include <iterator>
 #include <system_error>
 
@@ -382,14 +381,9 @@ std::optional<std::vector<unsigned char>> Store::characterFile(const std::string
     statement.bindText(1, id).bindText(2, name);
     if (statement.step()) return statement.blob(0);
   }
-  const fs::path path = characterDir(id) / name;
-  std::error_code error;
-  if (!fs::is_regular_file(path, error)) return std::nullopt;
-  std::ifstream in(path, std::ios::binary);
-  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
-                                   std::istreambuf_iterator<char>());
-  if (!in.good() && !in.eof()) throw StoreError(path.string() + ": cannot be read");
-  return bytes;
+  const auto text = detail::readFileIfExists(characterDir(id) / name);
+  if (!text) return std::nullopt;
+  return std::vector<unsigned char>(text->begin(), text->end());
 }
 
 std::optional<CharacterRow> Store::character(const std::string& id) const {

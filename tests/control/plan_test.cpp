@@ -146,6 +146,9 @@ TEST(ControlTrajectory, PenDepthFollowsTheWidth) {
   const double mm_per_px = 80 * 0.8 / 120;
   EXPECT_NEAR(strokes[0].depth_mm[5], depthForWidth(paperArm().pen, 12 * mm_per_px), 1e-9);
   EXPECT_GT(strokes[1].depth_mm[5], strokes[0].depth_mm[5]);
+  // The written width comes back from the depth: the detected one, 6.4 mm, within the curve.
+  ASSERT_EQ(strokes[0].width_mm.size(), strokes[0].points_mm.size());
+  EXPECT_NEAR(strokes[0].width_mm[5], 12 * mm_per_px, 1e-9);
   // Without a width profile the style's width is used; without either, the fixed depth.
   character.strokes[0].width_px.clear();
   const auto styled = boardStrokes({character}, kaiMean(), paperArm().pen, params);
