@@ -47,6 +47,29 @@ control::PlanParams planParamsFromBody(const json& body) {
   return params;
 }
 
+json layoutJson(const control::Layout& layout) {
+  return {{"cell_mm", layout.cell_mm},
+          {"at", {layout.first_cell_mm.x, layout.first_cell_mm.y}},
+          {"column", layout.column},
+          {"gap_mm", layout.gap_mm},
+          {"margin_ratio", layout.margin_ratio}};
+}
+
+control::Layout storedLayoutOf(const json& plan) {
+  control::Layout layout;
+  if (!plan.contains("layout")) {
+    if (plan.contains("board")) layout.cell_mm = plan["board"].value("cell_mm", layout.cell_mm);
+    return layout;
+  }
+  const json& stored = plan["layout"];
+  layout.cell_mm = stored.value("cell_mm", layout.cell_mm);
+  layout.first_cell_mm = {stored.at("at").at(0).get<double>(), stored.at("at").at(1).get<double>()};
+  layout.column = stored.value("column", layout.column);
+  layout.gap_mm = stored.value("gap_mm", layout.gap_mm);
+  layout.margin_ratio = stored.value("margin_ratio", layout.margin_ratio);
+  return layout;
+}
+
 ModelRequest readModelRequest(const json& body) {
   ModelRequest request;
   request.labels = stringField(body, "labels", "full");

@@ -16,6 +16,12 @@ namespace shufa::server {
 /// the planner's defaults; HttpError 400 naming the field for a bad value.
 control::PlanParams planParamsFromBody(const nlohmann::json& body);
 
+/// A job's placement as its stored plan keeps it, for the preview's paper view, and read back
+/// from that plan ("layout"; plans stored before it was recorded give the default placement
+/// at their board's "cell_mm").
+nlohmann::json layoutJson(const control::Layout& layout);
+control::Layout storedLayoutOf(const nlohmann::json& plan);
+
 /// POST /api/models: what to train on and how.
 struct ModelRequest {
   std::string labels = "full";

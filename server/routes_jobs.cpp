@@ -116,12 +116,7 @@ json planJob(App::Impl& impl, const json& body) {
                    {"cell_mm", params.layout.cell_mm},
                    {"cells", cellsJson(params.layout, plan.strokes)}}},
                  // The placement, for the preview's paper view (the inverse of the fit).
-                 {"layout",
-                  {{"cell_mm", params.layout.cell_mm},
-                   {"at", {params.layout.first_cell_mm.x, params.layout.first_cell_mm.y}},
-                   {"column", params.layout.column},
-                   {"gap_mm", params.layout.gap_mm},
-                   {"margin_ratio", params.layout.margin_ratio}}},
+                 {"layout", layoutJson(params.layout)},
                  {"style_anchors", params.style_anchors}};
   if (plan.preflight.ok) {
     const auto lines = control::toGcode(arm, plan.program);

@@ -4,6 +4,7 @@
 
 #include "core/vocabulary.hpp"
 #include "learn/dataset.hpp"
+#include "pipeline/result_json.hpp"
 #include "style/style.hpp"
 
 #include "app_impl.hpp"
@@ -101,12 +102,11 @@ void App::Impl::addLearnRoutes() {
     for (const auto& [character, by_stroke] : labels) {
       const auto row = store.character(character);
       if (!row) continue;
-      const json document = json::parse(row->result_json);
-      for (const auto& stroke : document["strokes"]) {
-        const auto found = by_stroke.find(stroke.value("index", -1));
-        if (found == by_stroke.end() || !stroke.contains("features")) continue;
-        strokes.push_back(
-            {stroke["features"].get<std::vector<double>>(), found->second, character, "teacher"});
+      const auto stored = pipeline::storedReadingOf(json::parse(row->result_json));
+      for (const auto& [stroke, type] : by_stroke) {
+        const auto features = stored.features_by_stroke.find(stroke);
+        if (features == stored.features_by_stroke.end()) continue;
+        strokes.push_back({features->second, type, character, "teacher"});
       }
     }
     return strokes;

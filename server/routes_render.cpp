@@ -9,6 +9,8 @@
 #include <thread>
 
 #include "app_impl.hpp"
+#include "pipeline/result_json.hpp"
+#include "requests.hpp"
 
 namespace shufa::server {
 
@@ -112,25 +114,11 @@ std::shared_ptr<const JobPreview> App::Impl::jobPreview(const std::string& job_i
         409, "job " + job_id + " cannot be shown with arm " + row->arm + ": " + error.what());
   }
   preview->times_s = render::waypointTimes(preview->program);
-  if (plan.contains("layout")) {
-    const json& layout = plan["layout"];
-    preview->layout.cell_mm = layout.value("cell_mm", preview->layout.cell_mm);
-    preview->layout.first_cell_mm = {layout["at"][0].get<double>(), layout["at"][1].get<double>()};
-    preview->layout.column = layout.value("column", false);
-    preview->layout.gap_mm = layout.value("gap_mm", preview->layout.gap_mm);
-    preview->layout.margin_ratio = layout.value("margin_ratio", preview->layout.margin_ratio);
-  } else {
-    preview->layout.cell_mm = plan["board"].value("cell_mm", preview->layout.cell_mm);
-  }
+  preview->layout = storedLayoutOf(plan);
   if (const auto character = store.character(row->character_id)) {
-    const json document = json::parse(character->result_json);
-    preview->input_size = {document["input"].value("width", 0),
-                           document["input"].value("height", 0)};
-    for (const auto& c : document["characters"]) {
-      const auto& box = c["box"];
-      preview->boxes_px.emplace_back(box[0].get<double>(), box[1].get<double>(),
-                                     box[2].get<double>(), box[3].get<double>());
-    }
+    auto stored = pipeline::storedReadingOf(json::parse(character->result_json));
+    preview->input_size = stored.input_px;
+    preview->boxes_px = std::move(stored.boxes_px);
   }
   std::lock_guard lock(previews_mutex_);
   if (previews_.size() >= kPreviewsKept) previews_.erase(previews_.begin());

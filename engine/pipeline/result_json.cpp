@@ -135,4 +135,25 @@ json pageJson(const PageDecomposition& page,
           {"stages", stagesJson(first, reference)}};
 }
 
+StoredReading storedReadingOf(const json& document) {
+  StoredReading stored;
+  try {
+    if (document.contains("input"))
+      stored.input_px = {document["input"].value("width", 0), document["input"].value("height", 0)};
+    for (const auto& character : document.value("characters", json::array())) {
+      const json& box = character.at("box");
+      stored.boxes_px.emplace_back(box.at(0).get<double>(), box.at(1).get<double>(),
+                                   box.at(2).get<double>(), box.at(3).get<double>());
+    }
+    for (const auto& stroke : document.value("strokes", json::array())) {
+      if (!stroke.contains("features")) continue;
+      stored.features_by_stroke[stroke.at("index").get<int>()] =
+          stroke["features"].get<std::vector<double>>();
+    }
+  } catch (const json::exception& error) {
+    throw DecomposeError(std::string("stored result.json: ") + error.what());
+  }
+  return stored;
+}
+
 }  // namespace shufa::pipeline

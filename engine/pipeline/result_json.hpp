@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,5 +42,19 @@ std::string characterPrefix(size_t character);
 nlohmann::json pageJson(const decompose::PageDecomposition& page,
                         const std::vector<std::vector<learn::Prediction>>& predictions,
                         const FileReference& reference);
+
+/// What the server reads back from a stored result.json: the input's size, each character's
+/// box, and the classifier features of the first character's strokes (the ones teachers
+/// label) by stroke index. Parts a document lacks stay empty, as in files stored before they
+/// were recorded.
+struct StoredReading {
+  cv::Size input_px;
+  std::vector<cv::Rect2d> boxes_px;
+  std::map<int, std::vector<double>> features_by_stroke;
+};
+
+/// Reads `document` (pageJson, with encodeReading's "features"). Throws DecomposeError when a
+/// part it holds has the wrong shape.
+StoredReading storedReadingOf(const nlohmann::json& document);
 
 }  // namespace shufa::pipeline

@@ -3,6 +3,7 @@
 
 #include "corpus/corpus.hpp"
 #include "pipeline/read_page.hpp"
+#include "pipeline/result_json.hpp"
 
 namespace shufa::pipeline {
 namespace {
@@ -38,6 +39,27 @@ TEST(ReadPage, WithoutAClassifierNamesNothingAndStopsAtItsDeadline) {
   decompose::DecomposeParams late;
   late.deadline = std::chrono::steady_clock::now();
   EXPECT_THROW(readPage(image, late, {}), decompose::DecomposeError);
+}
+
+TEST(StoredReading, GivesBackTheBoxesAndTheFirstCharactersFeatures) {
+  const corpus::Corpus corpus(corpus::defaultSources());
+  cv::Mat page(200, 420, CV_8UC1, cv::Scalar(255));
+  corpus.render("十", 180).outline_image.copyTo(page(cv::Rect(10, 10, 180, 180)));
+  corpus.render("人", 180).outline_image.copyTo(page(cv::Rect(230, 10, 180, 180)));
+  const auto classifier = learn::StrokeClassifier::load(learn::defaultClassifierPath());
+  const PageReading reading = readPage(page, {}, {nullptr, &classifier});
+  const auto stored = storedReadingOf(encodeReading(page, reading, {}, "m").document);
+  EXPECT_EQ(stored.input_px, page.size());
+  ASSERT_EQ(stored.boxes_px.size(), 2u);
+  for (size_t c = 0; c < 2; ++c) EXPECT_EQ(stored.boxes_px[c], cv::Rect2d(reading.page.boxes[c]));
+  EXPECT_LT(stored.boxes_px[0].x, stored.boxes_px[1].x);
+  const auto& first = reading.page.characters[0].strokes;
+  ASSERT_EQ(stored.features_by_stroke.size(), first.size());
+  for (size_t s = 0; s < first.size(); ++s)
+    EXPECT_EQ(stored.features_by_stroke.at(static_cast<int>(s)), learn::strokeFeatures(first[s]));
+  EXPECT_TRUE(storedReadingOf(nlohmann::json::object()).boxes_px.empty());
+  EXPECT_THROW(storedReadingOf(nlohmann::json::parse(R"({"characters": [{"box": [1]}]})")),
+               decompose::DecomposeError);
 }
 
 }  // namespace

@@ -31,6 +31,25 @@ TEST(JobRequest, ReadsLayoutAndAnchors) {
   EXPECT_EQ(planParamsFromBody(json::object()).style_anchors, control::PlanParams{}.style_anchors);
 }
 
+TEST(JobRequest, StoredLayoutReadsBackWhatWasStoredAndOlderPlansGetTheDefault) {
+  control::Layout layout;
+  layout.cell_mm = 55;
+  layout.first_cell_mm = {12.5, -3};
+  layout.column = true;
+  layout.gap_mm = 7;
+  layout.margin_ratio = 0.2;
+  const control::Layout back = storedLayoutOf({{"layout", layoutJson(layout)}});
+  EXPECT_EQ(back.cell_mm, 55);
+  EXPECT_EQ(back.first_cell_mm, layout.first_cell_mm);
+  EXPECT_TRUE(back.column);
+  EXPECT_EQ(back.gap_mm, 7);
+  EXPECT_EQ(back.margin_ratio, 0.2);
+  const control::Layout older = storedLayoutOf(json::parse(R"({"board": {"cell_mm": 40}})"));
+  EXPECT_EQ(older.cell_mm, 40);
+  EXPECT_EQ(older.first_cell_mm, control::Layout{}.first_cell_mm);
+  EXPECT_EQ(older.column, control::Layout{}.column);
+}
+
 // Found by reading the fuzzer's JSON: get<int>() wrapped 2^32 + 1 to 1 and let it through.
 TEST(JobRequest, AnchorsBeyondIntAreRefusedNotWrapped) {
   for (const char* text :
