@@ -67,6 +67,7 @@ install(DIRECTORY web DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa)
 install(DIRECTORY assets/arms assets/models assets/styles assets/samples
         DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa/assets)
 install(FILES ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+              ${CMAKE_BINARY_DIR}/data/stroke-classifier.bin ${CMAKE_BINARY_DIR}/data/stroke-order.bin
               ${CMAKE_BINARY_DIR}/data/stroke-classifier.json
               ${CMAKE_BINARY_DIR}/data/stroke-dataset.json ${CMAKE_BINARY_DIR}/data/stroke-types.tsv
         DESTINATION ${CMAKE_INSTALL_DATADIR}/shufa/data)

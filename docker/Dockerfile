@@ -37,8 +37,8 @@ ENV SHUFA_DATA=/var/lib/shufa \
     SHUFA_ARMS_BUILTIN=/opt/shufa/assets/arms \
     SHUFA_ARM=/opt/shufa/assets/arms/paper-4dof.json \
     SHUFA_STYLES_BUILTIN=/opt/shufa/assets/styles \
-    SHUFA_ORDER_MODEL=/opt/shufa/assets/models/stroke-order.yml.gz \
-    SHUFA_CLASSIFIER_MODEL=/opt/shufa/data/stroke-classifier.model \
+    SHUFA_ORDER_MODEL=/opt/shufa/data/stroke-order.bin \
+    SHUFA_CLASSIFIER_MODEL=/opt/shufa/data/stroke-classifier.bin \
     SHUFA_CORPUS_DATASET=/opt/shufa/data/stroke-dataset.json \
     SHUFA_TYPES_TSV=/opt/shufa/data/stroke-types.tsv
 USER shufa

@@ -28,7 +28,7 @@ for folder in arms models styles samples; do
   rm -rf "$dest/opt/shufa/assets/$folder"
   cp -r "$src/assets/$folder" "$dest/opt/shufa/assets/$folder"
 done
-for file in stroke-classifier.model stroke-classifier.json stroke-dataset.json stroke-types.tsv; do
+for file in stroke-classifier.model stroke-classifier.bin stroke-order.bin stroke-classifier.json stroke-dataset.json stroke-types.tsv; do
   install -m 0644 "$build/data/$file" "$dest/opt/shufa/data/"
 done
 # Read-only for the service user: it writes only to its data volume.

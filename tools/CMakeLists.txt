@@ -21,6 +21,23 @@ add_custom_command(
   DEPENDS ${CMAKE_SOURCE_DIR}/package-lock.json ${CMAKE_CURRENT_LIST_FILE}
   COMMENT "Training the default stroke classifier from the corpus (a few minutes)"
   VERBATIM)
+# The binary forms the programs load (in milliseconds, where the text forms take 60-150 ms):
+# the classifier's from the model just trained, the order model's from the committed YAML.
+add_custom_command(
+  OUTPUT ${CMAKE_BINARY_DIR}/data/stroke-classifier.bin
+  COMMAND shufa model convert classifier ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+          --out ${CMAKE_BINARY_DIR}/data/stroke-classifier.bin
+  DEPENDS ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+  VERBATIM)
+add_custom_command(
+  OUTPUT ${CMAKE_BINARY_DIR}/data/stroke-order.bin
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/data
+  COMMAND shufa model convert order ${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz
+          --out ${CMAKE_BINARY_DIR}/data/stroke-order.bin
+  DEPENDS ${CMAKE_SOURCE_DIR}/assets/models/stroke-order.yml.gz
+  VERBATIM)
 add_custom_target(shufa_default_classifier ALL
-                  DEPENDS ${CMAKE_BINARY_DIR}/data/stroke-classifier.model)
+                  DEPENDS ${CMAKE_BINARY_DIR}/data/stroke-classifier.model
+                          ${CMAKE_BINARY_DIR}/data/stroke-classifier.bin
+                          ${CMAKE_BINARY_DIR}/data/stroke-order.bin)
 add_subdirectory(armsim)

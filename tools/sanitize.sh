@@ -14,7 +14,7 @@ jobs="$(nproc)"
 # they share the build.
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Sanitize "-DCMAKE_CXX_FLAGS_SANITIZE=-O1 -gline-tables-only" \
   -DCMAKE_CXX_COMPILER=clang++ -DSHUFA_FUZZ=ON -DSHUFA_WERROR=ON >/dev/null
-if [[ -f build/data/stroke-classifier.model && ! -f "$build/data/stroke-classifier.model" ]]; then
+if [[ -f build/data/stroke-classifier.bin && ! -f "$build/data/stroke-classifier.bin" ]]; then
   mkdir -p "$build/data"
   cp build/data/* "$build/data/"
   touch "$build/data/"*

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <locale>
@@ -11,6 +12,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "core/binary_file.hpp"
 #include "core/vocabulary.hpp"
 #include "learn/classify.hpp"
 #include "learn/rbf_predictor.hpp"
@@ -20,6 +22,8 @@ namespace shufa::learn {
 namespace {
 
 constexpr const char* kMagic = "shufa-stroke-classifier 1";
+constexpr const char* kBinaryMagic = "shufa-stroke-classifier";
+constexpr uint32_t kBinaryVersion = 1;
 
 void silent(const char*) {}
 
@@ -94,8 +98,8 @@ struct StrokeClassifier::Model {
 };
 
 StrokeClassifier::StrokeClassifier(std::unique_ptr<Model> model, std::vector<std::string> classes,
-                                   LabelSet set)
-    : model_(std::move(model)), classes_(std::move(classes)), set_(set) {
+                                   LabelSet set, const FeatureParams& features)
+    : model_(std::move(model)), classes_(std::move(classes)), set_(set), features_(features) {
   model_->fast.emplace(*model_->svm, 2 * (features_.points - 1));
 }
 StrokeClassifier::StrokeClassifier(StrokeClassifier&&) noexcept = default;
@@ -139,13 +143,14 @@ StrokeClassifier StrokeClassifier::train(const std::vector<LabeledStroke>& strok
   } else {
     model->svm = svm_train(&model->problem->problem, &p);
   }
-  return StrokeClassifier(std::move(model), classes, set);
+  return StrokeClassifier(std::move(model), classes, set, FeatureParams{});
 }
 
 // The model's own text, written and read here rather than by svm_save_model and
 // svm_load_model: those switch the whole process's locale while they run (not thread-safe)
 // and trust their input (a cut file overruns their buffers).
 void StrokeClassifier::save(const std::string& path) const {
+  if (std::filesystem::path(path).extension() == ".bin") return saveBinary(path);
   const svm_model& m = *model_->svm;
   std::ostringstream out;
   out.imbue(std::locale::classic());
@@ -294,6 +299,7 @@ svm_model* readSvm(ModelReader& r, int classes, int dims) {
 
 StrokeClassifier StrokeClassifier::load(const std::string& path) {
   silenceLibsvm();
+  if (core::hasMagic(path, kBinaryMagic)) return loadBinary(path);
   std::ifstream file(path);
   if (!file) throw ClassifyError(path + ": cannot open the model file");
   std::string text{std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
@@ -322,10 +328,143 @@ StrokeClassifier StrokeClassifier::load(const std::string& path) {
   }
   auto model = std::make_unique<Model>();
   model->svm = readSvm(r, static_cast<int>(count), 2 * (features.points - 1));
-  StrokeClassifier classifier(std::move(model), classes, parseLabelSet(set_name));
-  classifier.features_ = features;
-  classifier.model_->fast.emplace(*classifier.model_->svm, 2 * (features.points - 1));
-  return classifier;
+  return StrokeClassifier(std::move(model), classes, parseLabelSet(set_name), features);
+}
+
+void StrokeClassifier::saveBinary(const std::string& path) const {
+  const svm_model& m = *model_->svm;
+  const int n = m.nr_class, pairs = n * (n - 1) / 2, dims = 2 * (features_.points - 1);
+  core::BinaryWriter out(kBinaryMagic);
+  out.value(kBinaryVersion);
+  out.text(labelSetName(set_));
+  out.value<int32_t>(features_.points);
+  out.value<double>(features_.scale_px);
+  out.value<uint64_t>(classes_.size());
+  for (const auto& c : classes_) out.text(c);
+  out.value<int32_t>(n);
+  out.value<int32_t>(m.l);
+  out.value<double>(m.param.gamma);
+  out.array(std::vector<int32_t>(m.label, m.label + n));
+  out.array(std::vector<int32_t>(m.nSV, m.nSV + n));
+  out.array(std::vector<double>(m.rho, m.rho + pairs));
+  out.array(m.probA ? std::vector<double>(m.probA, m.probA + pairs) : std::vector<double>());
+  out.array(m.probB ? std::vector<double>(m.probB, m.probB + pairs) : std::vector<double>());
+  std::vector<double> coefficients, vectors;
+  for (int k = 0; k < n - 1; ++k)
+    coefficients.insert(coefficients.end(), m.sv_coef[k], m.sv_coef[k] + m.l);
+  for (int i = 0; i < m.l; ++i) {
+    int used = 0;
+    for (const svm_node* node = m.SV[i]; node->index != -1; ++node, ++used) {
+      if (node->index != used + 1) throw ClassifyError(path + ": a sparse support vector");
+      vectors.push_back(node->value);
+    }
+    if (used != dims) throw ClassifyError(path + ": a support vector of another length");
+  }
+  out.array(coefficients);
+  out.array(vectors);
+  try {
+    out.save(path);
+  } catch (const core::BinaryFormatError& error) {
+    throw ClassifyError(error.what());
+  }
+}
+
+StrokeClassifier StrokeClassifier::loadBinary(const std::string& path) {
+  try {
+    core::BinaryReader in(path, kBinaryMagic);
+    if (const auto version = in.value<uint32_t>(); version != kBinaryVersion) {
+      throw ClassifyError(path + ": version " + std::to_string(version) + ", this build reads " +
+                          std::to_string(kBinaryVersion));
+    }
+    const std::string set_name = in.text(16);
+    if (set_name != "five" && set_name != "full")
+      throw ClassifyError(path + ": unknown label set '" + set_name + "'");
+    FeatureParams features;
+    features.points = in.value<int32_t>();
+    features.scale_px = in.value<double>();
+    if (features.points < 2 || features.points > 1000 || !(features.scale_px > 0) ||
+        !std::isfinite(features.scale_px)) {
+      throw ClassifyError(path + ": no valid features");
+    }
+    const auto count = in.value<uint64_t>();
+    if (count < 2 || count > 10000) throw ClassifyError(path + ": no valid class count");
+    std::vector<std::string> classes;
+    for (uint64_t c = 0; c < count; ++c) {
+      classes.push_back(in.text(1000));
+      if (classes.back().empty()) throw ClassifyError(path + ": an empty class name");
+    }
+    const int n = in.value<int32_t>(), total = in.value<int32_t>();
+    const double gamma = in.value<double>();
+    const int dims = 2 * (features.points - 1);
+    if (n != static_cast<int>(count) || total < 1 || !(gamma > 0) || !std::isfinite(gamma))
+      throw ClassifyError(path + ": bad svm header");
+    const size_t pairs = static_cast<size_t>(n) * (n - 1) / 2;
+    const auto labels = in.array<int32_t>(n), nsv = in.array<int32_t>(n);
+    const auto rho = in.array<double>(pairs), prob_a = in.array<double>(pairs),
+               prob_b = in.array<double>(pairs);
+    const uint64_t coefficient_count = static_cast<uint64_t>(n - 1) * total;
+    const auto coefficients = in.array<double>(coefficient_count);
+    const auto vectors = in.array<double>(static_cast<uint64_t>(total) * dims);
+    in.expectEnd();
+    if (labels.size() != static_cast<size_t>(n) || nsv.size() != labels.size() ||
+        rho.size() != pairs || prob_a.size() != prob_b.size() ||
+        (!prob_a.empty() && prob_a.size() != pairs) || coefficients.size() != coefficient_count ||
+        vectors.size() != static_cast<size_t>(total) * dims) {
+      throw ClassifyError(path + ": arrays of the wrong length");
+    }
+    std::vector<bool> seen(n, false);
+    long sum = 0;
+    for (int i = 0; i < n; ++i) {
+      if (labels[i] < 0 || labels[i] >= n || seen[labels[i]])
+        throw ClassifyError(path + ": labels are not 0..n-1");
+      seen[labels[i]] = true;
+      if (nsv[i] < 0) throw ClassifyError(path + ": negative support vector count");
+      sum += nsv[i];
+    }
+    if (sum != total) throw ClassifyError(path + ": support vector counts do not add up");
+    for (double v : vectors) {
+      if (!std::isfinite(v)) throw ClassifyError(path + ": a support vector is not finite");
+    }
+    svm_model* m = allocated<svm_model>(1);
+    std::unique_ptr<svm_model*, void (*)(svm_model**)> guard(&m, svm_free_and_destroy_model);
+    m->param.svm_type = C_SVC;
+    m->param.kernel_type = RBF;
+    m->param.gamma = gamma;
+    m->nr_class = n;
+    m->l = total;
+    m->free_sv = 1;
+    m->label = allocated<int>(n);
+    m->nSV = allocated<int>(n);
+    m->rho = allocated<double>(pairs);
+    m->sv_coef = allocated<double*>(n - 1);
+    for (int k = 0; k < n - 1; ++k) m->sv_coef[k] = allocated<double>(total);
+    m->SV = allocated<svm_node*>(total);
+    std::copy(labels.begin(), labels.end(), m->label);
+    std::copy(nsv.begin(), nsv.end(), m->nSV);
+    std::copy(rho.begin(), rho.end(), m->rho);
+    if (!prob_a.empty()) {
+      m->probA = allocated<double>(pairs);
+      m->probB = allocated<double>(pairs);
+      std::copy(prob_a.begin(), prob_a.end(), m->probA);
+      std::copy(prob_b.begin(), prob_b.end(), m->probB);
+    }
+    for (int k = 0; k < n - 1; ++k)
+      std::copy_n(coefficients.begin() + static_cast<size_t>(k) * total, total, m->sv_coef[k]);
+    // The block is SV[0] from here on, which the destructor frees.
+    svm_node* block = allocated<svm_node>(static_cast<size_t>(total) * (dims + 1));
+    for (int i = 0; i < total; ++i) {
+      svm_node* row = block + static_cast<size_t>(i) * (dims + 1);
+      m->SV[i] = row;
+      for (int d = 0; d < dims; ++d) row[d] = {d + 1, vectors[static_cast<size_t>(i) * dims + d]};
+      row[dims] = {-1, 0};
+    }
+    auto model = std::make_unique<Model>();
+    model->svm = m;
+    guard.release();
+    return StrokeClassifier(std::move(model), classes, parseLabelSet(set_name), features);
+  } catch (const core::BinaryFormatError& error) {
+    throw ClassifyError(path + ": " + error.what());
+  }
 }
 
 namespace {

@@ -79,8 +79,9 @@ class StrokeClassifier {
   /// Trains on the strokes (at least two classes); throws ClassifyError otherwise.
   static StrokeClassifier train(const std::vector<LabeledStroke>& strokes,
                                 const SvmParams& params = {}, LabelSet set = LabelSet::kFull);
-  /// Reads a model written by save(); throws ClassifyError naming the file.
+  /// Reads a model written by save(), in either form; throws ClassifyError naming the file.
   static StrokeClassifier load(const std::string& path);
+  /// Writes the binary form to a .bin path (read in milliseconds), else shufa's libsvm text.
   void save(const std::string& path) const;
 
   StrokeClassifier(StrokeClassifier&&) noexcept;
@@ -101,8 +102,10 @@ class StrokeClassifier {
 
  private:
   struct Model;
-  explicit StrokeClassifier(std::unique_ptr<Model> model, std::vector<std::string> classes,
-                            LabelSet set);
+  StrokeClassifier(std::unique_ptr<Model> model, std::vector<std::string> classes, LabelSet set,
+                   const FeatureParams& features);
+  static StrokeClassifier loadBinary(const std::string& path);
+  void saveBinary(const std::string& path) const;
   std::unique_ptr<Model> model_;
   std::vector<std::string> classes_;
   LabelSet set_ = LabelSet::kFull;
@@ -114,7 +117,7 @@ std::vector<Prediction> classifyStrokes(const decompose::DecompositionResult& re
                                         const StrokeClassifier& classifier);
 
 /// The classifier the build trains from the corpus: $SHUFA_CLASSIFIER_MODEL if set, else
-/// the build's data/stroke-classifier.model.
+/// the build's data/stroke-classifier.bin, else its text form data/stroke-classifier.model.
 std::string defaultClassifierPath();
 
 /// Counts of (truth, predicted) over a set of strokes.

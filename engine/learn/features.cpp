@@ -47,6 +47,8 @@ std::vector<Prediction> classifyStrokes(const decompose::DecompositionResult& re
 }
 
 std::string defaultClassifierPath() {
+  const auto binary = core::resourcePath("SHUFA_CLASSIFIER_MODEL", "data/stroke-classifier.bin");
+  if (std::filesystem::exists(binary)) return binary.string();
   return core::resourcePath("SHUFA_CLASSIFIER_MODEL", "data/stroke-classifier.model").string();
 }
 

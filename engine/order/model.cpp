@@ -10,14 +10,26 @@
 
 #include "order/order.hpp"
 
+#include "core/binary_file.hpp"
 #include "core/resources.hpp"
 #include "math/parallel.hpp"
+#include "order/boosted_trees.hpp"
 
 namespace shufa::order {
 
 struct StrokeOrderModel::Impl {
-  std::vector<cv::Ptr<cv::ml::Boost>> models;  // models[k] never saw fold k
+  std::vector<detail::BoostedTrees> trees;  // trees[k] never saw fold k
+  // The same as cv::ml models, when trained or read from YAML: what save() writes as YAML
+  // and what the plain trees are checked against.
+  std::vector<cv::Ptr<cv::ml::Boost>> opencv;
   ExemplarIndex exemplars;
+
+  void setOpenCv(std::vector<cv::Ptr<cv::ml::Boost>> models) {
+    trees.clear();
+    for (const auto& model : models)
+      trees.push_back(detail::BoostedTrees::fromOpenCv(*model, kPairFeatureCount));
+    opencv = std::move(models);
+  }
 };
 
 StrokeOrderModel::StrokeOrderModel() : impl_(std::make_unique<Impl>()) {}
@@ -134,7 +146,7 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
     throw OrderError("stroke order training: trees and tree_depth must be positive");
   }
   StrokeOrderModel result;
-  result.impl_->models.resize(params.folds);
+  std::vector<cv::Ptr<cv::ml::Boost>> models(params.folds);
   math::parallelFor(static_cast<size_t>(params.folds), params.threads, [&](size_t fold) {
     std::vector<const OrderExample*> training;
     for (const auto& example : examples) {
@@ -142,17 +154,35 @@ StrokeOrderModel StrokeOrderModel::train(const std::vector<OrderExample>& exampl
         training.push_back(&example);
       }
     }
-    result.impl_->models[fold] = trainOne(training, params);
+    models[fold] = trainOne(training, params);
   });
+  result.impl_->setOpenCv(std::move(models));
   result.impl_->exemplars = ExemplarIndex(exemplarsOf(examples, params.folds));
   return result;
 }
+
+namespace {
+
+constexpr const char* kBinaryMagic = "shufa-stroke-order";
+constexpr uint32_t kBinaryVersion = 1;
+
+bool isBinaryPath(const std::filesystem::path& file) { return file.extension() == ".bin"; }
+
+}  // namespace
 
 StrokeOrderModel StrokeOrderModel::load(const std::filesystem::path& file) {
   // Checked here because OpenCV would also log its own complaint to stderr.
   if (!std::ifstream(file).good()) {
     throw OrderError("stroke order model " + file.string() + ": cannot be read");
   }
+  StrokeOrderModel result = core::hasMagic(file, kBinaryMagic) ? loadBinary(file) : loadYaml(file);
+  if (result.impl_->trees.size() < 2) {
+    throw OrderError("stroke order model " + file.string() + ": fewer than 2 folds");
+  }
+  return result;
+}
+
+StrokeOrderModel StrokeOrderModel::loadYaml(const std::filesystem::path& file) {
   cv::FileStorage storage;
   try {
     storage.open(file.string(), cv::FileStorage::READ);
@@ -170,38 +200,94 @@ StrokeOrderModel StrokeOrderModel::load(const std::filesystem::path& file) {
                        std::to_string(features) + " features, this build has " +
                        std::to_string(kPairFeatureCount));
     }
+    std::vector<cv::Ptr<cv::ml::Boost>> models;
     for (int fold = 0; fold < folds; ++fold) {
       auto model = cv::ml::Boost::create();
       model->read(storage["fold_" + std::to_string(fold)]);
       if (!model->isTrained()) throw OrderError("fold " + std::to_string(fold) + " is empty");
-      result.impl_->models.push_back(model);
+      models.push_back(model);
     }
+    result.impl_->setOpenCv(std::move(models));
     // Models made before recall have no exemplars: they order by their trees alone.
     cv::Mat table;
     if (!storage["exemplars"].empty()) storage["exemplars"] >> table;
     result.impl_->exemplars = ExemplarIndex(exemplarsFromTable(table, folds));
   } catch (const cv::Exception& error) {
     throw OrderError("stroke order model " + file.string() + ": " + error.what());
+  } catch (const std::invalid_argument& error) {
+    throw OrderError("stroke order model " + file.string() + ": " + error.what());
   }
-  if (result.impl_->models.size() < 2) {
-    throw OrderError("stroke order model " + file.string() + ": fewer than 2 folds");
+  return result;
+}
+
+StrokeOrderModel StrokeOrderModel::loadBinary(const std::filesystem::path& file) {
+  StrokeOrderModel result;
+  try {
+    core::BinaryReader in(file, kBinaryMagic);
+    if (const auto version = in.value<uint32_t>(); version != kBinaryVersion) {
+      throw OrderError("stroke order model " + file.string() + ": version " +
+                       std::to_string(version) + ", this build reads " +
+                       std::to_string(kBinaryVersion));
+    }
+    const auto features = in.value<int32_t>();
+    if (features != kPairFeatureCount) {
+      throw OrderError("stroke order model " + file.string() + ": made for " +
+                       std::to_string(features) + " features, this build has " +
+                       std::to_string(kPairFeatureCount));
+    }
+    const auto folds = in.value<int32_t>();
+    if (folds < 2 || folds > 64) throw core::BinaryFormatError(std::to_string(folds) + " folds");
+    for (int fold = 0; fold < folds; ++fold)
+      result.impl_->trees.push_back(detail::BoostedTrees::read(in, kPairFeatureCount));
+    const auto cells = in.array<int32_t>(uint64_t{1} << 28);
+    if (cells.size() % kExemplarColumns != 0) {
+      throw core::BinaryFormatError("an exemplar table of " + std::to_string(cells.size()) +
+                                    " cells");
+    }
+    in.expectEnd();
+    const cv::Mat table(static_cast<int>(cells.size() / kExemplarColumns), kExemplarColumns, CV_32S,
+                        const_cast<int32_t*>(cells.data()));
+    result.impl_->exemplars = ExemplarIndex(exemplarsFromTable(table, folds));
+  } catch (const core::BinaryFormatError& error) {
+    throw OrderError("stroke order model " + file.string() + ": " + error.what());
   }
   return result;
 }
 
 void StrokeOrderModel::save(const std::filesystem::path& file) const {
+  if (isBinaryPath(file)) {
+    core::BinaryWriter out(kBinaryMagic);
+    out.value(kBinaryVersion);
+    out.value<int32_t>(kPairFeatureCount);
+    out.value<int32_t>(folds());
+    for (const auto& trees : impl_->trees) trees.write(out);
+    const cv::Mat table = exemplarTable(impl_->exemplars.exemplars());
+    std::vector<int32_t> cells;
+    if (!table.empty()) cells.assign(table.ptr<int32_t>(), table.ptr<int32_t>() + table.total());
+    out.array(cells);
+    try {
+      out.save(file);
+    } catch (const core::BinaryFormatError& error) {
+      throw OrderError(error.what());
+    }
+    return;
+  }
+  if (impl_->opencv.empty()) {
+    throw OrderError("cannot write " + file.string() +
+                     ": a model read from a binary file is written only as .bin");
+  }
   cv::FileStorage storage(file.string(), cv::FileStorage::WRITE);
   if (!storage.isOpened()) throw OrderError("cannot write " + file.string());
   storage << "folds" << folds() << "features" << kPairFeatureCount;
   storage << "exemplars" << exemplarTable(impl_->exemplars.exemplars());
   for (int fold = 0; fold < folds(); ++fold) {
     storage << "fold_" + std::to_string(fold) << "{";
-    impl_->models[fold]->write(storage);
+    impl_->opencv[fold]->write(storage);
     storage << "}";
   }
 }
 
-int StrokeOrderModel::folds() const { return static_cast<int>(impl_->models.size()); }
+int StrokeOrderModel::folds() const { return static_cast<int>(impl_->trees.size()); }
 
 const std::vector<Exemplar>& StrokeOrderModel::exemplars() const {
   return impl_->exemplars.exemplars();
@@ -218,6 +304,19 @@ void StrokeOrderModel::setExemplars(std::vector<Exemplar> exemplars) {
 
 std::vector<std::vector<double>> StrokeOrderModel::precedence(
     const std::vector<StrokeShape>& strokes, int fold) const {
+  return precedenceBy(strokes, fold, false);
+}
+
+std::vector<std::vector<double>> StrokeOrderModel::precedenceByOpenCv(
+    const std::vector<StrokeShape>& strokes, int fold) const {
+  if (impl_->opencv.empty()) {
+    throw OrderError("stroke order: a model read from a binary file has no cv::ml form");
+  }
+  return precedenceBy(strokes, fold, true);
+}
+
+std::vector<std::vector<double>> StrokeOrderModel::precedenceBy(
+    const std::vector<StrokeShape>& strokes, int fold, bool by_opencv) const {
   if (fold >= folds()) {
     throw OrderError("stroke order: fold " + std::to_string(fold) + " of a " +
                      std::to_string(folds()) + "-fold model");
@@ -227,22 +326,29 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   if (n < 2) return precedes;
   const ModelInput input = modelInput(strokes);
   const auto& features = input.features;
-  cv::Mat samples;
+  std::vector<const std::vector<float>*> samples;
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
-      if (a != b) samples.push_back(cv::Mat(features[a][b], true).reshape(1, 1));
+      if (a != b) samples.push_back(&features[a][b]);
     }
   }
-  cv::Mat votes = cv::Mat::zeros(samples.rows, 1, CV_32F);
+  std::vector<float> votes(samples.size(), 0.f);
   int used = 0;
   for (int k = 0; k < folds(); ++k) {
     if (fold >= 0 && k != fold) continue;
-    cv::Mat raw;
-    // RAW_OUTPUT alone gives the class index (0 or 1); with PREDICT_SUM, the trees' sum.
-    impl_->models[k]->predict(samples, raw,
-                              static_cast<int>(cv::ml::StatModel::RAW_OUTPUT) |
-                                  static_cast<int>(cv::ml::DTrees::PREDICT_SUM));
-    votes += raw;
+    if (by_opencv) {
+      cv::Mat rows;
+      for (const auto* sample : samples) rows.push_back(cv::Mat(*sample, true).reshape(1, 1));
+      cv::Mat raw;
+      // RAW_OUTPUT alone gives the class index (0 or 1); with PREDICT_SUM, the trees' sum.
+      impl_->opencv[k]->predict(rows, raw,
+                                static_cast<int>(cv::ml::StatModel::RAW_OUTPUT) |
+                                    static_cast<int>(cv::ml::DTrees::PREDICT_SUM));
+      for (size_t r = 0; r < samples.size(); ++r) votes[r] += raw.at<float>(static_cast<int>(r));
+    } else {
+      for (size_t r = 0; r < samples.size(); ++r)
+        votes[r] += impl_->trees[k].sum(samples[r]->data());
+    }
     ++used;
   }
   // Real AdaBoost's sum estimates half the log-odds. Both readings of a pair were scored:
@@ -258,7 +364,7 @@ std::vector<std::vector<double>> StrokeOrderModel::precedence(
   int row = 0;
   for (size_t a = 0; a < n; ++a) {
     for (size_t b = 0; b < n; ++b) {
-      if (a != b) half_log_odds[a][b] = votes.at<float>(row++) / static_cast<float>(used);
+      if (a != b) half_log_odds[a][b] = votes[row++] / static_cast<float>(used);
     }
   }
   for (size_t a = 0; a < n; ++a) {
@@ -343,6 +449,8 @@ void orderStrokes(decompose::DecompositionResult& result, const StrokeOrderModel
 }
 
 std::filesystem::path defaultModelPath() {
+  const auto binary = core::resourcePath("SHUFA_ORDER_MODEL", "data/stroke-order.bin");
+  if (std::filesystem::exists(binary)) return binary;
   return core::resourcePath("SHUFA_ORDER_MODEL", "assets/models/stroke-order.yml.gz");
 }
 

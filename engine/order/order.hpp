@@ -171,8 +171,10 @@ class StrokeOrderModel {
   /// Trains one model per fold, each on the examples outside its fold; throws OrderError.
   static StrokeOrderModel train(const std::vector<OrderExample>& examples,
                                 const OrderTrainParams& params = {});
-  /// Reads a model written by save (an OpenCV FileStorage file, .yml or .yml.gz).
+  /// Reads a model written by save: the binary form (what the build makes and ships, read in
+  /// milliseconds) or an OpenCV FileStorage file (.yml or .yml.gz, training's export).
   static StrokeOrderModel load(const std::filesystem::path& file);
+  /// Writes the binary form to a .bin path, else YAML (a trained or YAML-read model only).
   void save(const std::filesystem::path& file) const;
 
   StrokeOrderModel(StrokeOrderModel&&) noexcept;
@@ -189,11 +191,19 @@ class StrokeOrderModel {
   /// every fold's model; fold = k uses only the model that never saw fold k.
   std::vector<std::vector<double>> precedence(const std::vector<StrokeShape>& strokes,
                                               int fold = -1) const;
+  /// The same computed by cv::ml's own trees (a trained or YAML-read model only): the
+  /// reference precedence() is tested against.
+  std::vector<std::vector<double>> precedenceByOpenCv(const std::vector<StrokeShape>& strokes,
+                                                      int fold = -1) const;
   /// The stroke indices in writing order (see precedence for fold).
   std::vector<int> order(const std::vector<StrokeShape>& strokes, int fold = -1) const;
 
  private:
   StrokeOrderModel();
+  static StrokeOrderModel loadYaml(const std::filesystem::path& file);
+  static StrokeOrderModel loadBinary(const std::filesystem::path& file);
+  std::vector<std::vector<double>> precedenceBy(const std::vector<StrokeShape>& strokes, int fold,
+                                                bool by_opencv) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -222,7 +232,8 @@ constexpr double kMinDeskewRad = 0.0087;
 void orderStrokes(decompose::DecompositionResult& result, const StrokeOrderModel* model,
                   int fold = -1);
 
-/// The shipped model: SHUFA_ORDER_MODEL if set, else assets/models/stroke-order.yml.gz.
+/// The shipped model: SHUFA_ORDER_MODEL if set, else the build's binary form
+/// data/stroke-order.bin, else the committed assets/models/stroke-order.yml.gz.
 std::filesystem::path defaultModelPath();
 
 }  // namespace shufa::order

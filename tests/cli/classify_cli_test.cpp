@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -73,6 +74,42 @@ TEST(ClassifyCli, MissingClassifierIsOneLineNamingIt) {
   EXPECT_NE(run.exit_code, 0);
   EXPECT_NE(run.error.find("/no/such.model"), std::string::npos) << run.error;
   EXPECT_EQ(std::count(run.error.begin(), run.error.end(), '\n'), 1) << run.error;
+}
+
+// `shufa model convert` writes the binary form, which `--classifier` then reads: the same
+// names as from the text form. Wrong command lines exit 2, unreadable files 1, one line each.
+TEST(ClassifyCli, ModelConvertWritesABinaryClassifierThatNamesTheSameStrokes) {
+  const fs::path dir = freshDir("convert");
+  fs::create_directories(dir);
+  const fs::path binary = dir / "c.bin";
+  const auto data = fs::path(SHUFA_BINARY).parent_path().parent_path() / "data";
+  const auto convert =
+      shufa("model convert classifier " + (data / "stroke-classifier.model").string() + " --out " +
+            binary.string());
+  ASSERT_EQ(convert.exit_code, 0) << convert.error;
+  const auto from_text = shufa("decompose " + kSample + " --out " + (dir / "t").string() +
+                               " --classifier " + (data / "stroke-classifier.model").string());
+  const auto from_binary = shufa("decompose " + kSample + " --out " + (dir / "b").string() +
+                                 " --classifier " + binary.string());
+  ASSERT_EQ(from_text.exit_code, 0) << from_text.error;
+  ASSERT_EQ(from_binary.exit_code, 0) << from_binary.error;
+  const json a = readJson(dir / "t" / "result.json"), b = readJson(dir / "b" / "result.json");
+  ASSERT_EQ(a["strokes"].size(), b["strokes"].size());
+  for (size_t s = 0; s < a["strokes"].size(); ++s) {
+    EXPECT_EQ(a["strokes"][s]["type"], b["strokes"][s]["type"]) << s;
+    EXPECT_EQ(a["strokes"][s]["confidence"], b["strokes"][s]["confidence"]) << s;
+  }
+  for (const std::string wrong : {"model", "model convert", "model convert style a --out b",
+                                  "model convert order a", "model convert order a --bad x"}) {
+    const auto run = shufa(wrong);
+    EXPECT_EQ(run.exit_code, 2) << wrong;
+    EXPECT_EQ(std::count(run.error.begin(), run.error.end(), '\n'), 1) << run.error;
+  }
+  const auto missing = shufa("model convert order /no/such.yml.gz --out " + binary.string());
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.error.find("/no/such.yml.gz"), std::string::npos) << missing.error;
+  EXPECT_EQ(std::count(missing.error.begin(), missing.error.end(), '\n'), 1) << missing.error;
+  fs::remove_all(dir);
 }
 
 TEST(ClassifyCli, TrainOrderRefusesUnknownExampleSourcesInOneLine) {

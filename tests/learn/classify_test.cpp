@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 namespace shufa::learn {
@@ -148,6 +149,58 @@ TEST(LearnClassifier, CutOrCorruptModelFilesAreRefusedNotRead) {
   corrupted("features 15", "features 1");  // too few points
   corrupted("label_set full", "label_set seven");
   fs::remove(path);
+}
+
+// The binary form holds the same model as the text form: the same classes and features,
+// predictions equal to the bit, by both predictors. A cut or padded binary file is refused.
+TEST(LearnClassifier, TheBinaryFormReadsBackTheSameModel) {
+  const auto model = StrokeClassifier::train(syntheticStrokes(30, 7), SvmParams{8, 8});
+  const fs::path text = fs::temp_directory_path() / "shufa-form.model";
+  const fs::path binary = fs::temp_directory_path() / "shufa-form.bin";
+  model.save(text.string());
+  StrokeClassifier::load(text.string()).save(binary.string());
+  const auto from_text = StrokeClassifier::load(text.string());
+  const auto from_binary = StrokeClassifier::load(binary.string());
+  EXPECT_EQ(from_binary.classes(), model.classes());
+  EXPECT_EQ(from_binary.labelSet(), model.labelSet());
+  EXPECT_EQ(from_binary.featureParams().points, model.featureParams().points);
+  EXPECT_EQ(from_binary.supportVectors(), model.supportVectors());
+  for (const auto& s : syntheticStrokes(15, 8)) {
+    const Prediction a = from_text.predict(s.features), b = from_binary.predict(s.features);
+    EXPECT_EQ(a.type, b.type);
+    EXPECT_EQ(a.probabilities, b.probabilities);
+    EXPECT_EQ(from_text.predictByLibsvm(s.features).probabilities,
+              from_binary.predictByLibsvm(s.features).probabilities);
+  }
+  std::string bytes;
+  {
+    std::ifstream in(binary, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  for (size_t keep : {size_t{20}, bytes.size() / 2, bytes.size() - 1}) {
+    std::ofstream(binary, std::ios::binary) << bytes.substr(0, keep);
+    EXPECT_THROW(StrokeClassifier::load(binary.string()), ClassifyError) << keep;
+  }
+  std::ofstream(binary, std::ios::binary) << bytes << "x";
+  try {
+    StrokeClassifier::load(binary.string());
+    ADD_FAILURE() << "a byte after the end was accepted";
+  } catch (const ClassifyError& error) {
+    EXPECT_NE(std::string(error.what()).find(binary.string()), std::string::npos) << error.what();
+  }
+  fs::remove(text);
+  fs::remove(binary);
+}
+
+// The build ships both forms of the default classifier; they predict alike.
+TEST(LearnClassifier, TheShippedFormsAgree) {
+  const std::string binary = defaultClassifierPath();
+  ASSERT_EQ(fs::path(binary).extension(), ".bin") << binary;
+  const std::string text = (fs::path(binary).parent_path() / "stroke-classifier.model").string();
+  const auto a = StrokeClassifier::load(text), b = StrokeClassifier::load(binary);
+  ASSERT_EQ(a.classes(), b.classes());
+  for (const auto& s : syntheticStrokes(10, 9))
+    EXPECT_EQ(a.predict(s.features).probabilities, b.predict(s.features).probabilities);
 }
 
 TEST(LearnConfusion, CountsAccuracyAndRecall) {

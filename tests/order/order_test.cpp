@@ -5,11 +5,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <numeric>
 #include <random>
 
+#include "core/resources.hpp"
 #include "corpus/corpus.hpp"
 #include "decompose/decompose.hpp"
 #include "eval/eval.hpp"
@@ -341,6 +344,65 @@ TEST(Recall, AConnectedPieceIsRecalledWhereNoCutFreesIt) {
       recallEvidence(recallPairs(unknown_pieces, ExemplarIndex({old_exemplar}), 1), -1);
   EXPECT_EQ(without[0][1], 0);
   EXPECT_EQ(without[1][2], 0);
+}
+
+// The plain trees predict what cv::ml predicts, to the last bit: the YAML model's
+// precedence both ways, over the true strokes of the top 300 (every fold and all folds).
+// Then the binary form written from it predicts the same, and knows it has no cv::ml form.
+TEST(StrokeOrderModel, PlainTreesAndTheBinaryFormPredictWhatOpenCvPredicts) {
+  const auto yaml =
+      StrokeOrderModel::load(core::resourcePath(nullptr, "assets/models/stroke-order.yml.gz"));
+  const auto path = std::filesystem::temp_directory_path() / "shufa_order_model_test.bin";
+  yaml.save(path);
+  const StrokeOrderModel binary = StrokeOrderModel::load(path);
+  std::filesystem::remove(path);
+  ASSERT_EQ(binary.folds(), yaml.folds());
+  ASSERT_EQ(binary.exemplars().size(), yaml.exemplars().size());
+  const auto examples = eval::orderExamples(sharedCorpus(), 300, 160, 2);
+  ASSERT_GT(examples.size(), 250u);
+  size_t pairs = 0;
+  for (const auto& example : examples) {
+    for (int fold : {-1, core::foldOf(example.character, yaml.folds())}) {
+      const auto reference = yaml.precedenceByOpenCv(example.strokes, fold);
+      ASSERT_EQ(yaml.precedence(example.strokes, fold), reference) << example.character;
+      ASSERT_EQ(binary.precedence(example.strokes, fold), reference) << example.character;
+      pairs += reference.size() * reference.size();
+    }
+  }
+  EXPECT_GT(pairs, 10000u);
+  EXPECT_THROW(binary.precedenceByOpenCv(examples.front().strokes), OrderError);
+  EXPECT_THROW(binary.save(std::filesystem::temp_directory_path() / "shufa_order.yml"), OrderError);
+}
+
+// A binary model cut short, or with a tree that points back at its own root, is refused
+// with the file's name, not read past its end or walked forever.
+TEST(StrokeOrderModel, DamagedBinaryFilesAreClearErrors) {
+  const auto whole = std::filesystem::temp_directory_path() / "shufa_order_whole.bin";
+  shippedModel().save(whole);
+  std::ifstream in(whole, std::ios::binary);
+  const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  std::filesystem::remove(whole);
+  const auto damaged = std::filesystem::temp_directory_path() / "shufa_order_damaged.bin";
+  auto expectRefused = [&](const std::string& content, const std::string& why) {
+    std::ofstream(damaged, std::ios::binary) << content;
+    try {
+      StrokeOrderModel::load(damaged);
+      ADD_FAILURE() << why << " was accepted";
+    } catch (const OrderError& error) {
+      EXPECT_NE(std::string(error.what()).find(damaged.string()), std::string::npos)
+          << error.what();
+    }
+  };
+  for (size_t keep : {size_t{30}, bytes.size() / 3, bytes.size() - 1})
+    expectRefused(bytes.substr(0, keep), "a file cut at " + std::to_string(keep));
+  expectRefused(bytes + "x", "a byte after the end");
+  // The first node of the first fold: magic (8 + 18), mark, version, features, folds, count.
+  const size_t first_node = 8 + 18 + 4 + 4 + 4 + 4 + 8;
+  std::string looping = bytes;
+  const int32_t back_to_root = 0;
+  std::memcpy(looping.data() + first_node + 8, &back_to_root, sizeof back_to_root);
+  expectRefused(looping, "a node whose left child is itself");
+  std::filesystem::remove(damaged);
 }
 
 // The shipped model knows the characters it was trained on: with every fold's exemplars

@@ -19,8 +19,9 @@ int runBenchPipeline(int argc, char** argv);  ///< argv[0] == "pipeline"
 int runStyle(int argc, char** argv);          ///< shufa style build|show
 int runGesture(int argc, char** argv);  ///< shufa gesture import FILE --style NAME --type TYPE
 int runWrite(int argc, char** argv);    ///< shufa write IMAGE [--dispatch URL | --gcode FILE]
-int runRender(int argc, char** argv);
-int runArm(int argc, char** argv);  ///< shufa arm status|set-pose|home|unlock|jog|configure|park
-                                    ///< URL   ///< shufa render (IMAGE | JOB.gcode) --out DIR
+int runRender(int argc, char** argv);   ///< shufa render (IMAGE | JOB.gcode) --out DIR
+int runArm(int argc,
+           char** argv);  ///< shufa arm status|set-pose|home|unlock|jog|configure|park URL
+int runModel(int argc, char** argv);  ///< shufa model convert order|classifier IN --out OUT
 
 }  // namespace shufa::cli

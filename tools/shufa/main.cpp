@@ -26,6 +26,7 @@ void printUsage(std::ostream& out) {
          "  arm COMMAND URL             the arm's controller: status, set-pose, home, unlock, "
          "jog,\n"
          "                              configure, park\n"
+         "  model convert KIND IN --out OUT  rewrite a model in its binary or text form\n"
          "run 'shufa <command> --help' for a command's options\n";
 }
 
@@ -48,6 +49,7 @@ int main(int argc, char** argv) {
     if (command == "write") return shufa::cli::runWrite(argc - 1, argv + 1);
     if (command == "arm") return shufa::cli::runArm(argc - 1, argv + 1);
     if (command == "render") return shufa::cli::runRender(argc - 1, argv + 1);
+    if (command == "model") return shufa::cli::runModel(argc - 1, argv + 1);
   } catch (const std::exception& error) {
     std::cerr << "shufa " << command << ": " << error.what() << "\n";
     return 1;
