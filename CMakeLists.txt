@@ -36,7 +36,14 @@ if(SHUFA_SANITIZE)
   add_link_options(${SHUFA_SANITIZER_FLAGS})
 endif()
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ml)
+# imgcodecs only for the tests, which check engine/codec against it: in a program its 139
+# shared libraries (GDAL, GDCM) cost about 0.1 s of every start.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc ml imgcodecs)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
+find_package(TIFF REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Freetype REQUIRED)
 find_package(GTest REQUIRED)

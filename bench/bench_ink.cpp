@@ -7,7 +7,6 @@
 // usage: shufa-bench-ink [--top N] [--style NAME]... [--anchors K] [--skeleton] [--threads N]
 //                        [--examples DIR]
 //                        [--out FILE]
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -17,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "codec/codec.hpp"
 #include "control/input.hpp"
 #include "corpus/corpus.hpp"
 #include "math/parallel.hpp"
@@ -157,8 +157,8 @@ int main(int argc, char** argv) {
                                              characters[i]) != example_characters.end()) {
         cv::Mat side;
         cv::hconcat(truth.font_image, paper, side);
-        cv::imwrite(examples_dir + "/ink-" + style_name + "-" + std::to_string(i + 1) + ".png",
-                    side);
+        codec::writePng(examples_dir + "/ink-" + style_name + "-" + std::to_string(i + 1) + ".png",
+                        side);
       }
     });
     std::vector<double> iou, chamfer;

@@ -15,8 +15,8 @@
 #include <thread>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
+#include "codec/codec.hpp"
 #include "control/kinematics.hpp"
 #include "render/gl_scene.hpp"
 #include "render/render.hpp"
@@ -159,7 +159,7 @@ int main(int argc, char** argv) {
   const double context_ms = 1000 * secondsSince(start_context);
   // Warm up (llvmpipe compiles its shader variants at the first draw).
   const cv::Mat first = renderer.render(scene, render::Camera{});
-  if (!frame_path.empty()) cv::imwrite(frame_path, first);
+  if (!frame_path.empty()) codec::writePng(frame_path, first);
 
   const Loop main_loop = renderLoop(renderer, scene, poses, seconds);
 

@@ -5,7 +5,8 @@
 add_library(shufa_engine_base INTERFACE)
 target_include_directories(shufa_engine_base INTERFACE ${CMAKE_SOURCE_DIR}/engine)
 target_include_directories(shufa_engine_base SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(shufa_engine_base INTERFACE ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+target_link_libraries(shufa_engine_base INTERFACE opencv_core opencv_imgproc opencv_ml
+                                                  nlohmann_json::nlohmann_json
                                                   Eigen3::Eigen Threads::Threads)
 set(SHUFA_MODULE_GRAPH "")
 # PRIVATE names a module's internal headers (its steps, for its own files and tests): other
@@ -26,27 +27,29 @@ shufa_module(core)
 shufa_module(math)
 shufa_module(gesture USES core)
 shufa_module(dispatch)
-shufa_module(decompose USES core math PRIVATE steps.hpp geometry.hpp bridge_trees.hpp)
+shufa_module(codec PRIVATE formats.hpp)
+shufa_module(decompose USES core codec math PRIVATE steps.hpp geometry.hpp bridge_trees.hpp)
 shufa_module(order USES core decompose math PRIVATE boosted_trees.hpp)
 shufa_module(learn USES core decompose math PRIVATE rbf_predictor.hpp)
-shufa_module(pipeline USES core decompose order learn)
+shufa_module(pipeline USES core codec decompose order learn)
 shufa_module(style USES core)
 shufa_module(control USES core decompose learn style)
 shufa_module(render USES control PRIVATE gl_scene.hpp)
 shufa_module(machine USES control dispatch)
 shufa_module(corpus USES core)
-shufa_module(eval USES core corpus decompose learn math order style)
+shufa_module(eval USES core codec corpus decompose learn math order style)
 # Read by the EngineModuleIncludes test (tests/engine_modules.cmake).
 file(WRITE ${CMAKE_BINARY_DIR}/engine-modules.txt "${SHUFA_MODULE_GRAPH}")
 
 add_library(shufa_engine INTERFACE)
-target_link_libraries(shufa_engine INTERFACE shufa_core shufa_math shufa_gesture shufa_dispatch
+target_link_libraries(shufa_engine INTERFACE shufa_core shufa_codec shufa_math shufa_gesture shufa_dispatch
                       shufa_decompose shufa_order shufa_learn shufa_pipeline shufa_style
                       shufa_control shufa_render shufa_machine)
 
 target_include_directories(shufa_learn SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})
 target_link_libraries(shufa_learn PRIVATE ${LIBSVM_LIBRARY})
 target_link_libraries(shufa_corpus PRIVATE Freetype::Freetype)
+target_link_libraries(shufa_codec PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF PkgConfig::WEBP)
 # The 3D preview (render/gl_*.cpp): EGL and OpenGL ES 3 through glvnd, Mesa's llvmpipe
 # without a GPU (libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri).
 find_path(EGL_INCLUDE_DIR EGL/egl.h REQUIRED)

@@ -1,5 +1,4 @@
 // Characters: upload and decomposition, stage files, teacher labels, the labeling queue.
-#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <chrono>

@@ -1,7 +1,6 @@
 // The preview of a job: a frame at time t from a camera, an MJPEG stream of the whole
 // writing, a live view from the controller's position during dispatch, and the paper view
 // of the ink. Frames are rendered by the render worker, never on an HTTP thread.
-#include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -9,6 +8,7 @@
 #include <thread>
 
 #include "app_impl.hpp"
+#include "codec/codec.hpp"
 #include "pipeline/result_json.hpp"
 #include "requests.hpp"
 
@@ -66,12 +66,7 @@ render::RenderParams frameOf(const httplib::Request& request) {
 }
 
 std::string encode(const cv::Mat& frame, const std::string& format) {
-  std::vector<unsigned char> bytes;
-  const bool jpeg = format == "jpeg";
-  if (!cv::imencode(jpeg ? ".jpg" : ".png", frame, bytes,
-                    jpeg ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 85} : std::vector<int>{})) {
-    throw std::runtime_error("cannot encode the frame");
-  }
+  const auto bytes = format == "jpeg" ? codec::encodeJpeg(frame, 85) : codec::encodePng(frame);
   return {bytes.begin(), bytes.end()};
 }
 

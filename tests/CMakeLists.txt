@@ -2,8 +2,10 @@
 file(GLOB_RECURSE SHUFA_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(shufa_tests ${SHUFA_TEST_SOURCES})
 target_include_directories(shufa_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# OpenCV's imgcodecs and libjpeg: the oracles tests/codec checks engine/codec against.
 target_link_libraries(shufa_tests PRIVATE shufa_engine shufa_eval shufa_armsim shufa_server_core
-                                          GTest::gtest GTest::gtest_main)
+                                          opencv_imgcodecs PNG::PNG JPEG::JPEG GTest::gtest
+                                          GTest::gtest_main)
 target_compile_definitions(shufa_tests PRIVATE
   SHUFA_BINARY="$<TARGET_FILE:shufa>"
   SHUFA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

@@ -13,6 +13,7 @@ packages=(
   libopencv-dev libeigen3-dev libsvm-dev libcpp-httplib-dev nlohmann-json3-dev
   libegl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri
   libsqlite3-dev libgtest-dev libgmock-dev libfreetype-dev
+  libpng-dev libjpeg-dev libtiff-dev libwebp-dev
   fonts-arphic-gkai00mp fonts-arphic-ukai
   chromium
   curl jq iproute2

@@ -1,6 +1,5 @@
 // Image decoding with a pixel-count check read from the file header, so that an
 // oversized image is refused before its pixels are allocated.
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdint>
@@ -9,6 +8,7 @@
 #include <optional>
 #include <sstream>
 
+#include "codec/codec.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
@@ -20,47 +20,14 @@ uint32_t bigEndian(const unsigned char* p, int bytes) {
   return value;
 }
 
-uint32_t littleEndian(const unsigned char* p, int bytes) {
-  uint32_t value = 0;
-  for (int i = bytes - 1; i >= 0; --i) value = (value << 8) | p[i];
-  return value;
-}
-
-std::optional<cv::Size2d> pngSize(const std::vector<unsigned char>& b) {
+bool isPng(const std::vector<unsigned char>& b) {
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (b.size() < 24 || !std::equal(kSignature, kSignature + 8, b.begin())) return std::nullopt;
-  return cv::Size2d(bigEndian(&b[16], 4), bigEndian(&b[20], 4));
+  return b.size() >= 8 && std::equal(kSignature, kSignature + 8, b.begin());
 }
 
-std::optional<cv::Size2d> jpegSize(const std::vector<unsigned char>& b) {
-  if (b.size() < 4 || b[0] != 0xFF || b[1] != 0xD8) return std::nullopt;
-  size_t i = 2;
-  while (i + 9 < b.size()) {
-    if (b[i] != 0xFF) return std::nullopt;
-    const unsigned char marker = b[i + 1];
-    if (marker == 0xFF) {
-      ++i;
-      continue;
-    }
-    const bool is_frame =
-        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
-    if (is_frame) return cv::Size2d(bigEndian(&b[i + 7], 2), bigEndian(&b[i + 5], 2));
-    i += 2 + bigEndian(&b[i + 2], 2);
-  }
-  return std::nullopt;
-}
-
-std::optional<cv::Size2d> bmpSize(const std::vector<unsigned char>& b) {
-  if (b.size() < 26 || b[0] != 'B' || b[1] != 'M') return std::nullopt;
-  const auto width = static_cast<int32_t>(littleEndian(&b[18], 4));
-  const auto height = static_cast<int32_t>(littleEndian(&b[22], 4));
-  return cv::Size2d(std::abs(static_cast<double>(width)), std::abs(static_cast<double>(height)));
-}
-
-// libpng and libjpeg print to stderr on truncated files; catching truncation first keeps
-// the process's output to our own one-line error.
+// A cut upload named as such, before any decoder reads it.
 void checkComplete(const std::vector<unsigned char>& b) {
-  if (pngSize(b)) {
+  if (isPng(b)) {
     size_t at = 8;
     while (true) {
       if (at + 12 > b.size()) throw DecomposeError("truncated PNG (no IEND chunk)");
@@ -95,18 +62,15 @@ void checkPixelCount(cv::Size2d size, const DecomposeParams& params) {
 
 cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposeParams& params) {
   if (bytes.empty()) throw DecomposeError("image is empty (0 bytes)");
-  for (const auto& header : {pngSize(bytes), jpegSize(bytes), bmpSize(bytes)}) {
-    if (header) checkPixelCount(*header, params);
-  }
+  if (const auto header = codec::headerSize(bytes)) checkPixelCount(*header, params);
   checkComplete(bytes);
   cv::Mat image;
   try {
-    image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    image.release();
-  }
-  if (image.empty()) {
-    throw DecomposeError("not a decodable image (PNG, JPEG, BMP, TIFF or WebP expected)");
+    image = codec::decode(bytes);
+  } catch (const codec::CodecError& error) {
+    throw DecomposeError(std::string("not a decodable image (PNG, JPEG, BMP, TIFF or WebP "
+                                     "expected): ") +
+                         error.what());
   }
   checkPixelCount(image.size(), params);
   return toEightBit(image);

@@ -1,13 +1,14 @@
 // Degraded pages for the benchmark; see degrade.hpp.
 #include "eval/degrade.hpp"
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
+
+#include "codec/codec.hpp"
 
 namespace shufa::eval {
 namespace {
@@ -174,9 +175,7 @@ DegradedPage degradePage(const corpus::GroundTruth& truth,
   }
   image.convertTo(page.image, CV_8UC3);
   if (has(degradations, "jpeg")) {
-    std::vector<unsigned char> bytes;
-    cv::imencode(".jpg", page.image, bytes, {cv::IMWRITE_JPEG_QUALITY, 35});
-    page.image = cv::imdecode(bytes, cv::IMREAD_COLOR);
+    page.image = codec::decode(codec::encodeJpeg(page.image, 35));
   }
   return page;
 }

@@ -1,10 +1,9 @@
 #include "pipeline/read_page.hpp"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <chrono>
 #include <stdexcept>
 
+#include "codec/codec.hpp"
 #include "decompose/params.hpp"
 #include "pipeline/result_json.hpp"
 
@@ -17,17 +16,16 @@ double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-std::vector<unsigned char> pngBytes(const cv::Mat& image, const std::vector<int>& flags = {}) {
-  std::vector<unsigned char> bytes;
-  if (!cv::imencode(".png", image, bytes, flags)) throw std::runtime_error("cannot encode a PNG");
-  return bytes;
-}
+std::vector<unsigned char> pngBytes(const cv::Mat& image) { return codec::encodePng(image); }
 
 /// A 0/255 mask as a one-bit PNG, deflated fast as runs: an eighth of the bytes to deflate,
 /// about a third of the default's size, decoded as 0/255.
 std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
-  return pngBytes(mask, {cv::IMWRITE_PNG_BILEVEL, 1, cv::IMWRITE_PNG_COMPRESSION, 1,
-                         cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE});
+  codec::PngOptions options;
+  options.bilevel = true;
+  options.run_length = true;
+  options.sub_filter = false;
+  return codec::encodePng(mask, options);
 }
 
 }  // namespace

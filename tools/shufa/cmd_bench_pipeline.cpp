@@ -2,7 +2,6 @@
 // decode the PNG, decompose, order, classify, encode the files, store them (a real SQLite
 // data directory). Medians and p99 per character, in milliseconds.
 #include <unistd.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -17,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "codec/codec.hpp"
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 #include "eval/degrade.hpp"
@@ -83,9 +83,8 @@ std::vector<unsigned char> uploadBytes(const corpus::Corpus& corpus, const std::
     const corpus::GroundTruth truth = corpus.render(character, 160);
     image = input == "font" ? truth.font_image : truth.outline_image;
   }
-  std::vector<unsigned char> bytes;
-  if (image.empty() || !cv::imencode(".png", image, bytes)) bytes.clear();
-  return bytes;
+  if (image.empty()) return {};
+  return codec::encodePng(image);
 }
 
 struct Sample {

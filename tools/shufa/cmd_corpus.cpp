@@ -14,9 +14,9 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "args.hpp"
+#include "codec/codec.hpp"
 #include "commands.hpp"
 #include "corpus/corpus.hpp"
 
@@ -102,7 +102,11 @@ std::string maskFileName(std::size_t stroke) {
 double roundedPx(double value) { return std::round(value * 100.0) / 100.0; }
 
 void writeImage(const fs::path& path, const cv::Mat& image) {
-  if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
+  try {
+    codec::writePng(path, image);
+  } catch (const codec::CodecError&) {
+    throw std::runtime_error("cannot write " + path.string());
+  }
 }
 
 // indent -1 writes one line: truth.json is mostly median coordinates, unreadable either way.

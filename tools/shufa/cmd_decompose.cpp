@@ -1,7 +1,6 @@
 // shufa decompose IMAGE --out DIR: writes result.json, stroke masks, stage images and
 // overlay.png (the contract other tools depend on; see docs/cli.md).
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -10,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "codec/codec.hpp"
 #include "commands.hpp"
 #include "decompose/decompose.hpp"
 #include "decompose/params.hpp"
@@ -60,7 +60,9 @@ std::string parameterList() {
 std::string fileName(const std::string& name) { return name; }
 
 void writePng(const fs::path& path, const cv::Mat& image) {
-  if (!cv::imwrite(path.string(), image)) {
+  try {
+    codec::writePng(path, image);
+  } catch (const codec::CodecError&) {
     throw std::runtime_error(path.string() + ": cannot be written");
   }
 }

@@ -1,5 +1,4 @@
 // shufa render (IMAGE | JOB): the preview of the robot writing, as frames and the flat ink.
-#include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -9,6 +8,7 @@
 #include <string>
 
 #include "args.hpp"
+#include "codec/codec.hpp"
 #include "commands.hpp"
 #include "dispatch/dispatch.hpp"
 #include "learn/classify.hpp"
@@ -163,8 +163,11 @@ cv::Mat boardView(const std::vector<render::InkStroke>& ink) {
 }
 
 void writePng(const fs::path& path, const cv::Mat& image) {
-  if (!cv::imwrite(path.string(), image))
+  try {
+    codec::writePng(path, image);
+  } catch (const codec::CodecError&) {
     throw std::runtime_error(path.string() + ": cannot be written");
+  }
 }
 
 }  // namespace

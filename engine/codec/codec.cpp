@@ -1,0 +1,113 @@
+// The format of an image file from its first bytes, and the files written.
+#include "codec/codec.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+
+#include "codec/formats.hpp"
+
+namespace shufa::codec {
+namespace {
+
+bool startsWith(const std::vector<unsigned char>& b, std::initializer_list<unsigned char> head) {
+  return b.size() >= head.size() && std::equal(head.begin(), head.end(), b.begin());
+}
+
+bool isPng(const std::vector<unsigned char>& b) {
+  return startsWith(b, {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'});
+}
+bool isJpeg(const std::vector<unsigned char>& b) { return startsWith(b, {0xFF, 0xD8, 0xFF}); }
+bool isBmp(const std::vector<unsigned char>& b) { return startsWith(b, {'B', 'M'}); }
+bool isTiff(const std::vector<unsigned char>& b) {
+  return startsWith(b, {'I', 'I', 42, 0}) || startsWith(b, {'M', 'M', 0, 42});
+}
+bool isWebp(const std::vector<unsigned char>& b) {
+  return b.size() >= 12 && startsWith(b, {'R', 'I', 'F', 'F'}) &&
+         std::equal(b.begin() + 8, b.begin() + 12, "WEBP");
+}
+
+uint32_t bigEndian(const unsigned char* p, int bytes) {
+  uint32_t value = 0;
+  for (int i = 0; i < bytes; ++i) value = (value << 8) | p[i];
+  return value;
+}
+
+uint32_t littleEndian(const unsigned char* p, int bytes) {
+  uint32_t value = 0;
+  for (int i = bytes - 1; i >= 0; --i) value = (value << 8) | p[i];
+  return value;
+}
+
+std::optional<cv::Size2d> jpegSize(const std::vector<unsigned char>& b) {
+  size_t i = 2;
+  while (i + 9 < b.size()) {
+    if (b[i] != 0xFF) return std::nullopt;
+    const unsigned char marker = b[i + 1];
+    if (marker == 0xFF) {
+      ++i;
+      continue;
+    }
+    const bool is_frame =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (is_frame) return cv::Size2d(bigEndian(&b[i + 7], 2), bigEndian(&b[i + 5], 2));
+    i += 2 + bigEndian(&b[i + 2], 2);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<cv::Size2d> headerSize(const std::vector<unsigned char>& b) {
+  if (isPng(b)) {
+    if (b.size() < 24) return std::nullopt;
+    return cv::Size2d(bigEndian(&b[16], 4), bigEndian(&b[20], 4));
+  }
+  if (isJpeg(b)) return jpegSize(b);
+  if (isBmp(b)) {
+    if (b.size() < 26) return std::nullopt;
+    if (littleEndian(&b[14], 4) == 12)
+      return cv::Size2d(littleEndian(&b[18], 2), littleEndian(&b[20], 2));
+    const auto width = static_cast<int32_t>(littleEndian(&b[18], 4));
+    const auto height = static_cast<int32_t>(littleEndian(&b[22], 4));
+    return cv::Size2d(std::abs(static_cast<double>(width)), std::abs(static_cast<double>(height)));
+  }
+  if (isTiff(b)) {
+    if (const auto size = detail::tiffSize(b)) return cv::Size2d(*size);
+    return std::nullopt;
+  }
+  if (isWebp(b)) {
+    if (const auto size = detail::webpSize(b)) return cv::Size2d(*size);
+  }
+  return std::nullopt;
+}
+
+cv::Mat decode(const std::vector<unsigned char>& bytes) {
+  if (isPng(bytes)) return detail::decodePng(bytes);
+  if (isJpeg(bytes)) return detail::decodeJpeg(bytes);
+  if (isBmp(bytes)) return detail::decodeBmp(bytes);
+  if (isTiff(bytes)) return detail::decodeTiff(bytes);
+  if (isWebp(bytes)) return detail::decodeWebp(bytes);
+  throw CodecError("not a PNG, JPEG, BMP, TIFF or WebP image");
+}
+
+std::vector<unsigned char> encodePng(const cv::Mat& image, const PngOptions& options) {
+  return detail::encodePngBytes(image, options);
+}
+
+std::vector<unsigned char> encodeJpeg(const cv::Mat& image, int quality) {
+  return detail::encodeJpegBytes(image, quality);
+}
+
+void writeFile(const std::filesystem::path& file, const std::vector<unsigned char>& bytes) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+  if (!out.flush()) throw CodecError("cannot write " + file.string());
+}
+
+void writePng(const std::filesystem::path& file, const cv::Mat& image, const PngOptions& options) {
+  writeFile(file, encodePng(image, options));
+}
+
+}  // namespace shufa::codec
