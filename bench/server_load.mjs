@@ -19,8 +19,7 @@
 //           (each image uploaded once, one job planned per character).
 // Images: by default the bundled sample (永, 440 x 440) and those of bench/load_images.mjs:
 // six Jun Da top-3,500 characters at 160 x 160 and a photo-like 1000 x 1000 page. The server
-// decomposes one image at a time (its decompose_mutex): the upload figures are those of one
-// decomposition queue, whatever the number of clients.
+// decomposes as many images at once as it has cores (at most 4), first come first served.
 import { execFileSync, spawn } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
@@ -428,7 +427,7 @@ async function main() {
       log: logSummary,
       stored_characters: storedCharacters,
       data_dir_mb: dataDirMb,
-      note: 'uploads are decomposed one at a time (decompose_mutex in the server)',
+      note: 'uploads are decomposed one per core at once (at most 4), in the order they came',
     },
     machine: {
       cpus: os.cpus().length,

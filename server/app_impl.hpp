@@ -11,13 +11,13 @@
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <semaphore>
 #include <string>
 #include <thread>
 
 #include "app.hpp"
 #include "armsim/simulator.hpp"
 #include "control/plan.hpp"
+#include "fair_slots.hpp"
 #include "http_util.hpp"
 #include "job_runner.hpp"
 #include "learn/classify.hpp"
@@ -49,9 +49,9 @@ struct App::Impl {
   httplib::Server http;
   int listen_fd = -1;  // the listening socket, seen by the socket options hook at bind
   // Decompositions at once: one per core (at most 4), which bounds memory; more would only
-  // queue inside the CPU.
-  std::counting_semaphore<4> decompose_slots{
-      static_cast<std::ptrdiff_t>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u))};
+  // queue inside the CPU. First come, first served.
+  FairSlots decompose_slots{
+      static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 4u))};
   std::mutex styles_mutex;          // style files are read, changed and written whole
   std::atomic<int> park_count_{0};  // park-N ids of the runner's own jobs
 
@@ -111,7 +111,9 @@ struct App::Impl {
   std::shared_ptr<const JobPreview> jobPreview(const std::string& job_id);
 
   /// The character document as GET /api/characters/{id} answers it; 404 if there is none.
-  nlohmann::json characterJson(const std::string& id);
+  /// A character as GET /api/characters/{id} answers; `stored`, when given, is its document
+  /// as just stored (not parsed back from the database).
+  nlohmann::json characterJson(const std::string& id, const nlohmann::json* stored = nullptr);
 
  private:
   std::shared_ptr<std::atomic<int>> open_streams_ = std::make_shared<std::atomic<int>>(0);

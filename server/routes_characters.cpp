@@ -53,10 +53,10 @@ json teacherJson(const LabelRow& label) {
 
 }  // namespace
 
-nlohmann::json App::Impl::characterJson(const std::string& id) {
+nlohmann::json App::Impl::characterJson(const std::string& id, const nlohmann::json* stored) {
   const auto row = store.character(id);
   if (!row) throw HttpError(404, "no character " + id);
-  json document = withUrls(json::parse(row->result_json), id);
+  json document = withUrls(stored ? *stored : json::parse(row->result_json), id);
   document["created_at"] = row->created_at;
   std::map<int, LabelRow> latest;
   for (const auto& label : store.labels(id)) latest[label.stroke] = label;
@@ -93,11 +93,7 @@ void App::Impl::addCharacterRoutes() {
     }
     const std::vector<unsigned char> data(bytes.begin(), bytes.end());
     const auto [model, model_id] = activeClassifier();
-    decompose_slots.acquire();
-    struct Release {
-      std::counting_semaphore<4>& slots;
-      ~Release() { slots.release(); }
-    } release{decompose_slots};
+    const FairSlots::Hold slot = decompose_slots.acquire();
     // The budget runs from the start of the work, not of the wait for a slot, and covers
     // decoding and encoding too.
     params.deadline = std::chrono::steady_clock::now() +
@@ -115,7 +111,7 @@ void App::Impl::addCharacterRoutes() {
         pipeline::encodeReading(image, reading, params, model_id);
     const std::string id =
         store.addCharacter(data, imageExtension(bytes), encoded.document.dump(), encoded.files);
-    return characterJson(id);
+    return characterJson(id, &encoded.document);
   };
   guard(Method::kPost, "/api/characters",
         [decomposeUpload](const httplib::Request& request, httplib::Response& response) {

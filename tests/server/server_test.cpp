@@ -80,8 +80,10 @@ TEST_F(ServerTest, UploadDecomposesAndServesEveryFile) {
   const json list = server.get("/api/characters");
   ASSERT_EQ(list["characters"].size(), 2u);
   EXPECT_EQ(list["characters"][1]["id"], id);
+  // The upload answers what reading the character back answers, to the byte (the upload
+  // builds its answer from the document it stored, not from the database).
   const json again = server.get("/api/characters/" + id);
-  EXPECT_EQ(again["strokes"], character["strokes"]);
+  EXPECT_EQ(again.dump(), character.dump());
   EXPECT_TRUE(again["stages"]["contours"].is_array());
 }
 
