@@ -92,23 +92,28 @@ void App::Impl::addCharacterRoutes() {
       throw HttpError(400, error.what());
     }
     const std::vector<unsigned char> data(bytes.begin(), bytes.end());
-    const auto [model, model_id] = activeClassifier();
-    const FairSlots::Hold slot = decompose_slots.acquire();
-    // The budget runs from the start of the work, not of the wait for a slot, and covers
-    // decoding and encoding too.
-    params.deadline = std::chrono::steady_clock::now() +
-                      std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                          std::chrono::duration<double>(options.decompose_budget_s));
-    cv::Mat image;
-    try {
-      image = decompose::decodeImage(data, params);
-    } catch (const decompose::DecomposeError& error) {
-      throw HttpError(400, error.what());
-    }
-    const pipeline::PageReading reading =
-        pipeline::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
-    const pipeline::EncodedReading encoded =
-        pipeline::encodeReading(image, reading, params, model_id);
+    // Named, not bound: a lambda below captures them (clang 14 cannot capture bindings).
+    const auto active = activeClassifier();
+    const auto& model = active.first;
+    const auto& model_id = active.second;
+    // A slot for the computing only: the store's syncs wait on the disk, not on a core.
+    const pipeline::EncodedReading encoded = [&] {
+      const FairSlots::Hold slot = decompose_slots.acquire();
+      // The budget runs from the start of the work, not of the wait for a slot, and covers
+      // decoding and encoding too.
+      params.deadline = std::chrono::steady_clock::now() +
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                            std::chrono::duration<double>(options.decompose_budget_s));
+      cv::Mat image;
+      try {
+        image = decompose::decodeImage(data, params);
+      } catch (const decompose::DecomposeError& error) {
+        throw HttpError(400, error.what());
+      }
+      const pipeline::PageReading reading =
+          pipeline::readPage(image, params, {order_model ? &*order_model : nullptr, model.get()});
+      return pipeline::encodeReading(image, reading, params, model_id);
+    }();
     const std::string id =
         store.addCharacter(data, imageExtension(bytes), encoded.document.dump(), encoded.files);
     return characterJson(id, &encoded.document);

@@ -83,6 +83,13 @@ std::optional<cv::Size2d> headerSize(const std::vector<unsigned char>& b) {
 }
 
 cv::Mat decode(const std::vector<unsigned char>& bytes) {
+  // Callers set their own, smaller limits (decompose::decodeImage); this one only keeps a
+  // forged header from asking for gigabytes.
+  if (const auto size = headerSize(bytes); size && size->area() > kMaxPixels) {
+    throw CodecError("an image of " + std::to_string(static_cast<long long>(size->width)) + " x " +
+                     std::to_string(static_cast<long long>(size->height)) + " pixels; at most " +
+                     std::to_string(static_cast<long long>(kMaxPixels)) + " pixels are read");
+  }
   if (isPng(bytes)) return detail::decodePng(bytes);
   if (isJpeg(bytes)) return detail::decodeJpeg(bytes);
   if (isBmp(bytes)) return detail::decodeBmp(bytes);

@@ -268,6 +268,16 @@ TEST(CodecErrors, CutOrForeignBytesAreOneLineErrors) {
     }
   }
   EXPECT_THROW(decode({'G', 'I', 'F', '8', '9', 'a'}), CodecError);
+  // A header asking for 100,000 x 100,000 pixels is refused before anything is allocated.
+  auto huge = cvEncode(".png", testImage(CV_8UC1));
+  for (size_t at : {size_t{16}, size_t{20}}) {
+    huge[at] = 0;
+    huge[at + 1] = 0x01;
+    huge[at + 2] = 0x86;
+    huge[at + 3] = 0xA0;
+  }
+  EXPECT_EQ(headerSize(huge), cv::Size2d(100000, 100000));
+  EXPECT_THROW(decode(huge), CodecError);
   EXPECT_FALSE(headerSize({'G', 'I', 'F'}).has_value());
 }
 
