@@ -27,3 +27,7 @@ target_link_libraries(fuzz_responses PRIVATE shufa_engine)
 # set imports (JSON and libsvm text).
 shufa_fuzzer(fuzz_api_json api_json_fuzzer.cpp)
 target_link_libraries(fuzz_api_json PRIVATE shufa_server_core)
+
+# (e) the image decoders of engine/codec alone (PNG, JPEG, BMP, TIFF, WebP).
+shufa_fuzzer(fuzz_codec codec_fuzzer.cpp)
+target_link_libraries(fuzz_codec PRIVATE shufa_engine)

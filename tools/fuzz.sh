@@ -4,13 +4,13 @@
 # New inputs go to a scratch corpus, not to fuzz/corpus; what a failing target found is in
 # $SHUFA_FUZZ_OUT/<target>/ (crash-*, leak-*, timeout-*) and its log beside it.
 #   tools/fuzz.sh [SECONDS]    env: SHUFA_FUZZ_BUILD_DIR (build-fuzz), SHUFA_FUZZ_OUT
-#                              (build-fuzz/fuzz-runs), SHUFA_FUZZ_TARGETS (all four)
+#                              (build-fuzz/fuzz-runs), SHUFA_FUZZ_TARGETS (all five)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-30}"
 build="${SHUFA_FUZZ_BUILD_DIR:-build-fuzz}"
 out="${SHUFA_FUZZ_OUT:-$build/fuzz-runs}"
-targets=(${SHUFA_FUZZ_TARGETS:-fuzz_decompose fuzz_gesture fuzz_responses fuzz_api_json})
+targets=(${SHUFA_FUZZ_TARGETS:-fuzz_decompose fuzz_gesture fuzz_responses fuzz_api_json fuzz_codec})
 jobs="$(nproc)"
 
 # -O1 with line tables only: sanitizer reports keep file:line, and the build (most of this

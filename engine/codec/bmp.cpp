@@ -66,8 +66,9 @@ Header readHeader(const std::vector<unsigned char>& b) {
 
 }  // namespace
 
-cv::Mat decodeBmp(const std::vector<unsigned char>& b) {
+cv::Mat decodeBmp(const std::vector<unsigned char>& b, double max_pixels) {
   const Header h = readHeader(b);
+  checkPixels(h.width, h.height, max_pixels);
   const size_t stride = ((static_cast<size_t>(h.width) * h.bpp + 31) / 32) * 4;
   if (h.pixels > b.size() || stride * h.height > b.size() - h.pixels)
     throw CodecError("BMP: cut short");

@@ -1,8 +1,10 @@
 // The format of an image file from its first bytes, and the files written.
 #include "codec/codec.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 
 #include "codec/formats.hpp"
@@ -82,19 +84,31 @@ std::optional<cv::Size2d> headerSize(const std::vector<unsigned char>& b) {
   return std::nullopt;
 }
 
-cv::Mat decode(const std::vector<unsigned char>& bytes) {
-  // Callers set their own, smaller limits (decompose::decodeImage); this one only keeps a
-  // forged header from asking for gigabytes.
-  if (const auto size = headerSize(bytes); size && size->area() > kMaxPixels) {
-    throw CodecError("an image of " + std::to_string(static_cast<long long>(size->width)) + " x " +
-                     std::to_string(static_cast<long long>(size->height)) + " pixels; at most " +
-                     std::to_string(static_cast<long long>(kMaxPixels)) + " pixels are read");
-  }
-  if (isPng(bytes)) return detail::decodePng(bytes);
-  if (isJpeg(bytes)) return detail::decodeJpeg(bytes);
-  if (isBmp(bytes)) return detail::decodeBmp(bytes);
-  if (isTiff(bytes)) return detail::decodeTiff(bytes);
-  if (isWebp(bytes)) return detail::decodeWebp(bytes);
+namespace detail {
+
+void checkPixels(double width, double height, double max_pixels) {
+  const double pixels = width * height;
+  if (pixels <= max_pixels) return;
+  char message[160];
+  std::snprintf(message, sizeof message,
+                "image is %.0f x %.0f (%g megapixels); the limit is %g megapixels", width, height,
+                pixels / 1e6, max_pixels / 1e6);
+  throw ImageTooLarge(message);
+}
+
+}  // namespace detail
+
+cv::Mat decode(const std::vector<unsigned char>& bytes, double max_pixels) {
+  // Checked again by each decoder on the size it reads itself: a header this walk cannot
+  // read (a JPEG whose segments are damaged) may still be read by the library.
+  max_pixels = std::min(max_pixels, kMaxPixels);
+  if (const auto size = headerSize(bytes))
+    detail::checkPixels(size->width, size->height, max_pixels);
+  if (isPng(bytes)) return detail::decodePng(bytes, max_pixels);
+  if (isJpeg(bytes)) return detail::decodeJpeg(bytes, max_pixels);
+  if (isBmp(bytes)) return detail::decodeBmp(bytes, max_pixels);
+  if (isTiff(bytes)) return detail::decodeTiff(bytes, max_pixels);
+  if (isWebp(bytes)) return detail::decodeWebp(bytes, max_pixels);
   throw CodecError("not a PNG, JPEG, BMP, TIFF or WebP image");
 }
 

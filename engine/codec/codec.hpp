@@ -20,13 +20,20 @@ class CodecError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// An image larger than the caller allows; the message gives both sizes.
+class ImageTooLarge : public CodecError {
+ public:
+  using CodecError::CodecError;
+};
+
 /// The most pixels decode reads (2^28, about 268 megapixels).
 inline constexpr double kMaxPixels = 268435456;
 
 /// PNG, JPEG, BMP, TIFF or WebP bytes as cv::imdecode(bytes, IMREAD_UNCHANGED) reads them:
 /// 8 bits (16 for a 16-bit PNG), 1 channel, 3 (BGR) or 4 (BGRA). Throws CodecError, also for
-/// a header that declares more than kMaxPixels.
-cv::Mat decode(const std::vector<unsigned char>& bytes);
+/// an image of more than `max_pixels` (at most kMaxPixels), refused before its pixels are
+/// allocated.
+cv::Mat decode(const std::vector<unsigned char>& bytes, double max_pixels = kMaxPixels);
 
 /// The pixel size a PNG, JPEG, BMP, TIFF or WebP file declares in its header, read without
 /// decoding (so that an oversized image is refused before its pixels are allocated); nothing

@@ -8,11 +8,14 @@
 
 namespace shufa::codec::detail {
 
-cv::Mat decodePng(const std::vector<unsigned char>& bytes);
-cv::Mat decodeJpeg(const std::vector<unsigned char>& bytes);
-cv::Mat decodeBmp(const std::vector<unsigned char>& bytes);
-cv::Mat decodeTiff(const std::vector<unsigned char>& bytes);
-cv::Mat decodeWebp(const std::vector<unsigned char>& bytes);
+cv::Mat decodePng(const std::vector<unsigned char>& bytes, double max_pixels);
+cv::Mat decodeJpeg(const std::vector<unsigned char>& bytes, double max_pixels);
+cv::Mat decodeBmp(const std::vector<unsigned char>& bytes, double max_pixels);
+cv::Mat decodeTiff(const std::vector<unsigned char>& bytes, double max_pixels);
+cv::Mat decodeWebp(const std::vector<unsigned char>& bytes, double max_pixels);
+
+/// Throws CodecError when width x height is over max_pixels, before the pixels are allocated.
+void checkPixels(double width, double height, double max_pixels);
 
 std::optional<cv::Size> tiffSize(const std::vector<unsigned char>& bytes);
 std::optional<cv::Size> webpSize(const std::vector<unsigned char>& bytes);

@@ -45,7 +45,7 @@ void cmykRow(const unsigned char* cmyk, unsigned char* out, int width, bool grey
 
 }  // namespace
 
-cv::Mat decodeJpeg(const std::vector<unsigned char>& bytes) {
+cv::Mat decodeJpeg(const std::vector<unsigned char>& bytes, double max_pixels) {
   jpeg_decompress_struct info{};
   JpegError error;
   info.err = jpeg_std_error(&error.manager);
@@ -60,6 +60,11 @@ cv::Mat decodeJpeg(const std::vector<unsigned char>& bytes) {
   jpeg_create_decompress(&info);
   jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
   jpeg_read_header(&info, TRUE);
+  if (static_cast<double>(info.image_width) * info.image_height > max_pixels) {
+    const double width = info.image_width, height = info.image_height;
+    jpeg_destroy_decompress(&info);
+    checkPixels(width, height, max_pixels);
+  }
   const bool colour = info.num_components > 1;
   const bool is_cmyk = info.num_components == 4;
   if (is_cmyk) {

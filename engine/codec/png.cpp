@@ -43,7 +43,7 @@ void flushNothing(png_structp) {}
 
 }  // namespace
 
-cv::Mat decodePng(const std::vector<unsigned char>& bytes) {
+cv::Mat decodePng(const std::vector<unsigned char>& bytes, double max_pixels) {
   PngState state;
   state.data = bytes.data();
   state.size = bytes.size();
@@ -64,6 +64,10 @@ cv::Mat decodePng(const std::vector<unsigned char>& bytes) {
   png_uint_32 width = 0, height = 0;
   int bit_depth = 0, color_type = 0;
   png_get_IHDR(png, info, &width, &height, &bit_depth, &color_type, nullptr, nullptr, nullptr);
+  if (static_cast<double>(width) * height > max_pixels) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    checkPixels(width, height, max_pixels);
+  }
   // The type cv::imdecode gives: colour with transparency, or grey with alpha, as BGRA; a
   // transparent grey stays grey.
   int channels = 1;

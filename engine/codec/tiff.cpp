@@ -78,7 +78,7 @@ std::optional<cv::Size> tiffSize(const std::vector<unsigned char>& bytes) {
   }
 }
 
-cv::Mat decodeTiff(const std::vector<unsigned char>& bytes) {
+cv::Mat decodeTiff(const std::vector<unsigned char>& bytes, double max_pixels) {
   Tiff t(bytes);
   uint32_t width = 0, height = 0;
   uint16_t samples = 1, photometric = PHOTOMETRIC_MINISBLACK, extra = 0;
@@ -90,6 +90,7 @@ cv::Mat decodeTiff(const std::vector<unsigned char>& bytes) {
   TIFFGetFieldDefaulted(t.tiff, TIFFTAG_EXTRASAMPLES, &extra, &extra_types);
   if (width == 0 || height == 0 || width > (1u << 20) || height > (1u << 20))
     throw CodecError("TIFF: bad size");
+  checkPixels(width, height, max_pixels);
   char message[1024] = "";
   if (!TIFFRGBAImageOK(t.tiff, message)) throw CodecError(std::string("TIFF: ") + message);
   std::vector<uint32_t> rgba(static_cast<size_t>(width) * height);

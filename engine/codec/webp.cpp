@@ -12,10 +12,11 @@ std::optional<cv::Size> webpSize(const std::vector<unsigned char>& bytes) {
   return cv::Size(width, height);
 }
 
-cv::Mat decodeWebp(const std::vector<unsigned char>& bytes) {
+cv::Mat decodeWebp(const std::vector<unsigned char>& bytes, double max_pixels) {
   WebPBitstreamFeatures features;
   if (WebPGetFeatures(bytes.data(), bytes.size(), &features) != VP8_STATUS_OK)
     throw CodecError("WebP: not a readable WebP");
+  checkPixels(features.width, features.height, max_pixels);
   cv::Mat image(features.height, features.width, features.has_alpha ? CV_8UC4 : CV_8UC3);
   const size_t size = image.total() * image.elemSize();
   const int stride = static_cast<int>(image.step);

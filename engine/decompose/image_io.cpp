@@ -66,7 +66,9 @@ cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposePara
   checkComplete(bytes);
   cv::Mat image;
   try {
-    image = codec::decode(bytes);
+    image = codec::decode(bytes, params.page.max_input_megapixels * 1e6);
+  } catch (const codec::ImageTooLarge& error) {
+    throw DecomposeError(error.what());
   } catch (const codec::CodecError& error) {
     throw DecomposeError(std::string("not a decodable image (PNG, JPEG, BMP, TIFF or WebP "
                                      "expected): ") +

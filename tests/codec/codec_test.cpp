@@ -277,7 +277,29 @@ TEST(CodecErrors, CutOrForeignBytesAreOneLineErrors) {
     huge[at + 3] = 0xA0;
   }
   EXPECT_EQ(headerSize(huge), cv::Size2d(100000, 100000));
-  EXPECT_THROW(decode(huge), CodecError);
+  EXPECT_THROW(decode(huge), ImageTooLarge);
+  // Each decoder checks the size it reads itself, also where the header walk fails: this
+  // JPEG's segment lengths are damaged, yet libjpeg finds its frame, 16,448 x 64,831 (found
+  // by fuzz_codec: 1 GB allocated before the fix).
+  auto jpeg = cvEncode(".jpg", testImage(CV_8UC1));
+  size_t frame = 2;
+  while (!(jpeg[frame] == 0xFF && jpeg[frame + 1] == 0xC0)) ++frame;
+  jpeg[frame + 5] = 0xFD;  // height 0xFD3F
+  jpeg[frame + 6] = 0x3F;
+  jpeg[frame + 7] = 0x40;  // width 0x4040
+  jpeg[frame + 8] = 0x40;
+  // Stray bytes after the first segment: the walk loses its way, libjpeg skips them.
+  const size_t after_first = 4 + ((jpeg[4] << 8) | jpeg[5]);
+  jpeg.insert(jpeg.begin() + static_cast<std::ptrdiff_t>(after_first), {0x00, 0x11, 0x22});
+  EXPECT_FALSE(headerSize(jpeg).has_value());
+  try {
+    decode(jpeg, 1e6);
+    ADD_FAILURE() << "a 1-gigapixel JPEG was decoded";
+  } catch (const ImageTooLarge& error) {
+    EXPECT_NE(std::string(error.what()).find("16448 x 64831"), std::string::npos) << error.what();
+  }
+  EXPECT_THROW(decode(cvEncode(".webp", testImage(CV_8UC3)), 100), ImageTooLarge);
+  EXPECT_THROW(decode(cvEncode(".tiff", testImage(CV_8UC3)), 100), ImageTooLarge);
   EXPECT_FALSE(headerSize({'G', 'I', 'F'}).has_value());
 }
 
