@@ -212,6 +212,64 @@ struct ModelReader {
   }
 };
 
+/// Frees a model made by allocateModel (svm_free_and_destroy_model) unless emptied.
+struct ModelGuard {
+  svm_model* model;
+  void (*destroy)(svm_model**);
+  ModelGuard(svm_model* m, void (*f)(svm_model**)) : model(m), destroy(f) {}
+  ModelGuard(const ModelGuard&) = delete;
+  ModelGuard& operator=(const ModelGuard&) = delete;
+  ~ModelGuard() {
+    if (model) destroy(&model);
+  }
+  svm_model*& operator*() { return model; }
+};
+
+/// An RBF C-SVC model of n classes and `total` support vectors of `dims` features, every
+/// array allocated (zeroed) and each support vector's row, terminator included, in one block.
+svm_model* allocateModel(int n, int total, int dims, double gamma, bool probability) {
+  const int pairs = n * (n - 1) / 2;
+  svm_model* m = allocated<svm_model>(1);
+  ModelGuard guard(m, svm_free_and_destroy_model);
+  m->param.svm_type = C_SVC;
+  m->param.kernel_type = RBF;
+  m->param.gamma = gamma;
+  m->nr_class = n;
+  m->l = total;
+  m->free_sv = 1;
+  m->label = allocated<int>(n);
+  m->nSV = allocated<int>(n);
+  m->rho = allocated<double>(pairs);
+  if (probability) {
+    m->probA = allocated<double>(pairs);
+    m->probB = allocated<double>(pairs);
+  }
+  m->sv_coef = allocated<double*>(n - 1);
+  for (int k = 0; k < n - 1; ++k) m->sv_coef[k] = allocated<double>(total);
+  m->SV = allocated<svm_node*>(total);
+  svm_node* block = allocated<svm_node>(static_cast<size_t>(total) * (dims + 1));
+  for (int i = 0; i < total; ++i) {
+    m->SV[i] = block + static_cast<size_t>(i) * (dims + 1);
+    m->SV[i][dims] = {-1, 0};
+  }
+  *guard = nullptr;
+  return m;
+}
+
+/// Why labels and per-class counts are unusable (labels not 0..n-1 once each, a negative
+/// count, counts not adding up to total), or null.
+const char* badClassCounts(const int* labels, const int* counts, int n, int total) {
+  std::vector<bool> seen(n, false);
+  long sum = 0;
+  for (int i = 0; i < n; ++i) {
+    if (labels[i] < 0 || labels[i] >= n || seen[labels[i]]) return "labels are not 0..n-1";
+    seen[labels[i]] = true;
+    if (counts[i] < 0) return "negative support vector count";
+    sum += counts[i];
+  }
+  return sum == total ? nullptr : "support vector counts do not add up";
+}
+
 svm_model* readSvm(ModelReader& r, int classes, int dims) {
   std::string key;
   int n = 0, total = 0, probability = 0;
@@ -230,39 +288,14 @@ svm_model* readSvm(ModelReader& r, int classes, int dims) {
     throw r.fail("support vectors cut short");
   }
   const int pairs = n * (n - 1) / 2;
-  svm_model* m = allocated<svm_model>(1);
-  std::unique_ptr<svm_model*, void (*)(svm_model**)> guard(&m, svm_free_and_destroy_model);
-  m->param.svm_type = C_SVC;
-  m->param.kernel_type = RBF;
-  m->param.gamma = gamma;
-  m->nr_class = n;
-  m->l = total;
-  m->free_sv = 1;
-  m->label = allocated<int>(n);
-  m->nSV = allocated<int>(n);
-  m->rho = allocated<double>(pairs);
-  // Everything the destructor frees exists before anything can fail.
-  m->sv_coef = allocated<double*>(n - 1);
-  for (int k = 0; k < n - 1; ++k) m->sv_coef[k] = allocated<double>(total);
-  m->SV = allocated<svm_node*>(total);
-  svm_node* block = allocated<svm_node>(static_cast<size_t>(total) * (dims + 1));
-  for (int i = 0; i < total; ++i) m->SV[i] = block + static_cast<size_t>(i) * (dims + 1);
+  ModelGuard guard(allocateModel(n, total, dims, gamma, probability != 0),
+                   svm_free_and_destroy_model);
+  svm_model* m = *guard;
   r.values("labels", m->label, n);
   r.values("nsv", m->nSV, n);
   r.values("rho", m->rho, pairs);
-  std::vector<bool> seen(n, false);
-  long sum = 0;
-  for (int i = 0; i < n; ++i) {
-    if (m->label[i] < 0 || m->label[i] >= n || seen[m->label[i]])
-      throw r.fail("labels are not 0..n-1");
-    seen[m->label[i]] = true;
-    if (m->nSV[i] < 0) throw r.fail("negative support vector count");
-    sum += m->nSV[i];
-  }
-  if (sum != total) throw r.fail("support vector counts do not add up");
+  if (const char* why = badClassCounts(m->label, m->nSV, n, total)) throw r.fail(why);
   if (probability) {
-    m->probA = allocated<double>(pairs);
-    m->probB = allocated<double>(pairs);
     r.values("prob_a", m->probA, pairs);
     r.values("prob_b", m->probB, pairs);
   }
@@ -291,7 +324,7 @@ svm_model* readSvm(ModelReader& r, int classes, int dims) {
     }
     m->SV[i][used] = {-1, 0};
   }
-  guard.release();
+  *guard = nullptr;
   return m;
 }
 
@@ -412,55 +445,27 @@ StrokeClassifier StrokeClassifier::loadBinary(const std::string& path) {
         vectors.size() != static_cast<size_t>(total) * dims) {
       throw ClassifyError(path + ": arrays of the wrong length");
     }
-    std::vector<bool> seen(n, false);
-    long sum = 0;
-    for (int i = 0; i < n; ++i) {
-      if (labels[i] < 0 || labels[i] >= n || seen[labels[i]])
-        throw ClassifyError(path + ": labels are not 0..n-1");
-      seen[labels[i]] = true;
-      if (nsv[i] < 0) throw ClassifyError(path + ": negative support vector count");
-      sum += nsv[i];
-    }
-    if (sum != total) throw ClassifyError(path + ": support vector counts do not add up");
+    if (const char* why = badClassCounts(labels.data(), nsv.data(), n, total))
+      throw ClassifyError(path + ": " + why);
     for (double v : vectors) {
       if (!std::isfinite(v)) throw ClassifyError(path + ": a support vector is not finite");
     }
-    svm_model* m = allocated<svm_model>(1);
-    std::unique_ptr<svm_model*, void (*)(svm_model**)> guard(&m, svm_free_and_destroy_model);
-    m->param.svm_type = C_SVC;
-    m->param.kernel_type = RBF;
-    m->param.gamma = gamma;
-    m->nr_class = n;
-    m->l = total;
-    m->free_sv = 1;
-    m->label = allocated<int>(n);
-    m->nSV = allocated<int>(n);
-    m->rho = allocated<double>(pairs);
-    m->sv_coef = allocated<double*>(n - 1);
-    for (int k = 0; k < n - 1; ++k) m->sv_coef[k] = allocated<double>(total);
-    m->SV = allocated<svm_node*>(total);
+    ModelGuard guard(allocateModel(n, total, dims, gamma, !prob_a.empty()),
+                     svm_free_and_destroy_model);
+    svm_model* m = *guard;
     std::copy(labels.begin(), labels.end(), m->label);
     std::copy(nsv.begin(), nsv.end(), m->nSV);
     std::copy(rho.begin(), rho.end(), m->rho);
-    if (!prob_a.empty()) {
-      m->probA = allocated<double>(pairs);
-      m->probB = allocated<double>(pairs);
-      std::copy(prob_a.begin(), prob_a.end(), m->probA);
-      std::copy(prob_b.begin(), prob_b.end(), m->probB);
-    }
+    std::copy(prob_a.begin(), prob_a.end(), m->probA);
+    std::copy(prob_b.begin(), prob_b.end(), m->probB);
     for (int k = 0; k < n - 1; ++k)
       std::copy_n(coefficients.begin() + static_cast<size_t>(k) * total, total, m->sv_coef[k]);
-    // The block is SV[0] from here on, which the destructor frees.
-    svm_node* block = allocated<svm_node>(static_cast<size_t>(total) * (dims + 1));
-    for (int i = 0; i < total; ++i) {
-      svm_node* row = block + static_cast<size_t>(i) * (dims + 1);
-      m->SV[i] = row;
-      for (int d = 0; d < dims; ++d) row[d] = {d + 1, vectors[static_cast<size_t>(i) * dims + d]};
-      row[dims] = {-1, 0};
-    }
+    for (int i = 0; i < total; ++i)
+      for (int d = 0; d < dims; ++d)
+        m->SV[i][d] = {d + 1, vectors[static_cast<size_t>(i) * dims + d]};
     auto model = std::make_unique<Model>();
     model->svm = m;
-    guard.release();
+    *guard = nullptr;
     return StrokeClassifier(std::move(model), classes, parseLabelSet(set_name), features);
   } catch (const core::BinaryFormatError& error) {
     throw ClassifyError(path + ": " + error.what());
