@@ -112,8 +112,9 @@ struct App::Impl {
 
   /// The character document as GET /api/characters/{id} answers it; 404 if there is none.
   /// A character as GET /api/characters/{id} answers; `stored`, when given, is its document
-  /// as just stored (not parsed back from the database).
-  nlohmann::json characterJson(const std::string& id, const nlohmann::json* stored = nullptr);
+  /// as just stored (not parsed back from the database), taken over.
+  nlohmann::json characterJson(const std::string& id,
+                               std::optional<nlohmann::json> stored = std::nullopt);
 
  private:
   std::shared_ptr<std::atomic<int>> open_streams_ = std::make_shared<std::atomic<int>>(0);

@@ -53,10 +53,10 @@ json teacherJson(const LabelRow& label) {
 
 }  // namespace
 
-nlohmann::json App::Impl::characterJson(const std::string& id, const nlohmann::json* stored) {
+nlohmann::json App::Impl::characterJson(const std::string& id, std::optional<json> stored) {
   const auto row = store.character(id);
   if (!row) throw HttpError(404, "no character " + id);
-  json document = withUrls(stored ? *stored : json::parse(row->result_json), id);
+  json document = withUrls(stored ? std::move(*stored) : json::parse(row->result_json), id);
   document["created_at"] = row->created_at;
   std::map<int, LabelRow> latest;
   for (const auto& label : store.labels(id)) latest[label.stroke] = label;
@@ -97,7 +97,7 @@ void App::Impl::addCharacterRoutes() {
     const auto& model = active.first;
     const auto& model_id = active.second;
     // A slot for the computing only: the store's syncs wait on the disk, not on a core.
-    const pipeline::EncodedReading encoded = [&] {
+    pipeline::EncodedReading encoded = [&] {
       const FairSlots::Hold slot = decompose_slots.acquire();
       // The budget runs from the start of the work, not of the wait for a slot, and covers
       // decoding and encoding too.
@@ -116,7 +116,7 @@ void App::Impl::addCharacterRoutes() {
     }();
     const std::string id =
         store.addCharacter(data, imageExtension(bytes), encoded.document.dump(), encoded.files);
-    return characterJson(id, &encoded.document);
+    return characterJson(id, std::move(encoded.document));
   };
   guard(Method::kPost, "/api/characters",
         [decomposeUpload](const httplib::Request& request, httplib::Response& response) {
