@@ -31,6 +31,11 @@ TEST(BenchCli, PipelineReportsEveryStageUnderItsFixedName) {
   // Medians of parts need not add up to the median of the whole, but no stage exceeds it.
   EXPECT_GE(report["total_ms_p99"].get<double>(), report["decompose_ms"].get<double>());
   EXPECT_GT(stages, 0);
+  // The models it timed are the binary forms the build makes.
+  EXPECT_GT(report["load_order_ms"].get<double>(), 0);
+  EXPECT_GT(report["load_classifier_ms"].get<double>(), 0);
+  EXPECT_EQ(report["order_model"], "stroke-order.bin");
+  EXPECT_EQ(report["classifier"], "stroke-classifier.bin");
 }
 
 TEST(BenchCli, PipelineBadUsageIsOneLineAndExitTwo) {

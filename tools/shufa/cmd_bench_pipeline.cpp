@@ -38,7 +38,9 @@ constexpr const char* kUsage =
     "  fresh data directory (SQLite and files, as the server does). Prints the median and\n"
     "  p99 milliseconds of each stage per character; --json writes them (decode_ms,\n"
     "  decompose_ms, order_ms, classify_ms, encode_ms, store_ms, total_ms, each also as\n"
-    "  NAME_p99, and strokes_per_char). T workers take characters in turn (default 1).\n"
+    "  NAME_p99, and strokes_per_char) and the first load of each model (load_order_ms,\n"
+    "  load_classifier_ms, with the files' names). T workers take characters in turn\n"
+    "  (default 1).\n"
     "  --input: the outline rendering at 160 px (default), the Kai glyph, or the outline\n"
     "  at 300 px on a 480 px page.\n";
 
@@ -148,8 +150,13 @@ int runBenchPipeline(int argc, char** argv) {
   std::vector<std::vector<unsigned char>> uploads;
   for (size_t i = 0; i < characters.size(); ++i)
     uploads.push_back(uploadBytes(corpus, args.input, characters[i], static_cast<int>(i) + 1));
+  // Each model's first load in this process, as a program starting up pays it.
+  auto load_start = Clock::now();
   const auto order_model = order::StrokeOrderModel::load(order::defaultModelPath());
+  const double load_order_ms = msSince(load_start);
+  load_start = Clock::now();
   const auto classifier = learn::StrokeClassifier::load(learn::defaultClassifierPath());
+  const double load_classifier_ms = msSince(load_start);
   const fs::path data_dir =
       fs::temp_directory_path() / ("shufa-bench-pipeline-" + std::to_string(::getpid()));
   fs::remove_all(data_dir);
@@ -195,7 +202,11 @@ int runBenchPipeline(int argc, char** argv) {
   std::vector<Sample> done;
   for (const auto& sample : samples)
     if (sample) done.push_back(*sample);
-  const nlohmann::json out = report(done, args, uploads.size() - done.size(), wall_s);
+  nlohmann::json out = report(done, args, uploads.size() - done.size(), wall_s);
+  out["load_order_ms"] = load_order_ms;
+  out["load_classifier_ms"] = load_classifier_ms;
+  out["order_model"] = order::defaultModelPath().filename().string();
+  out["classifier"] = fs::path(learn::defaultClassifierPath()).filename().string();
   std::printf(
       "pipeline benchmark: %zu characters (%s), %d thread(s), %.1f s wall, %.1f strokes "
       "per character, %zu failures\n",
@@ -208,6 +219,9 @@ int runBenchPipeline(int argc, char** argv) {
     std::printf("  %-10s %9.3f %9.3f\n", name, out[key].get<double>(),
                 out[key + "_p99"].get<double>());
   }
+  std::printf("  models loaded in %.1f ms (order, %s) and %.1f ms (classifier, %s)\n",
+              load_order_ms, out["order_model"].get<std::string>().c_str(), load_classifier_ms,
+              out["classifier"].get<std::string>().c_str());
   if (args.json_path == "-") {
     std::cout << out.dump(2) << "\n";
   } else if (!args.json_path.empty()) {
