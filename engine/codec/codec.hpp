@@ -30,9 +30,10 @@ class ImageTooLarge : public CodecError {
 inline constexpr double kMaxPixels = 268435456;
 
 /// PNG, JPEG, BMP, TIFF or WebP bytes as cv::imdecode(bytes, IMREAD_UNCHANGED) reads them:
-/// 8 bits (16 for a 16-bit PNG), 1 channel, 3 (BGR) or 4 (BGRA). Throws CodecError, also for
-/// an image of more than `max_pixels` (at most kMaxPixels), refused before its pixels are
-/// allocated.
+/// 8 bits (16 for a 16-bit PNG), 1 channel, 3 (BGR) or 4 (BGRA). Where it differs from OpenCV:
+/// a 16-bit TIFF is read at 8 bits, and an RLE-compressed BMP is refused. Throws CodecError,
+/// also for an image of more than `max_pixels` (at most kMaxPixels), refused before its
+/// pixels are allocated.
 cv::Mat decode(const std::vector<unsigned char>& bytes, double max_pixels = kMaxPixels);
 
 /// The pixel size a PNG, JPEG, BMP, TIFF or WebP file declares in its header, read without
