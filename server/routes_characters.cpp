@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "codec/codec.hpp"
 #include "decompose/decompose.hpp"
 #include "decompose/params.hpp"
 #include "pipeline/read_page.hpp"
@@ -32,15 +33,6 @@ json withUrls(json document, const std::string& id) {
   document["id"] = id;
   document["image"] = "/api/characters/" + id + "/image";
   return document;
-}
-
-std::string imageExtension(const std::string& bytes) {
-  if (bytes.rfind("\x89PNG", 0) == 0) return ".png";
-  if (bytes.rfind("\xFF\xD8", 0) == 0) return ".jpg";
-  if (bytes.rfind("BM", 0) == 0) return ".bmp";
-  if (bytes.rfind("RIFF", 0) == 0) return ".webp";
-  if (bytes.rfind("II", 0) == 0 || bytes.rfind("MM", 0) == 0) return ".tif";
-  return ".img";
 }
 
 json teacherJson(const LabelRow& label) {
@@ -115,7 +107,7 @@ void App::Impl::addCharacterRoutes() {
       return pipeline::encodeReading(image, reading, params, model_id);
     }();
     const std::string id =
-        store.addCharacter(data, imageExtension(bytes), encoded.document.dump(), encoded.files);
+        store.addCharacter(data, codec::extensionOf(data), encoded.document.dump(), encoded.files);
     return characterJson(id, std::move(encoded.document));
   };
   guard(Method::kPost, "/api/characters",

@@ -58,7 +58,39 @@ std::optional<cv::Size2d> jpegSize(const std::vector<unsigned char>& b) {
   return std::nullopt;
 }
 
+// A cut upload named as such: libpng and libjpeg would read what is there, or fail with
+// their own less telling words.
+void checkComplete(const std::vector<unsigned char>& b) {
+  if (isPng(b)) {
+    size_t at = 8;
+    while (true) {
+      if (at + 12 > b.size()) throw TruncatedImage("truncated PNG (no IEND chunk)");
+      const size_t length = bigEndian(&b[at], 4);
+      const bool is_end = std::equal(&b[at + 4], &b[at + 8], "IEND");
+      if (length > b.size() - at - 12)
+        throw TruncatedImage("truncated PNG (chunk runs past the end)");
+      if (is_end) return;
+      at += 12 + length;
+    }
+  }
+  if (isJpeg(b)) {
+    for (size_t i = b.size() - 1; i >= 3; --i) {
+      if (b[i - 1] == 0xFF && b[i] == 0xD9) return;
+    }
+    throw TruncatedImage("truncated JPEG (no end-of-image marker)");
+  }
+}
+
 }  // namespace
+
+std::string extensionOf(const std::vector<unsigned char>& b) {
+  if (isPng(b)) return ".png";
+  if (isJpeg(b)) return ".jpg";
+  if (isBmp(b)) return ".bmp";
+  if (isTiff(b)) return ".tif";
+  if (isWebp(b)) return ".webp";
+  return "";
+}
 
 std::optional<cv::Size2d> headerSize(const std::vector<unsigned char>& b) {
   if (isPng(b)) {
@@ -104,6 +136,7 @@ cv::Mat decode(const std::vector<unsigned char>& bytes, double max_pixels) {
   max_pixels = std::min(max_pixels, kMaxPixels);
   if (const auto size = headerSize(bytes))
     detail::checkPixels(size->width, size->height, max_pixels);
+  checkComplete(bytes);
   if (isPng(bytes)) return detail::decodePng(bytes, max_pixels);
   if (isJpeg(bytes)) return detail::decodeJpeg(bytes, max_pixels);
   if (isBmp(bytes)) return detail::decodeBmp(bytes, max_pixels);
@@ -128,7 +161,13 @@ void writeFile(const std::filesystem::path& file, const std::vector<unsigned cha
 }
 
 void writePng(const std::filesystem::path& file, const cv::Mat& image, const PngOptions& options) {
-  writeFile(file, encodePng(image, options));
+  std::vector<unsigned char> bytes;
+  try {
+    bytes = encodePng(image, options);
+  } catch (const CodecError& error) {
+    throw CodecError("cannot write " + file.string() + ": " + error.what());
+  }
+  writeFile(file, bytes);
 }
 
 }  // namespace shufa::codec

@@ -26,14 +26,27 @@ class ImageTooLarge : public CodecError {
   using CodecError::CodecError;
 };
 
+/// A file cut short before its end (a PNG without its IEND chunk, a JPEG without its end
+/// marker), refused before any decoder reads it; the message names the format.
+class TruncatedImage : public CodecError {
+ public:
+  using CodecError::CodecError;
+};
+
 /// The most pixels decode reads (2^28, about 268 megapixels).
 inline constexpr double kMaxPixels = 268435456;
 
+/// The file name extension of an image's format from its first bytes (".png", ".jpg", ".bmp",
+/// ".tif", ".webp"); empty for anything else.
+std::string extensionOf(const std::vector<unsigned char>& bytes);
+
 /// PNG, JPEG, BMP, TIFF or WebP bytes as cv::imdecode(bytes, IMREAD_UNCHANGED) reads them:
 /// 8 bits (16 for a 16-bit PNG), 1 channel, 3 (BGR) or 4 (BGRA). Where it differs from OpenCV:
-/// a 16-bit TIFF is read at 8 bits, and an RLE-compressed BMP is refused. Throws CodecError,
-/// also for an image of more than `max_pixels` (at most kMaxPixels), refused before its
-/// pixels are allocated.
+/// a 16-bit TIFF is read at 8 bits, and an RLE-compressed BMP is refused. Throws CodecError:
+/// ImageTooLarge for an image of more than `max_pixels` (at most kMaxPixels), refused from its
+/// header and again from the size each decoder reads, before the pixels are allocated (the
+/// header first, so a cut oversized file is named as oversized); TruncatedImage for a cut
+/// PNG or JPEG.
 cv::Mat decode(const std::vector<unsigned char>& bytes, double max_pixels = kMaxPixels);
 
 /// The pixel size a PNG, JPEG, BMP, TIFF or WebP file declares in its header, read without
@@ -61,7 +74,7 @@ std::vector<unsigned char> encodeJpeg(const cv::Mat& image, int quality = 95);
 /// Writes `bytes` to `file`; throws CodecError naming the file.
 void writeFile(const std::filesystem::path& file, const std::vector<unsigned char>& bytes);
 
-/// encodePng to `file`.
+/// encodePng to `file`; throws CodecError naming the file.
 void writePng(const std::filesystem::path& file, const cv::Mat& image,
               const PngOptions& options = {});
 

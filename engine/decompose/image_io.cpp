@@ -1,80 +1,29 @@
-// Image decoding with a pixel-count check read from the file header, so that an
-// oversized image is refused before its pixels are allocated.
+// Images read for decomposition: engine/codec's decoding under the page's pixel limit, in
+// the decomposition's error type, then brought to 8 bits.
 #include <opencv2/imgproc.hpp>
 
-#include <cstdint>
 #include <fstream>
 #include <iterator>
-#include <optional>
-#include <sstream>
 
 #include "codec/codec.hpp"
 #include "decompose/steps.hpp"
 
 namespace shufa::decompose {
-namespace {
-
-uint32_t bigEndian(const unsigned char* p, int bytes) {
-  uint32_t value = 0;
-  for (int i = 0; i < bytes; ++i) value = (value << 8) | p[i];
-  return value;
-}
-
-bool isPng(const std::vector<unsigned char>& b) {
-  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  return b.size() >= 8 && std::equal(kSignature, kSignature + 8, b.begin());
-}
-
-// A cut upload named as such, before any decoder reads it.
-void checkComplete(const std::vector<unsigned char>& b) {
-  if (isPng(b)) {
-    size_t at = 8;
-    while (true) {
-      if (at + 12 > b.size()) throw DecomposeError("truncated PNG (no IEND chunk)");
-      const size_t length = bigEndian(&b[at], 4);
-      const bool is_end = std::equal(&b[at + 4], &b[at + 8], "IEND");
-      if (length > b.size() - at - 12)
-        throw DecomposeError("truncated PNG (chunk runs past the end)");
-      if (is_end) return;
-      at += 12 + length;
-    }
-  }
-  if (b.size() >= 2 && b[0] == 0xFF && b[1] == 0xD8) {
-    for (size_t i = b.size() - 1; i >= 3; --i) {
-      if (b[i - 1] == 0xFF && b[i] == 0xD9) return;
-    }
-    throw DecomposeError("truncated JPEG (no end-of-image marker)");
-  }
-}
-
-void checkPixelCount(cv::Size2d size, const DecomposeParams& params) {
-  const double megapixels = size.width * size.height / 1e6;
-  if (megapixels > params.page.max_input_megapixels) {
-    std::ostringstream message;
-    message << "image is " << static_cast<long long>(size.width) << " x "
-            << static_cast<long long>(size.height) << " (" << megapixels
-            << " megapixels); the limit is " << params.page.max_input_megapixels << " megapixels";
-    throw DecomposeError(message.str());
-  }
-}
-
-}  // namespace
 
 cv::Mat decodeImage(const std::vector<unsigned char>& bytes, const DecomposeParams& params) {
   if (bytes.empty()) throw DecomposeError("image is empty (0 bytes)");
-  if (const auto header = codec::headerSize(bytes)) checkPixelCount(*header, params);
-  checkComplete(bytes);
   cv::Mat image;
   try {
     image = codec::decode(bytes, params.page.max_input_megapixels * 1e6);
   } catch (const codec::ImageTooLarge& error) {
+    throw DecomposeError(error.what());
+  } catch (const codec::TruncatedImage& error) {
     throw DecomposeError(error.what());
   } catch (const codec::CodecError& error) {
     throw DecomposeError(std::string("not a decodable image (PNG, JPEG, BMP, TIFF or WebP "
                                      "expected): ") +
                          error.what());
   }
-  checkPixelCount(image.size(), params);
   return toEightBit(image);
 }
 

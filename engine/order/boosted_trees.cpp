@@ -2,10 +2,32 @@
 #include "order/boosted_trees.hpp"
 
 #include <cfloat>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
 namespace shufa::order::detail {
+namespace {
+
+/// Why `trees` cannot be walked safely (a root or child out of range, a child before its
+/// parent, which could loop, a feature beyond `features`), or nothing.
+std::optional<std::string> shapeProblem(const BoostedTrees& trees, int features) {
+  const int count = static_cast<int>(trees.nodes.size());
+  for (int root : trees.roots) {
+    if (root < 0 || root >= count) return "a tree root out of range";
+  }
+  for (int i = 0; i < count; ++i) {
+    const BoostedTrees::Node& node = trees.nodes[i];
+    if (node.feature >= features ||
+        (node.feature >= 0 &&
+         (node.left <= i || node.right <= i || node.left >= count || node.right >= count))) {
+      return "tree node " + std::to_string(i) + " is malformed";
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
 
 float BoostedTrees::sum(const float* features) const {
   double total = 0;
@@ -47,16 +69,8 @@ BoostedTrees BoostedTrees::fromOpenCv(const cv::ml::Boost& model, int features) 
     }
     trees.nodes.push_back(out);
   }
-  for (size_t i = 0; i < trees.nodes.size(); ++i) {
-    const Node& node = trees.nodes[i];
-    const int count = static_cast<int>(trees.nodes.size());
-    if (node.feature >= 0 &&
-        (node.left <= static_cast<int>(i) || node.right <= static_cast<int>(i) ||
-         node.left >= count || node.right >= count)) {
-      throw std::invalid_argument("boosted trees: node " + std::to_string(i) +
-                                  " has children before it");
-    }
-  }
+  if (const auto problem = shapeProblem(trees, features))
+    throw std::invalid_argument("boosted trees: " + *problem);
   return trees;
 }
 
@@ -72,22 +86,10 @@ BoostedTrees BoostedTrees::read(core::BinaryReader& in, int features) {
   trees.nodes = in.array<Node>(kMaxNodes);
   trees.roots = in.array<int>(kMaxNodes);
   trees.missing_substitute = in.array<float>(static_cast<uint64_t>(features));
-  const int count = static_cast<int>(trees.nodes.size());
   if (trees.roots.empty() || static_cast<int>(trees.missing_substitute.size()) != features) {
     throw core::BinaryFormatError("boosted trees without trees or substitutes");
   }
-  for (int root : trees.roots) {
-    if (root < 0 || root >= count) throw core::BinaryFormatError("a tree root out of range");
-  }
-  // Children after their parent: every walk ends at a leaf.
-  for (int i = 0; i < count; ++i) {
-    const Node& node = trees.nodes[i];
-    if (node.feature >= features ||
-        (node.feature >= 0 &&
-         (node.left <= i || node.right <= i || node.left >= count || node.right >= count))) {
-      throw core::BinaryFormatError("tree node " + std::to_string(i) + " is malformed");
-    }
-  }
+  if (const auto problem = shapeProblem(trees, features)) throw core::BinaryFormatError(*problem);
   return trees;
 }
 

@@ -16,8 +16,6 @@ double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-std::vector<unsigned char> pngBytes(const cv::Mat& image) { return codec::encodePng(image); }
-
 /// A 0/255 mask as a one-bit PNG, deflated fast as runs: an eighth of the bytes to deflate,
 /// about a third of the default's size, decoded as 0/255.
 std::vector<unsigned char> maskPngBytes(const cv::Mat& mask) {
@@ -67,7 +65,7 @@ EncodedReading encodeReading(const cv::Mat& image, const PageReading& reading,
   }
   decompose::checkDeadline(params, "drawing the overlay");
   encoded.files["binary.png"] = maskPngBytes(page.page.ink);
-  encoded.files["overlay.png"] = pngBytes(decompose::renderOverlay(image, page.characters));
+  encoded.files["overlay.png"] = codec::encodePng(decompose::renderOverlay(image, page.characters));
   nlohmann::json& document = encoded.document;
   document = pageJson(page, reading.predictions, [](const std::string& name) { return name; });
   document["method"] = decompose::methodName(params.method);

@@ -101,14 +101,6 @@ std::string maskFileName(std::size_t stroke) {
 // Hundredths of a pixel are far below the data's own precision and keep truth.json small.
 double roundedPx(double value) { return std::round(value * 100.0) / 100.0; }
 
-void writeImage(const fs::path& path, const cv::Mat& image) {
-  try {
-    codec::writePng(path, image);
-  } catch (const codec::CodecError&) {
-    throw std::runtime_error("cannot write " + path.string());
-  }
-}
-
 // indent -1 writes one line: truth.json is mostly median coordinates, unreadable either way.
 void writeJson(const fs::path& path, const nlohmann::json& value, int indent) {
   std::ofstream out(path);
@@ -120,15 +112,15 @@ void writeJson(const fs::path& path, const nlohmann::json& value, int indent) {
 nlohmann::json writeCharacter(const GroundTruth& truth, int size_px, const fs::path& folder,
                               const std::string& folder_name) {
   fs::create_directories(folder);
-  writeImage(folder / "input.png", truth.outline_image);
+  codec::writePng(folder / "input.png", truth.outline_image);
   nlohmann::json masks = nlohmann::json::array();
   for (std::size_t stroke = 0; stroke < truth.stroke_masks.size(); ++stroke) {
-    writeImage(folder / maskFileName(stroke), truth.stroke_masks[stroke]);
+    codec::writePng(folder / maskFileName(stroke), truth.stroke_masks[stroke]);
     masks.push_back(maskFileName(stroke));
   }
   nlohmann::json font = nullptr;
   if (!truth.font_image.empty()) {
-    writeImage(folder / "font.png", truth.font_image);
+    codec::writePng(folder / "font.png", truth.font_image);
     font = "font.png";
   }
   nlohmann::json medians = nlohmann::json::array();

@@ -59,14 +59,6 @@ std::string parameterList() {
 
 std::string fileName(const std::string& name) { return name; }
 
-void writePng(const fs::path& path, const cv::Mat& image) {
-  try {
-    codec::writePng(path, image);
-  } catch (const codec::CodecError&) {
-    throw std::runtime_error(path.string() + ": cannot be written");
-  }
-}
-
 void writeJsonAtomically(const fs::path& path, const json& value) {
   const fs::path temporary = path.string() + ".tmp";
   {
@@ -148,13 +140,13 @@ int runDecompose(int argc, char** argv) {
     for (size_t c = 0; c < page.characters.size(); ++c) {
       const DecompositionResult& character = page.characters[c];
       for (size_t s = 0; s < character.strokes.size(); ++s) {
-        writePng(fs::path(out_dir) / pipeline::maskFileName(pipeline::characterPrefix(c), s),
-                 character.strokes[s].mask_input);
+        codec::writePng(fs::path(out_dir) / pipeline::maskFileName(pipeline::characterPrefix(c), s),
+                        character.strokes[s].mask_input);
       }
     }
     const DecompositionResult& result = page.characters.front();
-    writePng(fs::path(out_dir) / "binary.png", page.page.ink);
-    writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, page.characters));
+    codec::writePng(fs::path(out_dir) / "binary.png", page.page.ink);
+    codec::writePng(fs::path(out_dir) / "overlay.png", renderOverlay(image, page.characters));
     json document = pipeline::pageJson(page, predictions, fileName);
     document["method"] = method;
     document["order"] = order_by;

@@ -162,14 +162,6 @@ cv::Mat boardView(const std::vector<render::InkStroke>& ink) {
   return image;
 }
 
-void writePng(const fs::path& path, const cv::Mat& image) {
-  try {
-    codec::writePng(path, image);
-  } catch (const codec::CodecError&) {
-    throw std::runtime_error(path.string() + ": cannot be written");
-  }
-}
-
 }  // namespace
 
 int runRender(int argc, char** argv) {
@@ -210,7 +202,7 @@ int runRender(int argc, char** argv) {
       ink_image = render::paperView(render::inkUpTo(arm, program, program.duration_s), boxes,
                                     options.plan.layout, input_size);
     }
-    writePng(fs::path(options.out) / "ink.png", ink_image);
+    codec::writePng(fs::path(options.out) / "ink.png", ink_image);
     if (options.fps == 0) {
       std::printf("shufa render: wrote %s/ink.png\n", options.out.c_str());
       return 0;
@@ -234,7 +226,7 @@ int runRender(int argc, char** argv) {
       scene.ink = render::inkUpTo(arm, program, t);
       char name[32];
       std::snprintf(name, sizeof name, "frame_%04d.png", k);
-      writePng(fs::path(options.out) / name, renderer.render(scene, options.camera));
+      codec::writePng(fs::path(options.out) / name, renderer.render(scene, options.camera));
     }
     std::printf("shufa render: wrote %d frames (%.3f s of writing at %g fps) and ink.png to %s\n",
                 frames, program.duration_s, options.fps, options.out.c_str());
